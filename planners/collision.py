@@ -1,0 +1,282 @@
+"""Collision checking of the HiroNX, the table and objects, batched over configurations.
+
+Shapes come from the same URDF that pybullet loads. Each check runs in three stages:
+bounding spheres of every shape pair over every configuration (numpy), an exact
+oriented-box separating-axis test for box pairs (numpy, batched), and python-fcl for every
+other pair (cylinders, meshes, the object's convex pieces). ``narrow_phase="fcl"`` sends all
+pairs to FCL instead; the tests use it to check the numpy box test against FCL.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import fcl
+import numpy as np
+
+from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix
+from .resources import HIRONX_SRDF, TABLE_URDF, asset_path
+from .urdf import Shape, load_srdf_allowed, load_urdf
+
+
+@dataclass(frozen=True)
+class ShapeSet:
+    """Collision shapes as arrays: owner link, kind, half extents and pose in the owner frame."""
+
+    link: np.ndarray  # (S,) owner name per shape (a link, 'table' or an obstacle name)
+    kind: np.ndarray  # (S,) 'box' or 'fcl'
+    half: np.ndarray  # (S, 3) box half extents (zeros for non-boxes), metres
+    origin: np.ndarray  # (S, 4, 4) shape pose in its owner's frame
+    radius: np.ndarray  # (S,) bounding-sphere radius about the shape origin, metres
+    geometry: list = field(default_factory=list)  # (S,) fcl geometry per shape
+
+
+@dataclass(frozen=True)
+class CollisionResult:
+    """Per-configuration verdicts (N,) and, if asked for, the colliding name pairs."""
+
+    collides: np.ndarray
+    pairs: list | None = None  # per configuration: sorted list of (name, name) pairs
+
+
+def _fcl_geometry(shape: Shape):
+    if shape.kind == "box":
+        return fcl.Box(*shape.size)
+    if shape.kind == "cylinder":
+        return fcl.Cylinder(*shape.size)
+    if shape.kind == "capsule":
+        return fcl.Capsule(*shape.size)
+    if shape.kind == "sphere":
+        return fcl.Sphere(*shape.size)
+    raise ValueError(f"unsupported collision shape {shape.kind!r}")
+
+
+def _radius(shape: Shape) -> float:
+    if shape.kind == "box":
+        return 0.5 * float(np.linalg.norm(shape.size))
+    if shape.kind in ("cylinder", "capsule"):
+        r, length = shape.size
+        return float(np.hypot(r, length / 2) + (r if shape.kind == "capsule" else 0.0))
+    return float(shape.size[0])
+
+
+def convex_geometry(vertices, faces):
+    """An fcl.Convex of a convex triangle mesh (vertices (V, 3) metres, faces (F, 3))."""
+    v = np.asarray(vertices, dtype=float)
+    f = np.asarray(faces, dtype=np.int64)
+    flat = np.concatenate([np.full((len(f), 1), 3), f], axis=1).ravel()
+    return fcl.Convex(v, len(f), flat)
+
+
+def _shape_set(entries) -> ShapeSet:
+    """ShapeSet from (owner, kind, half, origin, radius, geometry) tuples."""
+    if not entries:
+        return ShapeSet(np.array([], dtype=object), np.array([], dtype=object), np.zeros((0, 3)),
+                        np.zeros((0, 4, 4)), np.zeros(0), [])
+    link, kind, half, origin, radius, geom = zip(*entries)
+    return ShapeSet(np.array(link, dtype=object), np.array(kind, dtype=object), np.array(half),
+                    np.array(origin), np.array(radius), list(geom))
+
+
+def _urdf_entries(urdf, links=None) -> list:
+    out = []
+    for name, link in urdf.links.items():
+        if links is not None and name not in links:
+            continue
+        for s in link.shapes:
+            half = 0.5 * np.array(s.size) if s.kind == "box" else np.zeros(3)
+            out.append((name, "box" if s.kind == "box" else "fcl", half, s.origin, _radius(s), _fcl_geometry(s)))
+    return out
+
+
+def obb_overlap(cA, RA, hA, cB, RB, hB) -> np.ndarray:
+    """Whether oriented boxes overlap (M,), by the separating-axis test.
+
+    Centres (M, 3) and rotations (M, 3, 3) in a common frame, half extents (M, 3), metres.
+    Boxes that only touch count as overlapping.
+    """
+    R = np.einsum("mki,mkj->mij", RA, RB)  # B's axes in A's frame
+    t = np.einsum("mki,mk->mi", RA, cB - cA)
+    absR = np.abs(R) + 1e-12
+    sep = np.zeros(len(t), bool)
+    for i in range(3):  # A's face normals
+        sep |= np.abs(t[:, i]) > hA[:, i] + np.einsum("mj,mj->m", hB, absR[:, i, :])
+    for j in range(3):  # B's face normals
+        sep |= np.abs(np.einsum("mi,mi->m", t, R[:, :, j])) > np.einsum("mi,mi->m", hA, absR[:, :, j]) + hB[:, j]
+    for i in range(3):  # edge-edge cross products
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            lhs = np.abs(t[:, i2] * R[:, i1, j] - t[:, i1] * R[:, i2, j])
+            rhs = (hA[:, i1] * absR[:, i2, j] + hA[:, i2] * absR[:, i1, j]
+                   + hB[:, j1] * absR[:, i, j2] + hB[:, j2] * absR[:, i, j1])
+            sep |= lhs > rhs
+    return ~sep
+
+
+class CollisionModel:
+    """Robot self-collision, arm vs arm, robot vs table and robot vs objects, batched.
+
+    Configurations are (N, 15) arrays in ``JOINT_ORDER`` (radians) with optional jaw widths
+    (N, 2) (right, left; metres). Obstacles (an object mesh as convex pieces) are added by
+    name with a world pose and can be moved or removed.
+    """
+
+    def __init__(self, robot: RobotModel | None = None, table: bool = True, narrow_phase: str = "auto"):
+        if narrow_phase not in ("auto", "fcl"):
+            raise ValueError("narrow_phase must be 'auto' or 'fcl'")
+        self.robot = robot or RobotModel()
+        self.narrow_phase = narrow_phase
+        urdf = self.robot.urdf
+        self.robot_shapes = _shape_set(_urdf_entries(urdf))
+        self.table_shapes = _shape_set(_urdf_entries(load_urdf(asset_path(*TABLE_URDF))) if table else [])
+        allowed = {frozenset((j.parent, j.child)) for j in urdf.joints.values()}
+        allowed |= load_srdf_allowed(asset_path(*HIRONX_SRDF))
+        self.allowed = allowed
+        self.groups = {name: self._group(name) for name in urdf.links}
+        S = len(self.robot_shapes.link)
+        ia, ib = np.triu_indices(S, 1)
+        la, lb = self.robot_shapes.link[ia], self.robot_shapes.link[ib]
+        keep = np.array([a != b and frozenset((a, b)) not in allowed for a, b in zip(la, lb)], bool)
+        self._self_pairs = (ia[keep], ib[keep])
+        self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
+
+    @staticmethod
+    def _group(link: str) -> str:
+        """'right', 'left' or 'body': which part of the robot a link belongs to."""
+        for arm in ARMS:
+            p = arm_prefix(arm)
+            if link.startswith(p) or link.startswith(p.lower()):
+                return arm
+        return "body"
+
+    # -- obstacles ---------------------------------------------------------------------
+    def add_obstacle(self, name: str, pieces, pose=None) -> None:
+        """Add (or replace) an obstacle made of convex pieces at a world pose (4, 4).
+
+        ``pieces`` is a list of (vertices (V, 3), faces (F, 3)) convex meshes in the
+        obstacle's frame, metres (a trimesh.Trimesh also works: its vertices and faces).
+        """
+        if name in ("table",) or name in self.robot.urdf.links:
+            raise ValueError(f"obstacle name {name!r} is taken")
+        entries = []
+        for piece in pieces:
+            v, f = (piece.vertices, piece.faces) if hasattr(piece, "vertices") else piece
+            v = np.asarray(v, dtype=float)
+            if v.ndim != 2 or v.shape[1] != 3 or not np.all(np.isfinite(v)):
+                raise ValueError(f"obstacle {name!r}: vertices must be a finite (V, 3) array")
+            c = 0.5 * (v.min(0) + v.max(0))
+            origin = np.eye(4)
+            origin[:3, 3] = c
+            entries.append((name, "fcl", np.zeros(3), origin, float(np.linalg.norm(v - c, axis=1).max()),
+                            convex_geometry(v - c, f)))
+        if not entries:
+            raise ValueError(f"obstacle {name!r} has no pieces")
+        self._obstacles[name] = (_shape_set(entries), np.eye(4))
+        self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
+
+    def set_obstacle_pose(self, name: str, pose) -> None:
+        """Move an obstacle to a world pose (4, 4)."""
+        pose = np.asarray(pose, dtype=float)
+        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+            raise ValueError("obstacle pose must be a finite 4x4 matrix")
+        shapes, _ = self._obstacles[name]
+        self._obstacles[name] = (shapes, pose)
+
+    def remove_obstacle(self, name: str) -> None:
+        """Remove an obstacle (no error if absent)."""
+        self._obstacles.pop(name, None)
+
+    @property
+    def obstacles(self) -> list[str]:
+        return list(self._obstacles)
+
+    # -- queries -----------------------------------------------------------------------
+    def shape_poses(self, q, jaw=None) -> np.ndarray:
+        """World poses (N, S, 4, 4) of every robot collision shape."""
+        links = self.robot.link_poses(q, jaw)
+        L = np.stack([links[name] for name in self.robot_shapes.link], axis=1)
+        return L @ self.robot_shapes.origin[None]
+
+    def check(self, q, jaw=None, *, self_collision: bool = True, table: bool = True,
+              obstacles: bool | list[str] = True, return_pairs: bool = False) -> CollisionResult:
+        """Which configurations (N, 15) collide: self (incl. arm vs arm), table, obstacles."""
+        q = np.asarray(q, dtype=float)
+        single = q.ndim == 1
+        q2 = q[None] if single else q
+        poses = self.shape_poses(q2, jaw)
+        n = len(q2)
+        hits: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (config, shape a, shape b) hits
+        rs = self.robot_shapes
+        if self_collision:
+            ia, ib = self._self_pairs
+            hits.append(self._test(poses, rs, ia, poses, rs, ib, names=(rs.link, rs.link)))
+        others = []
+        if table and len(self.table_shapes.link):
+            others.append((self.table_shapes, np.eye(4)))
+        names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
+        for name in names:
+            others.append(self._obstacles[name])
+        for shapes, pose in others:
+            S, O = len(rs.link), len(shapes.link)
+            ia, ib = np.repeat(np.arange(S), O), np.tile(np.arange(O), S)
+            # Static shapes: one pose for every configuration.
+            opose = np.broadcast_to((pose @ shapes.origin)[None], (n, O, 4, 4))
+            hits.append(self._test(poses, rs, ia, opose, shapes, ib, names=(rs.link, shapes.link)))
+        collides = np.zeros(n, bool)
+        pairs = [set() for _ in range(n)] if return_pairs else None
+        for cfg, a, b, na, nb in hits:
+            collides[cfg] = True
+            if return_pairs:
+                for c, x, y in zip(cfg, na, nb):
+                    pairs[c].add(tuple(sorted((x, y))))
+        out_pairs = [sorted(p) for p in pairs] if return_pairs else None
+        if single:
+            return CollisionResult(collides[:1], out_pairs[:1] if return_pairs else None)
+        return CollisionResult(collides, out_pairs)
+
+    def collides(self, q, jaw=None, **kw) -> np.ndarray:
+        """Boolean (N,) verdicts of ``check``."""
+        return self.check(q, jaw, **kw).collides
+
+    def _test(self, PA, A: ShapeSet, ia, PB, B: ShapeSet, ib, names):
+        """Colliding (config, a, b) triples among shape pairs (ia, ib) over all configurations."""
+        cA = PA[..., :3, 3][:, ia]
+        cB = PB[..., :3, 3][:, ib]
+        near = np.sum((cA - cB) ** 2, axis=-1) <= (A.radius[ia] + B.radius[ib]) ** 2
+        cfg, k = np.nonzero(near)
+        a, b = ia[k], ib[k]
+        hit = np.zeros(len(cfg), bool)
+        boxes = (A.kind[a] == "box") & (B.kind[b] == "box") if self.narrow_phase == "auto" else np.zeros(len(cfg), bool)
+        if boxes.any():
+            c, x, y = cfg[boxes], a[boxes], b[boxes]
+            hit[boxes] = obb_overlap(PA[c, x, :3, 3], PA[c, x, :3, :3], A.half[x],
+                                     PB[c, y, :3, 3], PB[c, y, :3, :3], B.half[y])
+        rest = np.flatnonzero(~boxes)
+        if len(rest):
+            req = fcl.CollisionRequest()
+            for i in rest:
+                c, x, y = cfg[i], a[i], b[i]
+                oa = fcl.CollisionObject(A.geometry[x], fcl.Transform(PA[c, x, :3, :3], PA[c, x, :3, 3]))
+                ob = fcl.CollisionObject(B.geometry[y], fcl.Transform(PB[c, y, :3, :3], PB[c, y, :3, 3]))
+                hit[i] = fcl.collide(oa, ob, req, fcl.CollisionResult()) > 0
+        return cfg[hit], a[hit], b[hit], names[0][a[hit]], names[1][b[hit]]
+
+    def full_configuration(self, arm_q=None, arm: str = "right", other=None, waist: float = 0.0,
+                           head=(0.0, 0.0)) -> np.ndarray:
+        """(N, 15) configurations in JOINT_ORDER from one arm's (N, 6) joints.
+
+        ``other`` gives the other arm's joints (default: its home pose).
+        """
+        from .kinematics import HOME
+
+        arm_q = np.atleast_2d(np.asarray(arm_q, dtype=float))
+        q = np.broadcast_to(HOME, (len(arm_q), len(JOINT_ORDER))).copy()
+        q[:, 0] = waist
+        q[:, 1:3] = head
+        mine = slice(3, 9) if arm == "right" else slice(9, 15)
+        theirs = slice(9, 15) if arm == "right" else slice(3, 9)
+        q[:, mine] = arm_q
+        if other is not None:
+            q[:, theirs] = other
+        return q

@@ -1,0 +1,534 @@
+"""Batched forward and inverse kinematics of the HiroNX arms, read from the URDF.
+
+Poses are 4x4 matrices in the world frame (metres). Joint values are radians. Every
+function takes N configurations or N targets at once; the left and right arms are the same
+code with a different chain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .resources import HIRONX_URDF, asset_path
+from .transforms import axis_angle_matrix, make_pose, rotation_log
+from .urdf import URDF, load_urdf
+
+WAIST_HEIGHT = 0.97  # the WAIST frame above the floor, metres (hironx.md)
+WAIST_JOINT = "CHEST_JOINT0"
+ARMS = ("right", "left")
+
+
+def default_base_pose() -> np.ndarray:
+    """The WAIST frame in the world: 0.97 m above the floor, axes aligned."""
+    return make_pose(None, (0.0, 0.0, WAIST_HEIGHT))
+
+
+def arm_prefix(arm: str) -> str:
+    """'RARM' or 'LARM' for 'right' or 'left'; raises ValueError otherwise."""
+    if arm not in ARMS:
+        raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
+    return "RARM" if arm == "right" else "LARM"
+
+
+def tcp_link(arm: str) -> str:
+    """Name of the TCP link of an arm ('rarm_tcp' or 'larm_tcp')."""
+    return arm_prefix(arm).lower() + "_tcp"
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Batched IK output: q (N, n) radians, success (N,), residuals in m and rad."""
+
+    q: np.ndarray
+    success: np.ndarray
+    position_error: np.ndarray
+    rotation_error: np.ndarray
+    iterations: int
+
+
+def _as_batch(x, width: int, what: str) -> tuple[np.ndarray, bool]:
+    """(N, width) float array of x, and whether x was a single row; checks shape and finiteness."""
+    a = np.asarray(x, dtype=float)
+    single = a.ndim == 1
+    if single:
+        a = a[None]
+    if a.ndim != 2 or a.shape[1] != width:
+        raise ValueError(f"{what} must have shape (N, {width}) or ({width},), got {np.shape(x)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} contains NaN or infinite values")
+    return a, single
+
+
+def _as_poses(T) -> tuple[np.ndarray, bool]:
+    a = np.asarray(T, dtype=float)
+    single = a.ndim == 2
+    if single:
+        a = a[None]
+    if a.ndim != 3 or a.shape[1:] != (4, 4):
+        raise ValueError(f"target poses must have shape (N, 4, 4) or (4, 4), got {np.shape(T)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("target poses contain NaN or infinite values")
+    R = a[:, :3, :3]
+    if np.any(np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)) > 1e-6) or np.any(np.linalg.det(R) < 0):
+        raise ValueError("target poses must have orthonormal, right-handed rotations")
+    return a, single
+
+
+def _times_const(R: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """R @ M for joint-major rotations R (3, 3, N) and a constant 3x3 M."""
+    out = np.empty_like(R)
+    for k in range(3):
+        out[:, k] = _apply_const(R, M[:, k])
+    return out
+
+
+def _apply_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R @ v (3, N) for joint-major rotations R (3, 3, N) and a constant vector v (3,)."""
+    out = np.zeros(R.shape[1:])
+    for j in np.flatnonzero(v):
+        out += R[:, j] * v[j]
+    return out
+
+
+class ArmKinematics:
+    """One arm's chain from the WAIST to its TCP; 6 joints, or 7 with the waist free.
+
+    With ``waist_free=False`` the waist angle is a parameter (``waist=``, default 0) and q
+    holds the six arm joints. With ``waist_free=True`` q is [waist, arm joints...].
+    """
+
+    def __init__(self, urdf: URDF, arm: str, waist_free: bool = False, base_pose: np.ndarray | None = None):
+        self.arm = arm
+        self.prefix = arm_prefix(arm)
+        self.waist_free = waist_free
+        self.base_pose = default_base_pose() if base_pose is None else np.asarray(base_pose, float)
+        self.tip = tcp_link(arm)
+        chain = urdf.chain(self.tip)
+        # Collapse fixed joints into the origin of the next moving joint (or the tip).
+        self._origins, self._axes, self.joint_names, self.link_names = [], [], [], []
+        self._link_offsets = []  # (moving joint index, fixed offset) per link on the chain
+        acc = self.base_pose.copy()
+        for j in chain:
+            acc = acc @ j.origin
+            if j.type in ("revolute", "continuous"):
+                self._origins.append(acc)
+                self._axes.append(j.axis)
+                self.joint_names.append(j.name)
+                acc = np.eye(4)
+            elif j.type != "fixed":
+                raise ValueError(f"unsupported joint type {j.type!r} on the arm chain")
+            self.link_names.append(j.child)
+            self._link_offsets.append((len(self.joint_names) - 1, acc.copy()))
+        self._tip_offset = acc
+        if self.joint_names[0] != WAIST_JOINT:
+            raise ValueError(f"expected the chain to start with {WAIST_JOINT}")
+        self._origins = np.array(self._origins)
+        self._axes = np.array(self._axes)
+        self._origin_is_identity = [np.allclose(O[:3, :3], np.eye(3), atol=0) for O in self._origins]
+        # Index of the principal axis each joint turns about (-1 for a general axis) and its sign.
+        self._principal = [int(np.argmax(np.abs(a))) if np.isclose(np.max(np.abs(a)), 1.0, atol=1e-15, rtol=0) else -1
+                           for a in self._axes]
+        self._axis_sign = [float(np.sign(a[k])) if k >= 0 else 1.0 for a, k in zip(self._axes, self._principal)]
+        lim = [(urdf.joints[n].lower, urdf.joints[n].upper, urdf.joints[n].velocity) for n in self.joint_names]
+        self._all_lower, self._all_upper, self._all_velocity = (np.array(c) for c in zip(*lim))
+        k = 0 if waist_free else 1
+        self.lower, self.upper = self._all_lower[k:], self._all_upper[k:]
+        self.velocity_limit = self._all_velocity[k:]
+        self.dof = len(self.lower)
+        if not waist_free:
+            self.joint_names = self.joint_names[1:]
+
+    # -- forward kinematics ------------------------------------------------------------
+    def _full_q(self, q: np.ndarray, waist) -> np.ndarray:
+        if self.waist_free:
+            return q
+        w = np.broadcast_to(np.asarray(waist, dtype=float), (len(q),))
+        if not np.all(np.isfinite(w)):
+            raise ValueError("waist angle must be finite")
+        return np.concatenate([w[:, None], q], axis=1)
+
+    def _frames(self, qf: np.ndarray):
+        """Joint frames of N configurations, laid out joint-major for speed.
+
+        Returns rotations (J, 3, 3, N) and positions (J, 3, N) in the world; the batch
+        index is last so that every operation below runs on contiguous rows of N.
+        """
+        n, J = qf.shape
+        Rs = np.empty((J, 3, 3, n))
+        ps = np.empty((J, 3, n))
+        c_all, s_all = np.cos(qf.T), np.sin(qf.T)
+        R = np.broadcast_to(self._origins[0][:3, :3, None], (3, 3, n))
+        p = np.broadcast_to(self._origins[0][:3, 3, None], (3, n))
+        for i in range(J):
+            if i:
+                O = self._origins[i]
+                p = p + _apply_const(R, O[:3, 3])
+                if not self._origin_is_identity[i]:
+                    R = _times_const(R, O[:3, :3])
+            Ri = Rs[i]
+            k = self._principal[i]
+            if k >= 0:
+                # A rotation about a principal axis mixes just two columns of R.
+                a, b = (k + 1) % 3, (k + 2) % 3
+                c, s = c_all[i], s_all[i] * self._axis_sign[i]
+                Ri[:, k] = R[:, k]
+                Ri[:, a] = c * R[:, a] + s * R[:, b]
+                Ri[:, b] = c * R[:, b] - s * R[:, a]
+            else:
+                Ri[:] = np.einsum("ijn,njk->ikn", R, axis_angle_matrix(self._axes[i], qf[:, i]))
+            ps[i] = p
+            R, p = Ri, ps[i]
+        return Rs, ps
+
+    def _tip(self, Rs, ps):
+        """Tip rotation (3, 3, N) and position (3, N) from the last joint frame."""
+        off = self._tip_offset
+        R = _times_const(Rs[-1], off[:3, :3])
+        p = ps[-1] + _apply_const(Rs[-1], off[:3, 3])
+        return R, p
+
+    @staticmethod
+    def _poses(R, p) -> np.ndarray:
+        """(N, 4, 4) poses from joint-major rotations (3, 3, N) and positions (3, N)."""
+        T = np.zeros((R.shape[-1], 4, 4))
+        T[:, :3, :3] = R.transpose(2, 0, 1)
+        T[:, :3, 3] = p.T
+        T[:, 3, 3] = 1.0
+        return T
+
+    def fk(self, q, waist=0.0) -> np.ndarray:
+        """TCP poses (N, 4, 4) in the world for joint values q (N, dof), radians."""
+        q, single = _as_batch(q, self.dof, "q")
+        T = self._poses(*self._tip(*self._frames(self._full_q(q, waist))))
+        return T[0] if single else T
+
+    def link_poses(self, q, waist=0.0) -> dict[str, np.ndarray]:
+        """World poses (N, 4, 4) of every link on the chain, WAIST excluded, by name."""
+        q, _ = _as_batch(q, self.dof, "q")
+        Rs, ps = self._frames(self._full_q(q, waist))
+        out = {}
+        for name, (i, off) in zip(self.link_names, self._link_offsets):
+            R = _times_const(Rs[i], off[:3, :3])
+            p = ps[i] + _apply_const(Rs[i], off[:3, 3])
+            out[name] = self._poses(R, p)
+        return out
+
+    def jacobian(self, q, waist=0.0) -> np.ndarray:
+        """Geometric Jacobians (N, 6, dof) of the TCP in the world: rows vx, vy, vz, wx, wy, wz."""
+        q, single = _as_batch(q, self.dof, "q")
+        J = self._jacobian(*self._frames(self._full_q(q, waist)))[0]
+        return J[0] if single else J
+
+    def _jacobian_rows(self, Rs, ps) -> np.ndarray:
+        """Jacobians (6, dof, N), batch last, of the TCP from joint-major frames."""
+        R, p = self._tip(Rs, ps)
+        first = 0 if self.waist_free else 1
+        out = np.empty((6, Rs.shape[0] - first, Rs.shape[-1]))
+        for col, i in enumerate(range(first, Rs.shape[0])):
+            k = self._principal[i]
+            z = Rs[i][:, k] * self._axis_sign[i] if k >= 0 else np.einsum("ijn,j->in", Rs[i], self._axes[i])
+            d = p - ps[i]
+            out[0, col] = z[1] * d[2] - z[2] * d[1]
+            out[1, col] = z[2] * d[0] - z[0] * d[2]
+            out[2, col] = z[0] * d[1] - z[1] * d[0]
+            out[3:, col] = z
+        return out
+
+    def _jacobian(self, Rs, ps):
+        """Jacobians (N, 6, dof) plus the tip rotation (3, 3, N) and position (3, N)."""
+        R, p = self._tip(Rs, ps)
+        return self._jacobian_rows(Rs, ps).transpose(2, 0, 1), R, p
+
+    def manipulability(self, q, waist=0.0) -> np.ndarray:
+        """Yoshikawa manipulability sqrt(det(J J^T)) (N,) of the TCP Jacobian."""
+        J = self.jacobian(np.atleast_2d(q), waist)
+        d = np.linalg.det(J @ np.swapaxes(J, 1, 2))
+        out = np.sqrt(np.maximum(d, 0.0))
+        return out if np.ndim(q) == 2 else out[0]
+
+    # -- inverse kinematics ------------------------------------------------------------
+    def random_configurations(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """n configurations (n, dof) drawn uniformly inside the joint limits."""
+        return rng.uniform(self.lower, self.upper, size=(n, self.dof))
+
+    # A table of (configuration, TCP pose) samples; the nearest entries seed IK, which then
+    # converges in a few Newton steps on the right solution branch. Drawn once with a fixed
+    # seed so that every model instance (and process) has the same table.
+    SEED_TABLE_SIZE = 50000
+    _SEED_TABLE_RNG = 20240601
+    _ROTATION_WEIGHT = 0.1  # metres per radian when comparing poses
+
+    @cached_property
+    def _seed_table(self):
+        from scipy.spatial import cKDTree
+
+        lo, hi = self._all_lower[1:], self._all_upper[1:]
+        q = np.random.default_rng(self._SEED_TABLE_RNG).uniform(lo, hi, size=(self.SEED_TABLE_SIZE, len(lo)))
+        # Arm joints only, at waist 0; a waist-free solve turns its targets to match.
+        R, p = self._tip(*self._frames(np.concatenate([np.zeros((len(q), 1)), q], axis=1)))
+        azimuth = float(np.arctan2(p[1].mean() - self.base_pose[1, 3], p[0].mean() - self.base_pose[0, 3]))
+        return q, cKDTree(self._pose_features(R, p)), azimuth
+
+    def _pose_features(self, R, p) -> np.ndarray:
+        """(N, 9) features of joint-major tip poses: position and two scaled rotation columns."""
+        w = self._ROTATION_WEIGHT
+        return np.concatenate([p, R[:, 0] * w, R[:, 1] * w], axis=0).T
+
+    def _waist_zero_targets(self, targets: np.ndarray, waist: np.ndarray) -> np.ndarray:
+        """The targets as seen with the waist turned back to zero (for table lookups)."""
+        base = self.base_pose
+        c, s = np.cos(-waist), np.sin(-waist)
+        Rz = np.zeros((len(waist), 4, 4))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
+        inv_base = np.linalg.inv(base)
+        return base @ Rz @ inv_base @ targets
+
+    def ik(self, targets, rng: np.random.Generator | None = None, *, waist=0.0, q0=None,
+           seeds_per_round: tuple[int, ...] = (1, 4, 16), max_iterations: int = 12,
+           position_tolerance: float = 1e-5, rotation_tolerance: float = 1e-4,
+           damping: float = 1e-3) -> IKResult:
+        """Joint values reaching TCP target poses (N, 4, 4), world frame, by batched damped least squares.
+
+        Solving runs in rounds; round r tries ``seeds_per_round[r]`` seeds at once for each
+        target not yet solved. Seeds are q0 (if given), then the nearest entries of a
+        precomputed pose table, then random in-limit configurations drawn from ``rng``.
+        Solutions always lie within the joint limits; ``success`` marks those within the
+        tolerances (m, rad). Unreachable targets come back with success False, never an
+        exception. With ``waist_free`` the waist is solved for and ``waist`` is ignored.
+        """
+        targets, single = _as_poses(targets)
+        n = len(targets)
+        rng = np.random.default_rng(0) if rng is None else rng
+        waist_all = np.broadcast_to(np.asarray(0.0 if self.waist_free else waist, dtype=float), (n,)).copy()
+        if not np.all(np.isfinite(waist_all)):
+            raise ValueError("waist angle must be finite")
+        table_q, tree, azimuth = self._seed_table
+        n_table = min(sum(seeds_per_round[:2]), len(table_q))  # table seeds, then random ones
+        if self.waist_free:
+            # Guess the waist that turns the arm's usual workspace towards the target.
+            d = targets[:, :3, 3] - self.base_pose[:3, 3]
+            waist_all = np.clip(np.arctan2(d[:, 1], d[:, 0]) - azimuth, self.lower[0], self.upper[0])
+        features = None
+        if q0 is not None:
+            q0 = np.clip(np.broadcast_to(_as_batch(q0, self.dof, "q0")[0], (n, self.dof)), self.lower, self.upper)
+
+        def seeds(todo: np.ndarray, first: int, k: int) -> np.ndarray:
+            """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows."""
+            nonlocal features
+            out = np.empty((len(todo), k, self.dof))
+            slots = np.arange(first, first + k) - (q0 is not None)
+            if q0 is not None and first == 0:
+                out[:, 0] = q0[todo]
+            table_slots = slots[(slots >= 0) & (slots < n_table)]
+            if len(table_slots):
+                if features is None:
+                    t0 = self._waist_zero_targets(targets, waist_all)
+                    features = self._pose_features(t0[:, :3, :3].transpose(1, 2, 0), t0[:, :3, 3].T)
+                _, near = tree.query(features[todo], k=int(table_slots[-1]) + 1)
+                near = near.reshape(len(todo), -1)[:, table_slots]
+                arm_q = table_q[near]
+                if self.waist_free:
+                    arm_q = np.concatenate([np.broadcast_to(waist_all[todo, None, None], arm_q.shape[:2] + (1,)),
+                                            arm_q], axis=2)
+                out[:, np.flatnonzero((slots >= 0) & (slots < n_table))] = arm_q
+            random_slots = np.flatnonzero(slots >= n_table)
+            if len(random_slots):
+                out[:, random_slots] = self.random_configurations(rng, len(todo) * len(random_slots)).reshape(
+                    len(todo), len(random_slots), self.dof)
+            return out.reshape(-1, self.dof)
+
+        best_q = np.empty((n, self.dof))
+        best_err = np.full(n, np.inf)
+        best_pe = np.full(n, np.inf)
+        best_re = np.full(n, np.inf)
+        done = np.zeros(n, bool)
+        used = 0
+        total = 0
+        for k in seeds_per_round:
+            todo = np.flatnonzero(~done)
+            if not len(todo):
+                break
+            rows_t = np.repeat(todo, k)  # target index of each row
+            rows_q = seeds(todo, used, k)
+            used += k
+            total += self._newton(targets, waist_all, rows_t, rows_q, max_iterations, position_tolerance,
+                                  rotation_tolerance, damping, best_q, best_err, best_pe, best_re, done)
+        if single:
+            return IKResult(best_q[0], done[0], best_pe[0], best_re[0], total)
+        return IKResult(best_q, done, best_pe, best_re, total)
+
+    def _newton(self, targets, waist, rows_t, q, max_iterations, pos_tol, rot_tol, damping,
+                best_q, best_err, best_pe, best_re, done) -> int:
+        """Damped Newton steps on rows (target index, seed); updates the per-target bests in place.
+
+        Arrays are joint-major (batch last) throughout, and the 6x6 damped normal equations
+        are solved by an unrolled Cholesky factorisation, which numpy runs far faster on
+        many small systems than a batched LAPACK call.
+        """
+        rw = self._ROTATION_WEIGHT
+        w = np.array([1, 1, 1, rw, rw, rw])
+        tgt_p = targets[rows_t, :3, 3].T.copy()
+        tgt_R = targets[rows_t, :3, :3].transpose(1, 2, 0).copy()
+        wst = waist[rows_t]
+        for it in range(max_iterations + 1):
+            Rs, ps = self._frames(self._full_q(q, wst))
+            R, p = self._tip(Rs, ps)
+            ep = tgt_p - p
+            # Rotation error: the log of Rt R^T from its antisymmetric part and trace.
+            v = np.zeros((3, len(rows_t)))
+            for k in range(3):
+                a, b = R[:, k], tgt_R[:, k]
+                v[0] += a[1] * b[2] - a[2] * b[1]
+                v[1] += a[2] * b[0] - a[0] * b[2]
+                v[2] += a[0] * b[1] - a[1] * b[0]
+            cos = 0.5 * (np.einsum("ijn,ijn->n", R, tgt_R) - 1.0)
+            sin = 0.5 * np.sqrt(np.einsum("in,in->n", v, v))
+            angle = np.arctan2(sin, cos)
+            er = 0.5 * v * np.where(sin > 1e-12, angle / np.maximum(sin, 1e-300), 1.0)
+            pe = np.sqrt(np.einsum("in,in->n", ep, ep))
+            re = angle
+            err = pe + rw * re
+            # Keep each target's best row (several rows may share a target).
+            order = np.lexsort((err, rows_t))
+            first = np.ones(len(order), bool)
+            first[1:] = rows_t[order][1:] != rows_t[order][:-1]
+            sel = order[first]
+            t = rows_t[sel]
+            better = err[sel] < best_err[t]
+            t, sel = t[better], sel[better]
+            best_err[t], best_pe[t], best_re[t], best_q[t] = err[sel], pe[sel], re[sel], q[sel]
+            done[t] |= (pe[sel] <= pos_tol) & (re[sel] <= rot_tol)
+            keep = ~done[rows_t]
+            if it == max_iterations or not keep.any():
+                return it + 1
+            if not keep.all():
+                q, rows_t, wst = q[keep], rows_t[keep], wst[keep]
+                tgt_p, tgt_R = tgt_p[:, keep], tgt_R[:, :, keep]
+                Rs, ps, ep, er = Rs[..., keep], ps[..., keep], ep[:, keep], er[:, keep]
+            J = self._jacobian_rows(Rs, ps)  # (6, dof, N)
+            e = np.concatenate([ep, er], axis=0)
+            # dq = J^T W (J W J^T + lambda^2 I)^-1 W e, with W the row weights w2.
+            Jw = J * w[:, None, None]
+            M = np.einsum("ikn,jkn->ijn", Jw, Jw)
+            M[np.arange(6), np.arange(6)] += damping ** 2
+            dq = np.einsum("ikn,in->kn", Jw, _cholesky_solve(M, e * w[:, None]))
+            # A bounded step keeps the linearisation honest far from the solution.
+            m = np.max(np.abs(dq), axis=0)
+            dq *= np.minimum(1.0, 0.4 / np.maximum(m, 1e-12))
+            q = np.clip(q + dq.T, self.lower, self.upper)
+        return max_iterations + 1
+
+
+def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve A x = b for symmetric positive definite A (n, n, N) and b (n, N), batch last."""
+    n = A.shape[0]
+    L = np.zeros_like(A)
+    for j in range(n):
+        d = A[j, j] - np.einsum("kn,kn->n", L[j, :j], L[j, :j])
+        L[j, j] = np.sqrt(np.maximum(d, 1e-300))
+        for i in range(j + 1, n):
+            L[i, j] = (A[i, j] - np.einsum("kn,kn->n", L[i, :j], L[j, :j])) / L[j, j]
+    y = np.empty_like(b)
+    for i in range(n):
+        y[i] = (b[i] - np.einsum("kn,kn->n", L[i, :i], y[:i])) / L[i, i]
+    x = np.empty_like(b)
+    for i in reversed(range(n)):
+        x[i] = (y[i] - np.einsum("kn,kn->n", L[i + 1:, i], x[i + 1:])) / L[i, i]
+    return x
+
+
+# The 15 revolute joints in the order hironx.md uses for configurations.
+JOINT_ORDER = ("CHEST_JOINT0", "HEAD_JOINT0", "HEAD_JOINT1",
+               *(f"RARM_JOINT{i}" for i in range(6)), *(f"LARM_JOINT{i}" for i in range(6)))
+HOME = np.deg2rad([0, 0, 0, -15, 0, -143, 0, 0, 0, 15, 0, -143, 0, 0, 0])  # published home pose
+
+
+def gripper_joints(arm: str) -> tuple[str, str]:
+    """The two finger joints of an arm's gripper; each moves its pad by half the jaw width."""
+    p = arm_prefix(arm)
+    return f"{p}_FINGER_JOINT0", f"{p}_FINGER_JOINT1"
+
+
+class RobotModel:
+    """The HiroNX model for the planners: the URDF plus each arm's kinematic chain."""
+
+    def __init__(self, urdf: URDF | None = None, base_pose: np.ndarray | None = None):
+        self.urdf = urdf if urdf is not None else load_urdf(asset_path(*HIRONX_URDF))
+        self.base_pose = default_base_pose() if base_pose is None else np.asarray(base_pose, float)
+        self._arms: dict = {}
+        missing = [n for n in JOINT_ORDER if n not in self.urdf.joints]
+        if missing:
+            raise ValueError(f"URDF lacks the HiroNX joints {missing}")
+        self.lower = np.array([self.urdf.joints[n].lower for n in JOINT_ORDER])
+        self.upper = np.array([self.urdf.joints[n].upper for n in JOINT_ORDER])
+        # Tree order: every joint after the joint of its parent link.
+        order, frontier = [], [self.urdf.root]
+        while frontier:
+            link = frontier.pop(0)
+            for j in self.urdf.joints.values():
+                if j.parent == link:
+                    order.append(j)
+                    frontier.append(j.child)
+        self._tree = order
+        self._column = {n: i for i, n in enumerate(JOINT_ORDER)}
+        self._finger = {n: a for a in ARMS for n in gripper_joints(a)}
+
+    def arm(self, arm: str = "right", waist_free: bool = False) -> ArmKinematics:
+        """The (cached) kinematic chain of one arm."""
+        key = (arm, waist_free)
+        if key not in self._arms:
+            self._arms[key] = ArmKinematics(self.urdf, arm, waist_free, self.base_pose)
+        return self._arms[key]
+
+    @property
+    def link_names(self) -> list[str]:
+        """Every link, root first."""
+        return [self.urdf.root] + [j.child for j in self._tree]
+
+    def link_poses(self, q, jaw=None) -> dict[str, np.ndarray]:
+        """World poses (N, 4, 4) of every link for configurations q (N, 15) in JOINT_ORDER.
+
+        ``jaw`` (N, 2) holds the right and left jaw widths in metres (default: fully open).
+        """
+        q, _ = _as_batch(q, len(JOINT_ORDER), "q")
+        n = len(q)
+        if jaw is None:
+            jaw = np.array([self.jaw_limits[1]] * 2)
+        jaw = np.broadcast_to(np.asarray(jaw, dtype=float), (n, 2))
+        if not np.all(np.isfinite(jaw)):
+            raise ValueError("jaw widths contain NaN or infinite values")
+        jaw = np.clip(jaw, *self.jaw_limits)
+        out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
+        for j in self._tree:
+            T = out[j.parent] @ j.origin
+            if j.type in ("revolute", "continuous"):
+                M = np.zeros((n, 4, 4))
+                M[:, :3, :3] = axis_angle_matrix(j.axis, q[:, self._column[j.name]])
+                M[:, 3, 3] = 1.0
+                T = T @ M
+            elif j.type == "prismatic":
+                d = 0.5 * jaw[:, ARMS.index(self._finger[j.name])] if j.name in self._finger else np.zeros(n)
+                T = T.copy()
+                T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * d[:, None]
+            out[j.child] = T
+        return out
+
+    @property
+    def jaw_limits(self) -> tuple[float, float]:
+        """Smallest and largest jaw width in metres (twice the finger joint range)."""
+        j = self.urdf.joints[gripper_joints("right")[0]]
+        return 2 * j.lower, 2 * j.upper
+
+
+def mirror_configuration(q: np.ndarray) -> np.ndarray:
+    """Joint values (..., 6) or (..., 7 with the waist first) of the other arm mirrored in y."""
+    q = np.asarray(q, dtype=float)
+    # Mirroring in y reverses rotations about x and z (joints 0, 3, 5 and the waist).
+    signs = {6: np.array([-1, 1, 1, -1, 1, -1.0]), 7: np.array([-1, -1, 1, 1, -1, 1, -1.0])}
+    if q.shape[-1] not in signs:
+        raise ValueError(f"q must have 6 or 7 joint values, got shape {q.shape}")
+    return q * signs[q.shape[-1]]
