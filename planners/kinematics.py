@@ -260,6 +260,8 @@ class ArmKinematics:
     SEED_TABLE_SIZE = 50000
     _SEED_TABLE_RNG = 20240601
     _ROTATION_WEIGHT = 0.1  # metres per radian when comparing poses
+    _STALL_AFTER = 6  # Newton iterations before a row that is still far off is dropped
+    _STALL_ERROR = 0.03  # metres (+ 0.1 m/rad), "far off"
 
     @cached_property
     def _seed_table(self):
@@ -270,12 +272,21 @@ class ArmKinematics:
         # Arm joints only, at waist 0; a waist-free solve turns its targets to match.
         R, p = self._tip(*self._frames(np.concatenate([np.zeros((len(q), 1)), q], axis=1)))
         azimuth = float(np.arctan2(p[1].mean() - self.base_pose[1, 3], p[0].mean() - self.base_pose[0, 3]))
-        return q, cKDTree(self._pose_features(R, p)), azimuth
+        return q, R.transpose(2, 0, 1).copy(), cKDTree(self._pose_features(R, p)), azimuth
 
     def _pose_features(self, R, p) -> np.ndarray:
-        """(N, 9) features of joint-major tip poses: position and two scaled rotation columns."""
-        w = self._ROTATION_WEIGHT
-        return np.concatenate([p, R[:, 0] * w, R[:, 1] * w], axis=0).T
+        """(N, 6) features of joint-major tip poses: position and the scaled approach axis.
+
+        The roll about the approach axis is left out: it is the last joint's angle, which
+        each seed then takes from its target directly (see ``_roll_to``).
+        """
+        return np.concatenate([p, R[:, 0] * self._ROTATION_WEIGHT], axis=0).T
+
+    @staticmethod
+    def _roll_angle(R_seed: np.ndarray, R_target: np.ndarray) -> np.ndarray:
+        """Angles (N,) about the TCP x axis that best turn R_seed towards R_target."""
+        M = np.swapaxes(R_seed, 1, 2) @ R_target
+        return np.arctan2(M[:, 2, 1] - M[:, 1, 2], M[:, 1, 1] + M[:, 2, 2])
 
     def _waist_zero_targets(self, targets: np.ndarray, waist: np.ndarray) -> np.ndarray:
         """The targets as seen with the waist turned back to zero (for table lookups)."""
@@ -288,7 +299,7 @@ class ArmKinematics:
         return base @ Rz @ inv_base @ targets
 
     def ik(self, targets, rng: np.random.Generator | None = None, *, waist=0.0, q0=None,
-           seeds_per_round: tuple[int, ...] = (1, 4, 16), max_iterations: int = 12,
+           seeds_per_round: tuple[int, ...] = (1, 6, 24), max_iterations: int = 10,
            position_tolerance: float = 1e-5, rotation_tolerance: float = 1e-4,
            damping: float = 1e-3) -> IKResult:
         """Joint values reaching TCP target poses (N, 4, 4), world frame, by batched damped least squares.
@@ -306,39 +317,39 @@ class ArmKinematics:
         waist_all = np.broadcast_to(np.asarray(0.0 if self.waist_free else waist, dtype=float), (n,)).copy()
         if not np.all(np.isfinite(waist_all)):
             raise ValueError("waist angle must be finite")
-        table_q, tree, azimuth = self._seed_table
+        table_q, table_R, tree, azimuth = self._seed_table
         n_table = min(sum(seeds_per_round[:2]), len(table_q))  # table seeds, then random ones
         if self.waist_free:
             # Guess the waist that turns the arm's usual workspace towards the target.
             d = targets[:, :3, 3] - self.base_pose[:3, 3]
             waist_all = np.clip(np.arctan2(d[:, 1], d[:, 0]) - azimuth, self.lower[0], self.upper[0])
-        features = None
         if q0 is not None:
             q0 = np.clip(np.broadcast_to(_as_batch(q0, self.dof, "q0")[0], (n, self.dof)), self.lower, self.upper)
+        # A waist-free solve also tries the waist a little either side of its guess.
+        offsets = (0.0, -0.5, 0.5) if self.waist_free else (0.0,)
 
         def seeds(todo: np.ndarray, first: int, k: int) -> np.ndarray:
             """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows."""
-            nonlocal features
             out = np.empty((len(todo), k, self.dof))
-            slots = np.arange(first, first + k) - (q0 is not None)
-            if q0 is not None and first == 0:
-                out[:, 0] = q0[todo]
-            table_slots = slots[(slots >= 0) & (slots < n_table)]
-            if len(table_slots):
-                if features is None:
-                    t0 = self._waist_zero_targets(targets, waist_all)
-                    features = self._pose_features(t0[:, :3, :3].transpose(1, 2, 0), t0[:, :3, 3].T)
-                _, near = tree.query(features[todo], k=int(table_slots[-1]) + 1)
-                near = near.reshape(len(todo), -1)[:, table_slots]
-                arm_q = table_q[near]
-                if self.waist_free:
-                    arm_q = np.concatenate([np.broadcast_to(waist_all[todo, None, None], arm_q.shape[:2] + (1,)),
-                                            arm_q], axis=2)
-                out[:, np.flatnonzero((slots >= 0) & (slots < n_table))] = arm_q
-            random_slots = np.flatnonzero(slots >= n_table)
-            if len(random_slots):
-                out[:, random_slots] = self.random_configurations(rng, len(todo) * len(random_slots)).reshape(
-                    len(todo), len(random_slots), self.dof)
+            for col, slot in enumerate(range(first, first + k)):
+                slot -= q0 is not None
+                if slot < 0:
+                    out[:, col] = q0[todo]
+                elif slot < n_table:
+                    off = offsets[slot % len(offsets)]
+                    w = np.clip(waist_all[todo] + off, self._all_lower[0], self._all_upper[0])
+                    t0 = self._waist_zero_targets(targets[todo], w)
+                    rank = slot // len(offsets)
+                    _, near = tree.query(self._pose_features(t0[:, :3, :3].transpose(1, 2, 0), t0[:, :3, 3].T),
+                                         k=[rank + 1])
+                    arm_q = table_q[near[:, 0]].copy()
+                    # The last joint turns the TCP about its approach axis (the wrist roll
+                    # axis points the other way, hence the minus).
+                    roll = arm_q[:, -1] - self._roll_angle(table_R[near[:, 0]], t0[:, :3, :3])
+                    arm_q[:, -1] = np.clip(np.angle(np.exp(1j * roll)), self.lower[-1], self.upper[-1])
+                    out[:, col] = np.concatenate([w[:, None], arm_q], axis=1) if self.waist_free else arm_q
+                else:
+                    out[:, col] = self.random_configurations(rng, len(todo))
             return out.reshape(-1, self.dof)
 
         best_q = np.empty((n, self.dof))
@@ -403,6 +414,10 @@ class ArmKinematics:
             best_err[t], best_pe[t], best_re[t], best_q[t] = err[sel], pe[sel], re[sel], q[sel]
             done[t] |= (pe[sel] <= pos_tol) & (re[sel] <= rot_tol)
             keep = ~done[rows_t]
+            if it >= self._STALL_AFTER:
+                # Newton converges fast near a solution; a row still far off is in the wrong
+                # basin or pinned at a limit, and its target is better served by a new seed.
+                keep &= err < self._STALL_ERROR
             if it == max_iterations or not keep.any():
                 return it + 1
             if not keep.all():

@@ -3,54 +3,54 @@
 <robot name="table">
   <link name="table">
     <inertial>
-      <origin xyz="0.5 0 0.804955986" rpy="0 0 0"/>
+      <origin xyz="0.5 0 0.804955985915493" rpy="0 0 0"/>
       <mass value="20"/>
       <inertia ixx="4.26104" ixy="0" ixz="0" iyy="1.76301" iyz="0" izz="4.10133"/>
     </inertial>
     <visual>
       <origin xyz="0.5 0 0.9" rpy="0 0 0"/>
-      <geometry><box size="0.6 1.2 0.03"/></geometry>
+      <geometry><box size="0.6000000000000001 1.2 0.030000000000000027"/></geometry>
       <material name="table_color"><color rgba="0.62 0.48 0.35 1"/></material>
     </visual>
     <visual>
-      <origin xyz="0.22 -0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <origin xyz="0.22000000000000003 -0.58 0.4425" rpy="0 0 0"/>
+      <geometry><box size="0.04000000000000001 0.040000000000000036 0.885"/></geometry>
       <material name="table_color"><color rgba="0.62 0.48 0.35 1"/></material>
     </visual>
     <visual>
-      <origin xyz="0.22 0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <origin xyz="0.22000000000000003 0.58 0.4425" rpy="0 0 0"/>
+      <geometry><box size="0.04000000000000001 0.040000000000000036 0.885"/></geometry>
       <material name="table_color"><color rgba="0.62 0.48 0.35 1"/></material>
     </visual>
     <visual>
       <origin xyz="0.78 -0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <geometry><box size="0.040000000000000036 0.040000000000000036 0.885"/></geometry>
       <material name="table_color"><color rgba="0.62 0.48 0.35 1"/></material>
     </visual>
     <visual>
       <origin xyz="0.78 0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <geometry><box size="0.040000000000000036 0.040000000000000036 0.885"/></geometry>
       <material name="table_color"><color rgba="0.62 0.48 0.35 1"/></material>
     </visual>
     <collision>
       <origin xyz="0.5 0 0.9" rpy="0 0 0"/>
-      <geometry><box size="0.6 1.2 0.03"/></geometry>
+      <geometry><box size="0.6000000000000001 1.2 0.030000000000000027"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.22 -0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <origin xyz="0.22000000000000003 -0.58 0.4425" rpy="0 0 0"/>
+      <geometry><box size="0.04000000000000001 0.040000000000000036 0.885"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.22 0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <origin xyz="0.22000000000000003 0.58 0.4425" rpy="0 0 0"/>
+      <geometry><box size="0.04000000000000001 0.040000000000000036 0.885"/></geometry>
     </collision>
     <collision>
       <origin xyz="0.78 -0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <geometry><box size="0.040000000000000036 0.040000000000000036 0.885"/></geometry>
     </collision>
     <collision>
       <origin xyz="0.78 0.58 0.4425" rpy="0 0 0"/>
-      <geometry><box size="0.04 0.04 0.885"/></geometry>
+      <geometry><box size="0.040000000000000036 0.040000000000000036 0.885"/></geometry>
     </collision>
   </link>
 </robot>

@@ -87,7 +87,7 @@ def mirror_box(b: tuple) -> tuple:
 
 
 def fmt(v) -> str:
-    return " ".join(f"{float(x):.9g}" if x != 0 else "0" for x in v)
+    return " ".join(repr(float(x)) if x != 0 else "0" for x in v)  # shortest exact decimal
 
 
 def box_inertia(size, mass):
@@ -150,7 +150,7 @@ def revolute_xml(j: tuple) -> str:
         f'    <child link="{child}"/>',
         f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>',
         f'    <axis xyz="{fmt(ax)}"/>',
-        f'    <limit lower="{lo:.9g}" upper="{hi:.9g}" effort="{JOINT_EFFORT:g}" velocity="{JOINT_SPEED:g}"/>',
+        f'    <limit lower="{lo!r}" upper="{hi!r}" effort="{JOINT_EFFORT:g}" velocity="{JOINT_SPEED:g}"/>',
         "  </joint>"])
 
 
@@ -188,7 +188,7 @@ def gripper_xml(side: str) -> list[str]:
             f'    <child link="{s}_finger{i}"/>',
             f'    <origin xyz="{fmt((TCP_OFFSET, 0, 0))}" rpy="0 0 0"/>',
             f'    <axis xyz="0 {sign} 0"/>',
-            f'    <limit lower="0" upper="{STROKE / 2:.9g}" effort="50" velocity="0.1"/>',
+            f'    <limit lower="0" upper="{STROKE / 2!r}" effort="50" velocity="0.1"/>',
             "  </joint>"]))
     return parts
 

@@ -3,7 +3,7 @@
 <robot name="hironx">
   <link name="WAIST">
     <inertial>
-      <origin xyz="-0.121428119 0 -0.585668965" rpy="0 0 0"/>
+      <origin xyz="-0.12142811859791558 0 -0.5856689649289331" rpy="0 0 0"/>
       <mass value="30"/>
       <inertia ixx="4.80898" ixy="0" ixz="0" iyy="4.96072" iyz="0" izz="1.0379"/>
     </inertial>
@@ -13,12 +13,12 @@
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
-      <origin xyz="-0.075 0 -0.475" rpy="0 0 0"/>
+      <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
       <geometry><box size="0.25 0.17 0.75"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
-      <origin xyz="-0.183 0 -0.91" rpy="0 0 0"/>
+      <origin xyz="-0.183 0 -0.9099999999999999" rpy="0 0 0"/>
       <geometry><box size="0.588 0.588 0.12"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
@@ -27,17 +27,17 @@
       <geometry><box size="0.272 0.17 0.33"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.075 0 -0.475" rpy="0 0 0"/>
+      <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
       <geometry><box size="0.25 0.17 0.75"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.183 0 -0.91" rpy="0 0 0"/>
+      <origin xyz="-0.183 0 -0.9099999999999999" rpy="0 0 0"/>
       <geometry><box size="0.588 0.588 0.12"/></geometry>
     </collision>
   </link>
   <link name="CHEST_JOINT0_Link">
     <inertial>
-      <origin xyz="-0.051 0.000303956356 0.413481859" rpy="0 0 0"/>
+      <origin xyz="-0.051 0.0003039563558946157 0.4134818593098554" rpy="0 0 0"/>
       <mass value="12"/>
       <inertia ixx="0.247701" ixy="0" ixz="0" iyy="0.174797" iyz="0" izz="0.220872"/>
     </inertial>
@@ -47,8 +47,8 @@
       <material name="CHEST_JOINT0_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
-      <origin xyz="-0.051 0.0005 0.477" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.445 0.154"/></geometry>
+      <origin xyz="-0.051 0.0005000000000000004 0.47700000000000004" rpy="0 0 0"/>
+      <geometry><box size="0.272 0.445 0.15400000000000003"/></geometry>
       <material name="CHEST_JOINT0_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
@@ -56,8 +56,8 @@
       <geometry><box size="0.272 0.26 0.17"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.051 0.0005 0.477" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.445 0.154"/></geometry>
+      <origin xyz="-0.051 0.0005000000000000004 0.47700000000000004" rpy="0 0 0"/>
+      <geometry><box size="0.272 0.445 0.15400000000000003"/></geometry>
     </collision>
   </link>
   <link name="HEAD_JOINT0_Link">
@@ -96,84 +96,84 @@
     <parent link="WAIST"/>
     <child link="CHEST_JOINT0_Link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-2.84489" upper="2.84489" effort="100" velocity="0.5"/>
   </joint>
   <joint name="HEAD_JOINT0" type="revolute">
     <parent link="CHEST_JOINT0_Link"/>
     <child link="HEAD_JOINT0_Link"/>
     <origin xyz="0 0 0.5695" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-1.22173" upper="1.22173" effort="100" velocity="0.5"/>
   </joint>
   <joint name="HEAD_JOINT1" type="revolute">
     <parent link="HEAD_JOINT0_Link"/>
     <child link="HEAD_JOINT1_Link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-0.349066" upper="1.22173" effort="100" velocity="0.5"/>
   </joint>
   <link name="RARM_JOINT0_Link">
     <inertial>
-      <origin xyz="-0.0015 -0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 -0.0075 0.017" rpy="0 0 0"/>
       <mass value="1.3"/>
       <inertia ixx="0.00357338" ixy="0" ixz="0" iyy="0.00345638" iyz="0" izz="0.00175695"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0015 -0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 -0.0075 0.017" rpy="0 0 0"/>
       <geometry><box size="0.087 0.093 0.156"/></geometry>
       <material name="RARM_JOINT0_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0015 -0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 -0.0075 0.017" rpy="0 0 0"/>
       <geometry><box size="0.087 0.093 0.156"/></geometry>
     </collision>
   </link>
   <link name="RARM_JOINT1_Link">
     <inertial>
-      <origin xyz="-0.0225 -0.115 -0.1245" rpy="0 0 0"/>
+      <origin xyz="-0.022500000000000003 -0.115 -0.12449999999999999" rpy="0 0 0"/>
       <mass value="1.6"/>
       <inertia ixx="0.0167388" ixy="0" ixz="0" iyy="0.015564" iyz="0" izz="0.0048252"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0225 -0.115 -0.1245" rpy="0 0 0"/>
-      <geometry><box size="0.117 0.15 0.321"/></geometry>
+      <origin xyz="-0.022500000000000003 -0.115 -0.12449999999999999" rpy="0 0 0"/>
+      <geometry><box size="0.11699999999999999 0.15 0.32099999999999995"/></geometry>
       <material name="RARM_JOINT1_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0225 -0.115 -0.1245" rpy="0 0 0"/>
-      <geometry><box size="0.117 0.15 0.321"/></geometry>
+      <origin xyz="-0.022500000000000003 -0.115 -0.12449999999999999" rpy="0 0 0"/>
+      <geometry><box size="0.11699999999999999 0.15 0.32099999999999995"/></geometry>
     </collision>
   </link>
   <link name="RARM_JOINT2_Link">
     <inertial>
-      <origin xyz="-0.017 -0.0215 -0.059" rpy="0 0 0"/>
+      <origin xyz="-0.017 -0.021500000000000002 -0.059000000000000004" rpy="0 0 0"/>
       <mass value="1"/>
       <inertia ixx="0.00424742" ixy="0" ixz="0" iyy="0.00384667" iyz="0" izz="0.00220342"/>
     </inertial>
     <visual>
-      <origin xyz="-0.017 -0.0215 -0.059" rpy="0 0 0"/>
-      <geometry><box size="0.104 0.125 0.188"/></geometry>
+      <origin xyz="-0.017 -0.021500000000000002 -0.059" rpy="0 0 0"/>
+      <geometry><box size="0.10400000000000001 0.125 0.188"/></geometry>
       <material name="RARM_JOINT2_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.017 -0.0215 -0.059" rpy="0 0 0"/>
-      <geometry><box size="0.104 0.125 0.188"/></geometry>
+      <origin xyz="-0.017 -0.021500000000000002 -0.059" rpy="0 0 0"/>
+      <geometry><box size="0.10400000000000001 0.125 0.188"/></geometry>
     </collision>
   </link>
   <link name="RARM_JOINT3_Link">
     <inertial>
-      <origin xyz="0 -0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 -0.013500000000000002 -0.199" rpy="0 0 0"/>
       <mass value="0.8"/>
       <inertia ixx="0.00158167" ixy="0" ixz="0" iyy="0.00127387" iyz="0" izz="0.000999"/>
     </inertial>
     <visual>
-      <origin xyz="0 -0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 -0.013500000000000002 -0.199" rpy="0 0 0"/>
       <geometry><box size="0.072 0.099 0.118"/></geometry>
       <material name="RARM_JOINT3_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0 -0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 -0.013500000000000002 -0.199" rpy="0 0 0"/>
       <geometry><box size="0.072 0.099 0.118"/></geometry>
     </collision>
   </link>
@@ -185,12 +185,12 @@
     </inertial>
     <visual>
       <origin xyz="-0.004 -0.0225 -0.046" rpy="0 0 0"/>
-      <geometry><box size="0.074 0.097 0.14"/></geometry>
+      <geometry><box size="0.07400000000000001 0.09699999999999999 0.14"/></geometry>
       <material name="RARM_JOINT4_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
       <origin xyz="-0.004 -0.0225 -0.046" rpy="0 0 0"/>
-      <geometry><box size="0.074 0.097 0.14"/></geometry>
+      <geometry><box size="0.07400000000000001 0.09699999999999999 0.14"/></geometry>
     </collision>
   </link>
   <link name="RARM_JOINT5_Link">
@@ -213,42 +213,42 @@
     <parent link="CHEST_JOINT0_Link"/>
     <child link="RARM_JOINT0_Link"/>
     <origin xyz="0 -0.145 0.370296" rpy="0.261799 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-1.53589" upper="1.53589" effort="100" velocity="0.5"/>
   </joint>
   <joint name="RARM_JOINT1" type="revolute">
     <parent link="RARM_JOINT0_Link"/>
     <child link="RARM_JOINT1_Link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-2.44346" upper="1.0472" effort="100" velocity="0.5"/>
   </joint>
   <joint name="RARM_JOINT2" type="revolute">
     <parent link="RARM_JOINT1_Link"/>
     <child link="RARM_JOINT2_Link"/>
     <origin xyz="0 -0.095 -0.25" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-2.75762" upper="0" effort="100" velocity="0.5"/>
   </joint>
   <joint name="RARM_JOINT3" type="revolute">
     <parent link="RARM_JOINT2_Link"/>
     <child link="RARM_JOINT3_Link"/>
     <origin xyz="-0.03 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-2.87979" upper="1.8326" effort="100" velocity="0.5"/>
   </joint>
   <joint name="RARM_JOINT4" type="revolute">
     <parent link="RARM_JOINT3_Link"/>
     <child link="RARM_JOINT4_Link"/>
     <origin xyz="0 0 -0.235" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-1.74533" upper="1.74533" effort="100" velocity="0.5"/>
   </joint>
   <joint name="RARM_JOINT5" type="revolute">
     <parent link="RARM_JOINT4_Link"/>
     <child link="RARM_JOINT5_Link"/>
     <origin xyz="-0.047 0 -0.09" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="-2.84489" upper="2.84489" effort="100" velocity="0.5"/>
   </joint>
   <link name="rarm_hand">
@@ -270,7 +270,7 @@
   <joint name="RARM_HAND_JOINT" type="fixed">
     <parent link="RARM_JOINT5_Link"/>
     <child link="rarm_hand"/>
-    <origin xyz="-0.053 0 0" rpy="0 3.14159265 0"/>
+    <origin xyz="-0.053 0 0" rpy="0 3.141592653589793 0"/>
   </joint>
   <link name="rarm_tcp">
     <inertial>
@@ -286,18 +286,18 @@
   </joint>
   <link name="rarm_finger0">
     <inertial>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
       <material name="rarm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
     </collision>
   </link>
   <joint name="RARM_FINGER_JOINT0" type="prismatic">
@@ -309,18 +309,18 @@
   </joint>
   <link name="rarm_finger1">
     <inertial>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
       <material name="rarm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
     </collision>
   </link>
   <joint name="RARM_FINGER_JOINT1" type="prismatic">
@@ -332,65 +332,65 @@
   </joint>
   <link name="LARM_JOINT0_Link">
     <inertial>
-      <origin xyz="-0.0015 0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 0.0075 0.017" rpy="0 0 0"/>
       <mass value="1.3"/>
       <inertia ixx="0.00357338" ixy="0" ixz="0" iyy="0.00345638" iyz="0" izz="0.00175695"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0015 0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 0.0075 0.017" rpy="0 0 0"/>
       <geometry><box size="0.087 0.093 0.156"/></geometry>
       <material name="LARM_JOINT0_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0015 0.0075 0.017" rpy="0 0 0"/>
+      <origin xyz="-0.0014999999999999979 0.0075 0.017" rpy="0 0 0"/>
       <geometry><box size="0.087 0.093 0.156"/></geometry>
     </collision>
   </link>
   <link name="LARM_JOINT1_Link">
     <inertial>
-      <origin xyz="-0.0225 0.115 -0.1245" rpy="0 0 0"/>
+      <origin xyz="-0.022500000000000003 0.115 -0.12449999999999999" rpy="0 0 0"/>
       <mass value="1.6"/>
       <inertia ixx="0.0167388" ixy="0" ixz="0" iyy="0.015564" iyz="0" izz="0.0048252"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0225 0.115 -0.1245" rpy="0 0 0"/>
-      <geometry><box size="0.117 0.15 0.321"/></geometry>
+      <origin xyz="-0.022500000000000003 0.115 -0.12449999999999999" rpy="0 0 0"/>
+      <geometry><box size="0.11699999999999999 0.15 0.32099999999999995"/></geometry>
       <material name="LARM_JOINT1_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0225 0.115 -0.1245" rpy="0 0 0"/>
-      <geometry><box size="0.117 0.15 0.321"/></geometry>
+      <origin xyz="-0.022500000000000003 0.115 -0.12449999999999999" rpy="0 0 0"/>
+      <geometry><box size="0.11699999999999999 0.15 0.32099999999999995"/></geometry>
     </collision>
   </link>
   <link name="LARM_JOINT2_Link">
     <inertial>
-      <origin xyz="-0.017 0.0215 -0.059" rpy="0 0 0"/>
+      <origin xyz="-0.017 0.021500000000000002 -0.059000000000000004" rpy="0 0 0"/>
       <mass value="1"/>
       <inertia ixx="0.00424742" ixy="0" ixz="0" iyy="0.00384667" iyz="0" izz="0.00220342"/>
     </inertial>
     <visual>
-      <origin xyz="-0.017 0.0215 -0.059" rpy="0 0 0"/>
-      <geometry><box size="0.104 0.125 0.188"/></geometry>
+      <origin xyz="-0.017 0.021500000000000002 -0.059" rpy="0 0 0"/>
+      <geometry><box size="0.10400000000000001 0.125 0.188"/></geometry>
       <material name="LARM_JOINT2_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.017 0.0215 -0.059" rpy="0 0 0"/>
-      <geometry><box size="0.104 0.125 0.188"/></geometry>
+      <origin xyz="-0.017 0.021500000000000002 -0.059" rpy="0 0 0"/>
+      <geometry><box size="0.10400000000000001 0.125 0.188"/></geometry>
     </collision>
   </link>
   <link name="LARM_JOINT3_Link">
     <inertial>
-      <origin xyz="0 0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 0.013500000000000002 -0.199" rpy="0 0 0"/>
       <mass value="0.8"/>
       <inertia ixx="0.00158167" ixy="0" ixz="0" iyy="0.00127387" iyz="0" izz="0.000999"/>
     </inertial>
     <visual>
-      <origin xyz="0 0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 0.013500000000000002 -0.199" rpy="0 0 0"/>
       <geometry><box size="0.072 0.099 0.118"/></geometry>
       <material name="LARM_JOINT3_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0 0.0135 -0.199" rpy="0 0 0"/>
+      <origin xyz="0 0.013500000000000002 -0.199" rpy="0 0 0"/>
       <geometry><box size="0.072 0.099 0.118"/></geometry>
     </collision>
   </link>
@@ -402,12 +402,12 @@
     </inertial>
     <visual>
       <origin xyz="-0.004 0.0225 -0.046" rpy="0 0 0"/>
-      <geometry><box size="0.074 0.097 0.14"/></geometry>
+      <geometry><box size="0.07400000000000001 0.09699999999999999 0.14"/></geometry>
       <material name="LARM_JOINT4_Link_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
       <origin xyz="-0.004 0.0225 -0.046" rpy="0 0 0"/>
-      <geometry><box size="0.074 0.097 0.14"/></geometry>
+      <geometry><box size="0.07400000000000001 0.09699999999999999 0.14"/></geometry>
     </collision>
   </link>
   <link name="LARM_JOINT5_Link">
@@ -430,42 +430,42 @@
     <parent link="CHEST_JOINT0_Link"/>
     <child link="LARM_JOINT0_Link"/>
     <origin xyz="0 0.145 0.370296" rpy="-0.261799 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-1.53589" upper="1.53589" effort="100" velocity="0.5"/>
   </joint>
   <joint name="LARM_JOINT1" type="revolute">
     <parent link="LARM_JOINT0_Link"/>
     <child link="LARM_JOINT1_Link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-2.44346" upper="1.0472" effort="100" velocity="0.5"/>
   </joint>
   <joint name="LARM_JOINT2" type="revolute">
     <parent link="LARM_JOINT1_Link"/>
     <child link="LARM_JOINT2_Link"/>
     <origin xyz="0 0.095 -0.25" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-2.75762" upper="0" effort="100" velocity="0.5"/>
   </joint>
   <joint name="LARM_JOINT3" type="revolute">
     <parent link="LARM_JOINT2_Link"/>
     <child link="LARM_JOINT3_Link"/>
     <origin xyz="-0.03 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <axis xyz="0 0 1.0"/>
     <limit lower="-1.8326" upper="2.87979" effort="100" velocity="0.5"/>
   </joint>
   <joint name="LARM_JOINT4" type="revolute">
     <parent link="LARM_JOINT3_Link"/>
     <child link="LARM_JOINT4_Link"/>
     <origin xyz="0 0 -0.235" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <axis xyz="0 1.0 0"/>
     <limit lower="-1.74533" upper="1.74533" effort="100" velocity="0.5"/>
   </joint>
   <joint name="LARM_JOINT5" type="revolute">
     <parent link="LARM_JOINT4_Link"/>
     <child link="LARM_JOINT5_Link"/>
     <origin xyz="-0.047 0 -0.09" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/>
+    <axis xyz="1.0 0 0"/>
     <limit lower="-2.84489" upper="2.84489" effort="100" velocity="0.5"/>
   </joint>
   <link name="larm_hand">
@@ -487,7 +487,7 @@
   <joint name="LARM_HAND_JOINT" type="fixed">
     <parent link="LARM_JOINT5_Link"/>
     <child link="larm_hand"/>
-    <origin xyz="-0.053 0 0" rpy="0 3.14159265 0"/>
+    <origin xyz="-0.053 0 0" rpy="0 3.141592653589793 0"/>
   </joint>
   <link name="larm_tcp">
     <inertial>
@@ -503,18 +503,18 @@
   </joint>
   <link name="larm_finger0">
     <inertial>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
       <material name="larm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0125 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
     </collision>
   </link>
   <joint name="LARM_FINGER_JOINT0" type="prismatic">
@@ -526,18 +526,18 @@
   </joint>
   <link name="larm_finger1">
     <inertial>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
       <material name="larm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.0125 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.065 0.01 0.022"/></geometry>
+      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
     </collision>
   </link>
   <joint name="LARM_FINGER_JOINT1" type="prismatic">

@@ -1,0 +1,75 @@
+"""Batched collision checks against pybullet's contact queries, same configurations, one run.
+
+    python benchmarks/bench_collision.py [--configs 2000] [--seed 0]
+
+The scene: the HiroNX, its table and a 0.06 m x 0.08 m cylinder at the work spot. Each
+configuration sets both arms at random within their limits (waist within +-0.5 rad, jaws
+anywhere in the stroke). pybullet's time per configuration is setting the joints plus
+collision detection and reading the contacts; ours is one batched call, at several batch
+sizes (a motion planner checks an edge's 8-64 waypoints in one call).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import trimesh
+
+from planners.collision import CollisionModel
+from planners.kinematics import HOME, RobotModel
+from planners.transforms import make_pose
+from regrasp_gym.world import World
+
+
+def configurations(robot: RobotModel, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    q = np.tile(HOME, (n, 1))
+    q[:, 0] = rng.uniform(-0.5, 0.5, n)
+    q[:, 3:] = rng.uniform(robot.lower[3:], robot.upper[3:], size=(n, 12))
+    return q, rng.uniform(0.0, 0.085, size=(n, 2))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--configs", type=int, default=2000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    robot = RobotModel()
+    obj = trimesh.creation.cylinder(radius=0.03, height=0.08, sections=24)
+    pose = make_pose(None, (0.40, -0.10, 0.955))
+    q, jaw = configurations(robot, args.configs, args.seed)
+
+    with World() as world:
+        world.load_object("object", obj, pose, mass=0.0)
+        theirs = np.zeros(len(q), bool)
+        t = time.perf_counter()
+        for i in range(len(q)):
+            world.set_joint_positions(q[i], jaw[i])
+            theirs[i] = bool(world.contacts("robot", max_distance=0.0))
+        pb_time = time.perf_counter() - t
+
+    rows = [("pybullet: set joints + performCollisionDetection + getContactPoints", pb_time, theirs)]
+    for phase in ("auto", "fcl"):
+        model = CollisionModel(robot, narrow_phase=phase)
+        model.add_obstacle("object", [obj], pose)
+        label = "numpy box test + FCL" if phase == "auto" else "FCL for every pair"
+        for batch in (len(q), 64, 8, 1):
+            model.check(q[:batch], jaw[:batch])  # warm up
+            verdict = np.zeros(len(q), bool)
+            t = time.perf_counter()
+            for s in range(0, len(q), batch):
+                verdict[s:s + batch] = model.check(q[s:s + batch], jaw[s:s + batch]).collides
+            rows.append((f"regrasp-gym ({label}), batches of {batch}", time.perf_counter() - t, verdict))
+            if phase == "fcl":
+                break
+    print(f"{len(q)} configurations, {theirs.mean():.1%} of them in collision (pybullet)\n")
+    print("| checker | configs/s | vs pybullet | verdicts equal to pybullet's |")
+    print("|---|---:|---:|---:|")
+    for name, sec, verdict in rows:
+        print(f"| {name} | {len(q) / sec:,.0f} | {pb_time / sec:.1f}x | {(verdict == theirs).mean():.2%} |")
+
+
+if __name__ == "__main__":
+    main()

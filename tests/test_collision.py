@@ -1,0 +1,167 @@
+"""The FCL collision model against pybullet's contact queries, and against known cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from planners.collision import CollisionModel, obb_overlap
+from planners.kinematics import HOME
+from planners.transforms import axis_angle_matrix, make_pose
+from regrasp_gym.world import World
+
+OBJECT_POSE = make_pose(None, (0.40, -0.10, 0.915 + 0.04))
+
+
+def _object():
+    return trimesh.creation.cylinder(radius=0.03, height=0.08, sections=24)
+
+
+@pytest.fixture(scope="module")
+def scene(robot):
+    model = CollisionModel(robot)
+    model.add_obstacle("object", [_object()], OBJECT_POSE)
+    world = World()
+    world.load_object("object", _object(), OBJECT_POSE, mass=0.0)
+    yield model, world
+    world.close()
+
+
+def _random_configurations(robot, n, seed):
+    """Both arms random within limits, the waist within +-0.5 rad, jaws anywhere in the stroke."""
+    rng = np.random.default_rng(seed)
+    q = np.tile(HOME, (n, 1))
+    q[:, 0] = rng.uniform(-0.5, 0.5, n)
+    q[:, 3:] = rng.uniform(robot.lower[3:], robot.upper[3:], size=(n, 12))
+    return q, rng.uniform(0.0, 0.085, size=(n, 2))
+
+
+def _pybullet_pairs(world, q, jaw):
+    world.set_joint_positions(q, jaw)
+    pairs = set()
+    for c in world.contacts("robot", max_distance=0.0):
+        a = c.link_a if c.body_a == "robot" else c.body_a
+        b = c.link_b if c.body_b == "robot" else c.body_b
+        pairs.add(tuple(sorted((a, b))))
+    return pairs
+
+
+def test_agrees_with_pybullet_on_2000_random_configurations(robot, scene):
+    model, world = scene
+    q, jaw = _random_configurations(robot, 2000, seed=0)
+    ours = model.check(q, jaw, return_pairs=True)
+    agree = 0
+    band = 0.0
+    for i in range(len(q)):
+        theirs = _pybullet_pairs(world, q[i], jaw[i])
+        if bool(theirs) == bool(ours.collides[i]):
+            agree += 1
+        else:
+            # A disagreement must be a grazing contact: pybullet's distance of the disputed
+            # pairs is within a small band around zero.
+            for a, b in set(map(tuple, ours.pairs[i])) ^ theirs:
+                ba, la = ("robot", a) if a in world.robot_links else (a, a)
+                bb, lb = ("robot", b) if b in world.robot_links else (b, b)
+                band = max(band, abs(world.closest_points(ba, la, bb, lb, 0.05)))
+    print(f"verdicts agree on {agree}/2000; disagreements within {band * 1e3:.2f} mm of contact")
+    assert agree / len(q) >= 0.995
+    assert band < 2e-3
+    # The sample exercises every kind of pair: self, arm-arm, table and object.
+    seen = {p for ps in ours.pairs for p in ps}
+    assert any("table" in p for p in seen) and any("object" in p for p in seen)
+    assert any(p[0].startswith("LARM") and p[1].startswith("RARM") or
+               p[0].startswith("larm") and p[1].startswith("rarm") for p in seen)
+    assert 0.05 < ours.collides.mean() < 0.98
+
+
+def test_box_test_agrees_with_fcl(robot):
+    q, jaw = _random_configurations(robot, 1000, seed=1)
+    fast = CollisionModel(robot).check(q, jaw, return_pairs=True)
+    exact = CollisionModel(robot, narrow_phase="fcl").check(q, jaw, return_pairs=True)
+    assert (fast.collides == exact.collides).mean() >= 0.999
+    # And on random box pairs, including touching and deeply nested ones.
+    rng = np.random.default_rng(2)
+    m = 20000
+    hA, hB = rng.uniform(0.01, 0.2, (m, 3)), rng.uniform(0.01, 0.2, (m, 3))
+    RA = axis_angle_matrix(_unit(rng.normal(size=(m, 3))), rng.uniform(0, np.pi, m))
+    RB = axis_angle_matrix(_unit(rng.normal(size=(m, 3))), rng.uniform(0, np.pi, m))
+    cA, cB = rng.uniform(-0.3, 0.3, (m, 3)), rng.uniform(-0.3, 0.3, (m, 3))
+    import fcl
+
+    ours = obb_overlap(cA, RA, hA, cB, RB, hB)
+    theirs = np.array([fcl.collide(fcl.CollisionObject(fcl.Box(*(2 * hA[i])), fcl.Transform(RA[i], cA[i])),
+                                   fcl.CollisionObject(fcl.Box(*(2 * hB[i])), fcl.Transform(RB[i], cB[i])),
+                                   fcl.CollisionRequest(), fcl.CollisionResult()) > 0 for i in range(m)])
+    assert 0.2 < ours.mean() < 0.8
+    assert (ours == theirs).mean() >= 0.9995
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def test_known_cases(robot, scene):
+    model, world = scene
+    # The published home pose is free.
+    assert not model.check(HOME).collides[0]
+    world.set_joint_positions(HOME)
+    assert not world.contacts("robot")
+    # Reaching straight down through the table top hits the table, and only the table.
+    down = HOME.copy()
+    below = make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0.40, -0.25, 0.915 - 0.01))
+    ik = robot.arm("right").ik(below, np.random.default_rng(0))
+    assert ik.success
+    down[3:9] = ik.q
+    r = model.check(down, return_pairs=True)
+    assert r.collides[0] and all("table" in p for p in r.pairs[0])
+    assert _pybullet_pairs(world, down, None) == set(map(tuple, r.pairs[0]))
+    # The table and the object can be left out.
+    assert not model.check(down, table=False).collides[0]
+    assert not model.check(down, table=False, obstacles=False, self_collision=True).collides[0]
+
+
+def test_arm_against_arm(robot):
+    model = CollisionModel(robot, table=False)
+    q = HOME.copy()
+    # Both arms reach to the same point in front of the chest.
+    right = robot.arm("right")
+    target = make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0.35, 0.0, 1.10))
+    res = right.ik(target, np.random.default_rng(0))
+    assert res.success
+    from planners.kinematics import mirror_configuration
+
+    q[3:9] = res.q
+    q[9:15] = mirror_configuration(res.q)
+    r = model.check(q, return_pairs=True)
+    assert r.collides[0]
+    assert any(a.lower().startswith("larm") and b.lower().startswith("rarm") for a, b in r.pairs[0])
+
+
+def test_obstacles_move_and_go(robot):
+    model = CollisionModel(robot, table=False)
+    box = trimesh.creation.box((0.1, 0.1, 0.1))
+    tcp = robot.arm("right").fk(HOME[3:9])
+    model.add_obstacle("box", [box], tcp)
+    r = model.check(HOME, return_pairs=True)
+    assert r.collides[0] and ("box", "rarm_finger0") in r.pairs[0] or ("box", "rarm_finger1") in r.pairs[0]
+    model.set_obstacle_pose("box", make_pose(None, (2.0, 0.0, 0.0)))
+    assert not model.check(HOME).collides[0]
+    model.set_obstacle_pose("box", tcp)
+    assert model.check(HOME).collides[0]
+    model.remove_obstacle("box")
+    assert not model.check(HOME).collides[0] and model.obstacles == []
+
+
+def test_bad_input(robot):
+    model = CollisionModel(robot)
+    with pytest.raises(ValueError, match="shape"):
+        model.check(np.zeros(14))
+    with pytest.raises(ValueError, match="NaN"):
+        model.check(np.full(15, np.nan))
+    with pytest.raises(ValueError, match="vertices"):
+        model.add_obstacle("bad", [(np.full((4, 3), np.nan), np.zeros((4, 3), int))])
+    with pytest.raises(ValueError, match="taken"):
+        model.add_obstacle("table", [trimesh.creation.box((0.1, 0.1, 0.1))])
+    with pytest.raises(ValueError, match="narrow_phase"):
+        CollisionModel(robot, narrow_phase="gjk")

@@ -1,0 +1,189 @@
+"""Batched FK, Jacobian and IK of both arms, against pybullet and against known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.kinematics import HOME, JOINT_ORDER, RobotModel, mirror_configuration
+from planners.transforms import rotation_angle
+
+ARMS = ("right", "left")
+MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])
+
+
+def _full(robot, arm, q, waist=None):
+    """(N, 15) configurations with one arm set and the rest at home."""
+    full = np.tile(HOME, (len(q), 1))
+    full[:, slice(3, 9) if arm == "right" else slice(9, 15)] = q
+    if waist is not None:
+        full[:, 0] = waist
+    return full
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_fk_matches_pybullet_on_1000_random_configurations(robot, world, arm):
+    kin = robot.arm(arm, waist_free=True)
+    q = kin.random_configurations(np.random.default_rng(1), 1000)
+    ours = kin.link_poses(q)
+    tcp = kin.fk(q)
+    worst_p = worst_r = 0.0
+    for i in range(len(q)):
+        world.set_joint_positions(_full(robot, arm, q[i:i + 1, 1:], q[i, 0])[0])
+        for link in kin.link_names:
+            T = world.link_pose(link)
+            worst_p = max(worst_p, float(np.abs(T[:3, 3] - ours[link][i, :3, 3]).max()))
+            worst_r = max(worst_r, float(rotation_angle(T[:3, :3], ours[link][i, :3, :3])))
+        np.testing.assert_array_equal(tcp[i], ours[kin.tip][i])
+    # pybullet reports link states in single precision, hence 1e-6 rather than 1e-12.
+    assert worst_p < 1e-6 and worst_r < 1e-6, (worst_p, worst_r)
+
+
+def test_chain_fk_equals_tree_fk_exactly(robot):
+    rng = np.random.default_rng(2)
+    q = rng.uniform(robot.lower, robot.upper, size=(200, 15))
+    tree = robot.link_poses(q)
+    for arm, cols in (("right", slice(3, 9)), ("left", slice(9, 15))):
+        chain = robot.arm(arm).link_poses(q[:, cols], waist=q[:, 0])
+        for name, T in chain.items():
+            np.testing.assert_allclose(T, tree[name], atol=1e-12)
+
+
+def test_zero_configuration_known_answer(robot):
+    # At zero angles the right TCP is the sum of the tabulated offsets: shoulder
+    # (0, -0.145, 0.370296) from the waist, then (0, -0.095, -0.25), (-0.03, 0, 0),
+    # (0, 0, -0.235), (-0.047, 0, -0.09) turned by the 15-degree shoulder roll, then
+    # 0.198 m along -x to the grasp centre.
+    c, s = np.cos(0.261799), np.sin(0.261799)
+    roll = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    offsets = np.array([0, -0.095, -0.25]) + [-0.03, 0, 0] + [0, 0, -0.235] + [-0.047, 0, -0.09] + [-0.198, 0, 0]
+    expected = np.array([0, -0.145, 0.97 + 0.370296]) + roll @ offsets
+    np.testing.assert_allclose(robot.arm("right").fk(np.zeros(6))[:3, 3], expected, atol=1e-12)
+    np.testing.assert_allclose(robot.arm("right").fk(np.zeros(6))[:3, 0], roll @ [-1, 0, 0], atol=1e-12)
+
+
+def test_left_arm_is_the_mirror_image_of_the_right(robot):
+    right, left = robot.arm("right"), robot.arm("left")
+    q = right.random_configurations(np.random.default_rng(3), 500)
+    qm = mirror_configuration(q)
+    # The mirrored values are inside the left arm's (mirrored) limits.
+    assert np.all((qm >= left.lower) & (qm <= left.upper))
+    np.testing.assert_allclose(left.fk(qm), MIRROR @ right.fk(q) @ MIRROR, atol=1e-12)
+    flip = np.array([-1, 1, 1, -1, 1, -1])
+    np.testing.assert_allclose(np.minimum(right.lower * flip, right.upper * flip), left.lower)
+    np.testing.assert_allclose(np.maximum(right.lower * flip, right.upper * flip), left.upper)
+    # With the waist free too.
+    rw, lw = robot.arm("right", True), robot.arm("left", True)
+    q7 = rw.random_configurations(np.random.default_rng(4), 200)
+    np.testing.assert_allclose(lw.fk(mirror_configuration(q7)), MIRROR @ rw.fk(q7) @ MIRROR, atol=1e-12)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_jacobian_matches_finite_differences(robot, arm):
+    kin = robot.arm(arm, waist_free=True)
+    q = kin.random_configurations(np.random.default_rng(5), 20)
+    J = kin.jacobian(q)
+    h = 1e-6
+    for k in range(kin.dof):
+        dq = np.zeros(kin.dof)
+        dq[k] = h
+        Tp, Tm = kin.fk(q + dq), kin.fk(q - dq)
+        dp = (Tp[:, :3, 3] - Tm[:, :3, 3]) / (2 * h)
+        dR = (Tp[:, :3, :3] - Tm[:, :3, :3]) / (2 * h) @ np.swapaxes(kin.fk(q)[:, :3, :3], 1, 2)
+        w = np.stack([dR[:, 2, 1], dR[:, 0, 2], dR[:, 1, 0]], axis=1)
+        np.testing.assert_allclose(J[:, :3, k], dp, atol=1e-7)
+        np.testing.assert_allclose(J[:, 3:, k], w, atol=1e-7)
+
+
+def test_manipulability_is_the_jacobian_volume_and_ignores_the_waist(robot):
+    kin = robot.arm("right")
+    q = kin.random_configurations(np.random.default_rng(12), 50)
+    m = kin.manipulability(q)
+    J = kin.jacobian(q)
+    np.testing.assert_allclose(m, np.sqrt(np.linalg.det(J @ np.swapaxes(J, 1, 2))), rtol=1e-10)
+    # Turning the whole arm about the waist turns J as a whole: its volume stays.
+    np.testing.assert_allclose(kin.manipulability(q, waist=0.7), m, rtol=1e-9)
+    # Folding the elbow onto its upper arm (J2 at its lower limit) loses volume.
+    bent, folded = np.array([0.0, -0.5, -1.5, 0.3, -0.5, 0.0]), np.array([0.0, -0.5, -2.75762, 0.3, -0.5, 0.0])
+    assert kin.manipulability(folded) < kin.manipulability(bent)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_ik_round_trip_on_1000_poses(robot, arm):
+    kin = robot.arm(arm)
+    q = kin.random_configurations(np.random.default_rng(6), 1000)
+    targets = kin.fk(q)
+    res = kin.ik(targets, np.random.default_rng(7))
+    assert res.success.mean() >= 0.99, res.success.mean()
+    assert np.all((res.q >= kin.lower) & (res.q <= kin.upper))
+    T = kin.fk(res.q[res.success])
+    assert np.abs(T[:, :3, 3] - targets[res.success, :3, 3]).max() < 1e-4
+    assert rotation_angle(T[:, :3, :3], targets[res.success, :3, :3]).max() < 1e-3
+    # The reported residuals are the real ones.
+    T_all = kin.fk(res.q)
+    np.testing.assert_allclose(np.linalg.norm(T_all[:, :3, 3] - targets[:, :3, 3], axis=1), res.position_error,
+                               atol=1e-12)
+
+
+def test_ik_with_a_turned_waist_and_with_the_waist_free(robot):
+    kin = robot.arm("right")
+    rng = np.random.default_rng(8)
+    q = kin.random_configurations(rng, 200)
+    waist = rng.uniform(-1.0, 1.0, 200)
+    targets = kin.fk(q, waist=waist)
+    res = kin.ik(targets, rng, waist=waist)
+    assert res.success.mean() >= 0.99
+    free = robot.arm("right", waist_free=True)
+    res7 = free.ik(targets, rng)
+    assert res7.success.mean() >= 0.95
+    ok = res7.success
+    assert np.abs(free.fk(res7.q[ok])[:, :3, 3] - targets[ok, :3, 3]).max() < 1e-4
+
+
+def test_ik_is_deterministic_and_unreachable_targets_fail_quietly(robot):
+    kin = robot.arm("right")
+    q = kin.random_configurations(np.random.default_rng(9), 50)
+    targets = kin.fk(q)
+    far = targets[:10].copy()
+    far[:, :3, 3] += [3.0, 0.0, 0.0]  # 3 m beyond the arm's reach
+    all_targets = np.concatenate([targets, far])
+    a = kin.ik(all_targets, np.random.default_rng(10))
+    b = kin.ik(all_targets, np.random.default_rng(10))
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.success, b.success)
+    assert not a.success[50:].any()
+    assert np.all(np.isfinite(a.q)) and np.all(a.position_error[50:] > 1.0)
+    single = kin.ik(targets[0], np.random.default_rng(11), q0=q[0])
+    assert single.success and single.q.shape == (6,)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (np.zeros(5), "shape"),
+    (np.full(6, np.nan), "NaN"),
+    (np.zeros((3, 7)), "shape"),
+])
+def test_fk_rejects_bad_input(robot, bad, message):
+    with pytest.raises(ValueError, match=message):
+        robot.arm("right").fk(bad)
+
+
+def test_ik_rejects_bad_targets(robot):
+    kin = robot.arm("right")
+    T = np.eye(4)
+    with pytest.raises(ValueError, match="shape"):
+        kin.ik(np.eye(3))
+    nan = T.copy()
+    nan[0, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        kin.ik(nan)
+    skew = T.copy()
+    skew[:3, :3] *= 2.0
+    with pytest.raises(ValueError, match="orthonormal"):
+        kin.ik(skew)
+    with pytest.raises(ValueError, match="arm must be"):
+        RobotModel().arm("middle")
+
+
+def test_joint_order_and_home(robot):
+    assert len(JOINT_ORDER) == 15 and JOINT_ORDER[0] == "CHEST_JOINT0"
+    assert np.all((HOME >= robot.lower) & (HOME <= robot.upper))

@@ -1,0 +1,60 @@
+"""The distribution: every asset reachable from the installed packages, and the console script."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import agents
+import planners
+import regrasp_gym
+from planners.resources import asset_path, assets_dir
+from regrasp_gym.cli import main
+
+REPO_ASSETS = Path(__file__).resolve().parent.parent / "assets"
+
+
+def test_every_asset_is_found_through_the_package():
+    files = [p.relative_to(REPO_ASSETS) for p in REPO_ASSETS.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    assert files
+    for rel in files:
+        assert asset_path(*rel.parts).is_file(), rel
+    with pytest.raises(FileNotFoundError, match="no asset"):
+        asset_path("robots", "nothing.urdf")
+
+
+def test_a_regular_install_ships_the_assets_inside_the_wheel():
+    dist = importlib.metadata.distribution("regrasp-gym")
+    direct = dist.read_text("direct_url.json")
+    editable = direct is not None and json.loads(direct).get("dir_info", {}).get("editable", False)
+    if editable:
+        pytest.skip("editable install: assets are read from the checkout")
+    shipped = {str(f) for f in dist.files or []}
+    for p in REPO_ASSETS.rglob("*"):
+        if p.is_file() and "__pycache__" not in p.parts:
+            assert f"planners/assets/{p.relative_to(REPO_ASSETS).as_posix()}" in shipped
+    assert assets_dir() == Path(planners.__file__).resolve().parent / "assets"
+
+
+def test_the_three_packages_import():
+    for pkg in (planners, regrasp_gym, agents):
+        assert pkg.__version__ == importlib.metadata.version("regrasp-gym")
+
+
+def test_console_script_help_and_demo(capsys):
+    # The installed entry point beside this interpreter, as a user runs it.
+    exe = Path(sys.executable).parent / "regrasp"
+    cmd = [str(exe)] if exe.exists() else [shutil.which("regrasp") or "regrasp"]
+    out = subprocess.run(cmd + ["--help"], capture_output=True, text=True, check=True)
+    assert "usage: regrasp" in out.stdout and "demo" in out.stdout
+    assert main(["demo", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["tcp"]) == {"right", "left"}
+    assert report["contacts"] == 0
+    assert report["tcp"]["right"]["fk_vs_pybullet_m"] < 1e-6

@@ -1,0 +1,102 @@
+"""The pybullet world: its own client, robot state, objects, contacts, rendering, closing."""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pybullet as pb
+import pytest
+import trimesh
+
+from planners.kinematics import HOME
+from planners.transforms import make_pose
+from regrasp_gym.world import Camera, World
+
+
+def test_render_has_the_configured_shape_and_is_not_blank():
+    with World(camera=Camera(width=96, height=64)) as w:
+        img = w.render()
+        assert img.shape == (64, 96, 3) and img.dtype == np.uint8
+        # Not blank: real contrast, several shades, and the table's brown is in view.
+        assert img.std() > 20 and len(np.unique(img.reshape(-1, 3), axis=0)) > 8
+        r, g, b = (img[..., k].astype(int) for k in range(3))
+        assert np.mean((r - b > 40) & (r > 80)) > 0.05
+        wide = w.render(Camera(width=40, height=30, yaw=120))
+        assert wide.shape == (30, 40, 3)
+    with pytest.raises(ValueError, match="camera size"):
+        Camera(width=0)
+
+
+def test_each_world_owns_its_client_and_closes_cleanly():
+    a, b = World(), World(table=False)
+    assert a.client != b.client
+    assert "table" in a.bodies and "table" not in b.bodies
+    q = HOME.copy()
+    q[3] = 0.5
+    a.set_joint_positions(q)
+    np.testing.assert_allclose(a.joint_positions(), q)
+    np.testing.assert_allclose(b.joint_positions(), HOME)  # b is untouched
+    ca = a.client
+    a.close()
+    a.close()  # twice is fine
+    assert a.closed and not pb.isConnected(ca)
+    with pytest.raises(RuntimeError, match="closed"):
+        a.render()
+    cb = b.client
+    del b
+    gc.collect()
+    assert not pb.isConnected(cb)
+
+
+def test_no_clients_leak():
+    before = _connected()
+    for _ in range(5):
+        with World():
+            pass
+    assert _connected() == before
+
+
+def _connected() -> int:
+    return sum(pb.isConnected(i) for i in range(64))
+
+
+def test_objects_poses_and_contacts(world):
+    world.set_joint_positions(HOME)
+    box = trimesh.creation.box((0.06, 0.04, 0.03))
+    pose = make_pose(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]), (0.40, 0.0, 0.915 + 0.015))
+    world.load_object("box", box, pose, mass=0.1)
+    try:
+        np.testing.assert_allclose(world.pose("box"), pose, atol=1e-7)
+        # Resting on the table: a contact with the table, none with the robot.
+        names = {(c.body_a, c.body_b) for c in world.contacts("box", max_distance=1e-3)}
+        assert ("box", "table") in names and not world.contacts("robot", "box")
+        world.step(240)  # one second: it stays put
+        np.testing.assert_allclose(world.pose("box")[:3, 3], pose[:3, 3], atol=2e-3)
+        with pytest.raises(ValueError, match="exists"):
+            world.load_object("box", box)
+    finally:
+        world.remove("box")
+    assert "box" not in world.bodies
+
+
+def test_bad_input_is_rejected(world):
+    with pytest.raises(ValueError, match="15"):
+        world.set_joint_positions(np.zeros(3))
+    with pytest.raises(ValueError, match="finite"):
+        world.set_joint_positions(np.full(15, np.nan))
+    with pytest.raises(KeyError, match="no body"):
+        world.pose("nothing")
+    with pytest.raises(ValueError, match="4x4"):
+        world.set_pose("table", np.eye(3))
+    with pytest.raises(ValueError, match="cannot be removed"):
+        world.remove("robot")
+
+
+def test_jaw_and_tcp(world, robot):
+    world.set_joint_positions(HOME, jaw=[0.02, 0.085])
+    for arm, width in (("right", 0.02), ("left", 0.085)):
+        tcp = world.tcp_pose(arm)
+        f0, f1 = (np.linalg.inv(tcp) @ world.link_pose(f"{arm[0]}arm_finger{k}") for k in (0, 1))
+        assert f0[1, 3] - f1[1, 3] == pytest.approx(width, abs=1e-6)
+    world.set_joint_positions(HOME, jaw=[0.085, 0.085])
