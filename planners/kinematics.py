@@ -299,12 +299,13 @@ class ArmKinematics:
         return base @ Rz @ inv_base @ targets
 
     def ik(self, targets, rng: np.random.Generator | None = None, *, waist=0.0, q0=None,
-           seeds_per_round: tuple[int, ...] = (1, 6, 24), max_iterations: int = 10,
+           seeds_per_round: tuple[int, ...] = (1, 6, 24), max_iterations: int | None = None,
            position_tolerance: float = 1e-5, rotation_tolerance: float = 1e-4,
            damping: float = 1e-3) -> IKResult:
         """Joint values reaching TCP target poses (N, 4, 4), world frame, by batched damped least squares.
 
-        Solving runs in rounds; round r tries ``seeds_per_round[r]`` seeds at once for each
+        ``max_iterations`` is per round (default 10, or 20 with the waist free). Solving
+        runs in rounds; round r tries ``seeds_per_round[r]`` seeds at once for each
         target not yet solved. Seeds are q0 (if given), then the nearest entries of a
         precomputed pose table, then random in-limit configurations drawn from ``rng``.
         Solutions always lie within the joint limits; ``success`` marks those within the
@@ -314,6 +315,9 @@ class ArmKinematics:
         targets, single = _as_poses(targets)
         n = len(targets)
         rng = np.random.default_rng(0) if rng is None else rng
+        if max_iterations is None:
+            # The redundant 7-joint chain takes smaller minimum-norm steps.
+            max_iterations = 20 if self.waist_free else 10
         waist_all = np.broadcast_to(np.asarray(0.0 if self.waist_free else waist, dtype=float), (n,)).copy()
         if not np.all(np.isfinite(waist_all)):
             raise ValueError("waist angle must be finite")
@@ -414,7 +418,7 @@ class ArmKinematics:
             best_err[t], best_pe[t], best_re[t], best_q[t] = err[sel], pe[sel], re[sel], q[sel]
             done[t] |= (pe[sel] <= pos_tol) & (re[sel] <= rot_tol)
             keep = ~done[rows_t]
-            if it >= self._STALL_AFTER:
+            if it >= self._STALL_AFTER and not self.waist_free:
                 # Newton converges fast near a solution; a row still far off is in the wrong
                 # basin or pinned at a limit, and its target is better served by a new seed.
                 keep &= err < self._STALL_ERROR
@@ -491,6 +495,13 @@ class RobotModel:
         self._tree = order
         self._column = {n: i for i, n in enumerate(JOINT_ORDER)}
         self._finger = {n: a for a in ARMS for n in gripper_joints(a)}
+        revolute = [j for j in order if j.type in ("revolute", "continuous")]
+        unknown = [j.name for j in revolute if j.name not in self._column]
+        if unknown:
+            raise ValueError(f"URDF has revolute joints outside JOINT_ORDER: {unknown}")
+        self._rev_index = {j.name: k for k, j in enumerate(revolute)}
+        self._rev_axes = np.array([j.axis for j in revolute])
+        self._rev_cols = np.array([self._column[j.name] for j in revolute])
 
     def arm(self, arm: str = "right", waist_free: bool = False) -> ArmKinematics:
         """The (cached) kinematic chain of one arm."""
@@ -518,16 +529,13 @@ class RobotModel:
             raise ValueError("jaw widths contain NaN or infinite values")
         jaw = np.clip(jaw, *self.jaw_limits)
         out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
+        turns = axis_angle_matrix(self._rev_axes, q[:, self._rev_cols])  # (N, J, 3, 3), all at once
         for j in self._tree:
             T = out[j.parent] @ j.origin
             if j.type in ("revolute", "continuous"):
-                M = np.zeros((n, 4, 4))
-                M[:, :3, :3] = axis_angle_matrix(j.axis, q[:, self._column[j.name]])
-                M[:, 3, 3] = 1.0
-                T = T @ M
+                T[:, :3, :3] = T[:, :3, :3] @ turns[:, self._rev_index[j.name]]
             elif j.type == "prismatic":
                 d = 0.5 * jaw[:, ARMS.index(self._finger[j.name])] if j.name in self._finger else np.zeros(n)
-                T = T.copy()
                 T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * d[:, None]
             out[j.child] = T
         return out
