@@ -38,7 +38,7 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, **
     ok = (np.linalg.norm(T[:, :3, 3] - targets[:, :3, 3], axis=1) < POS_TOL) & \
          (rotation_angle(T[:, :3, :3], targets[:, :3, :3]) < ROT_TOL) & \
          np.all((res.q >= kin.lower) & (res.q <= kin.upper), axis=1)
-    return {"seconds": best, "success": float(ok.mean()), "setup": table}
+    return {"seconds": best, "success": float(ok.mean()), "close": float(ok.mean()), "setup": table}
 
 
 def pybullet_ik(targets: np.ndarray, **kw) -> dict:
@@ -52,23 +52,31 @@ def pybullet_ik(targets: np.ndarray, **kw) -> dict:
         upper = np.array([i[9] for i in movable])
         start = {n: v for n, v in zip(JOINT_ORDER, HOME)}
         rest = [start.get(i[1].decode(), 0.0) for i in movable]
-        elapsed, ok = 0.0, 0
+        repeats = kw.pop("repeats", 1)
+        if kw.pop("null_space", False):
+            kw.update(lowerLimits=lower.tolist(), upperLimits=upper.tolist(),
+                      jointRanges=(upper - lower).tolist(), restPoses=rest)
+        elapsed, ok, close = 0.0, 0, 0
         for T in targets:
             for i, v in zip(movable, rest):  # every call starts from the home pose
                 pb.resetJointState(uid, i[0], v, physicsClientId=c)
             pos, orn = T[:3, 3].tolist(), matrix_to_quaternion(T[:3, :3]).tolist()
-            t = time.perf_counter()
-            sol = pb.calculateInverseKinematics(uid, link, pos, orn, physicsClientId=c, **kw)
-            elapsed += time.perf_counter() - t
-            sol = np.array(sol)
-            for i, v in zip(movable, sol):
-                pb.resetJointState(uid, i[0], v, physicsClientId=c)
-            s = pb.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=c)
-            good = np.linalg.norm(np.array(s[4]) - T[:3, 3]) < POS_TOL
-            good &= rotation_angle(quaternion_to_matrix(s[5]), T[:3, :3]) < ROT_TOL
-            good &= bool(np.all((sol >= lower - 1e-12) & (sol <= upper + 1e-12)))
-            ok += bool(good)
-        return {"seconds": elapsed, "success": ok / len(targets), "setup": 0.0}
+            for _ in range(repeats):
+                # Repeated calls, each from the last answer, are how pybullet's IK is used
+                # when one call is not enough. Only the IK calls are timed.
+                t = time.perf_counter()
+                sol = np.array(pb.calculateInverseKinematics(uid, link, pos, orn, physicsClientId=c, **kw))
+                elapsed += time.perf_counter() - t
+                for i, v in zip(movable, sol):
+                    pb.resetJointState(uid, i[0], v, physicsClientId=c)
+                s = pb.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=c)
+                near = np.linalg.norm(np.array(s[4]) - T[:3, 3]) < POS_TOL
+                near &= rotation_angle(quaternion_to_matrix(s[5]), T[:3, :3]) < ROT_TOL
+                if near:
+                    break
+            close += bool(near)
+            ok += bool(near and np.all((sol >= lower - 1e-12) & (sol <= upper + 1e-12)))
+        return {"seconds": elapsed, "success": ok / len(targets), "close": close / len(targets), "setup": 0.0}
     finally:
         pb.disconnect(c)
 
@@ -85,6 +93,8 @@ def main() -> None:
         ("pybullet calculateInverseKinematics (defaults)", pybullet_ik(targets)),
         ("pybullet calculateInverseKinematics (100 iterations)",
          pybullet_ik(targets, maxNumIterations=100, residualThreshold=1e-7)),
+        ("pybullet calculateInverseKinematics (null space, joint limits)", pybullet_ik(targets, null_space=True)),
+        ("pybullet calculateInverseKinematics, up to 20 calls per target", pybullet_ik(targets, repeats=20)),
         ("regrasp-gym batched IK, waist fixed (default)", ours(robot, targets, False, args.seed + 1)),
         ("regrasp-gym batched IK, waist free (7 joints)", ours(robot, targets, True, args.seed + 1)),
         ("regrasp-gym batched IK, waist fixed, one seed round",
@@ -92,11 +102,13 @@ def main() -> None:
     ]
     base = rows[0][1]["seconds"] / len(targets)
     print(f"{len(targets)} right-arm targets; success = within {POS_TOL} m, {ROT_TOL} rad and joint limits\n")
-    print("| solver | solves/s | success | throughput vs pybullet defaults | one-off setup (s) |")
-    print("|---|---:|---:|---:|---:|")
+    print("| solver | solves/s | success | on target, limits ignored | throughput vs pybullet defaults "
+          "| one-off setup (s) |")
+    print("|---|---:|---:|---:|---:|---:|")
     for name, r in rows:
         rate = len(targets) / r["seconds"]
-        print(f"| {name} | {rate:,.0f} | {r['success']:.1%} | {rate * base:.1f}x | {r['setup']:.2f} |")
+        print(f"| {name} | {rate:,.0f} | {r['success']:.1%} | {r['close']:.1%} | {rate * base:.1f}x "
+              f"| {r['setup']:.2f} |")
 
 
 if __name__ == "__main__":

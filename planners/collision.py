@@ -1,7 +1,7 @@
 """Collision checking of the HiroNX, the table and objects, batched over configurations.
 
 Shapes come from the same URDF that pybullet loads. Each check runs in three stages:
-bounding spheres of every shape pair over every configuration (numpy), an exact
+world-axis bounding boxes of every shape pair over every configuration (numpy), an exact
 oriented-box separating-axis test for box pairs (numpy, batched), and python-fcl for every
 other pair (cylinders, meshes, the object's convex pieces). ``narrow_phase="fcl"`` sends all
 pairs to FCL instead; the tests use it to check the numpy box test against FCL.
@@ -78,6 +78,13 @@ def _shape_set(entries) -> ShapeSet:
                     np.array(origin), np.array(radius), list(geom))
 
 
+def _concat(sets: list[ShapeSet]) -> ShapeSet:
+    """One ShapeSet holding the shapes of several, in order."""
+    return ShapeSet(np.concatenate([s.link for s in sets]), np.concatenate([s.kind for s in sets]),
+                    np.concatenate([s.half for s in sets]), np.concatenate([s.origin for s in sets]),
+                    np.concatenate([s.radius for s in sets]), [g for s in sets for g in s.geometry])
+
+
 def _urdf_entries(urdf, links=None) -> list:
     out = []
     for name, link in urdf.links.items():
@@ -89,28 +96,31 @@ def _urdf_entries(urdf, links=None) -> list:
     return out
 
 
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
 def obb_overlap(cA, RA, hA, cB, RB, hB) -> np.ndarray:
-    """Whether oriented boxes overlap (M,), by the separating-axis test.
+    """Whether oriented boxes overlap (M,), by the separating-axis test over all 15 axes.
 
     Centres (M, 3) and rotations (M, 3, 3) in a common frame, half extents (M, 3), metres.
     Boxes that only touch count as overlapping.
     """
-    R = np.einsum("mki,mkj->mij", RA, RB)  # B's axes in A's frame
-    t = np.einsum("mki,mk->mi", RA, cB - cA)
-    absR = np.abs(R) + 1e-12
-    sep = np.zeros(len(t), bool)
-    for i in range(3):  # A's face normals
-        sep |= np.abs(t[:, i]) > hA[:, i] + np.einsum("mj,mj->m", hB, absR[:, i, :])
-    for j in range(3):  # B's face normals
-        sep |= np.abs(np.einsum("mi,mi->m", t, R[:, :, j])) > np.einsum("mi,mi->m", hA, absR[:, :, j]) + hB[:, j]
-    for i in range(3):  # edge-edge cross products
-        i1, i2 = (i + 1) % 3, (i + 2) % 3
-        for j in range(3):
-            j1, j2 = (j + 1) % 3, (j + 2) % 3
-            lhs = np.abs(t[:, i2] * R[:, i1, j] - t[:, i1] * R[:, i2, j])
-            rhs = (hA[:, i1] * absR[:, i2, j] + hA[:, i2] * absR[:, i1, j]
-                   + hB[:, j1] * absR[:, i, j2] + hB[:, j2] * absR[:, i, j1])
-            sep |= lhs > rhs
+    # Batch-last layout: every product below runs over contiguous rows of M, and the sums
+    # run over the first axis, which numpy does fastest.
+    RA, RB = np.ascontiguousarray(RA.transpose(1, 2, 0)), np.ascontiguousarray(RB.transpose(1, 2, 0))
+    a, b, d = np.ascontiguousarray(hA.T), np.ascontiguousarray(hB.T), np.ascontiguousarray((cB - cA).T)
+    R = (RA[:, :, None] * RB[:, None, :]).sum(0)  # [i, j] = A_i . B_j
+    t = (RA * d[:, None]).sum(0)  # the centre offset in A's frame
+    absR = np.abs(R) + 1e-12  # the epsilon keeps near-parallel edge axes from false separations
+    sep = (np.abs(t) > a + (absR * b[None]).sum(1)).any(0)  # A's face normals
+    sep |= (np.abs((R * t[:, None]).sum(0)) > (absR * a[:, None]).sum(0) + b).any(0)  # B's
+    # Edge-edge axes A_i x B_j, all nine at once ([i, j, m]).
+    i1, i2 = _NEXT, _PREV
+    t, a, b = t[:, None], a[:, None], b[None]
+    lhs = np.abs(t[i2] * R[i1] - t[i1] * R[i2])
+    rhs = a[i1] * absR[i2] + a[i2] * absR[i1] + b[:, i1] * absR[:, i2] + b[:, i2] * absR[:, i1]
+    sep |= (lhs > rhs).reshape(9, -1).any(0)
     return ~sep
 
 
@@ -140,6 +150,7 @@ class CollisionModel:
         keep = np.array([a != b and frozenset((a, b)) not in allowed for a, b in zip(la, lb)], bool)
         self._self_pairs = (ia[keep], ib[keep])
         self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
+        self._pair_cache: dict = {}
 
     @staticmethod
     def _group(link: str) -> str:
@@ -173,6 +184,7 @@ class CollisionModel:
         if not entries:
             raise ValueError(f"obstacle {name!r} has no pieces")
         self._obstacles[name] = (_shape_set(entries), np.eye(4))
+        self._pair_cache.clear()
         self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
 
     def set_obstacle_pose(self, name: str, pose) -> None:
@@ -186,6 +198,7 @@ class CollisionModel:
     def remove_obstacle(self, name: str) -> None:
         """Remove an obstacle (no error if absent)."""
         self._obstacles.pop(name, None)
+        self._pair_cache.clear()
 
     @property
     def obstacles(self) -> list[str]:
@@ -204,63 +217,85 @@ class CollisionModel:
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q2 = q[None] if single else q
+        names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
+        static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
+        static += [self._obstacles[name] for name in names]
+        shapes, ia, ib = self._pairs(self_collision, table, tuple(names))
         poses = self.shape_poses(q2, jaw)
         n = len(q2)
-        hits: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (config, shape a, shape b) hits
-        rs = self.robot_shapes
-        if self_collision:
-            ia, ib = self._self_pairs
-            hits.append(self._test(poses, rs, ia, poses, rs, ib, names=(rs.link, rs.link)))
-        others = []
-        if table and len(self.table_shapes.link):
-            others.append((self.table_shapes, np.eye(4)))
-        names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
-        for name in names:
-            others.append(self._obstacles[name])
-        for shapes, pose in others:
-            S, O = len(rs.link), len(shapes.link)
-            ia, ib = np.repeat(np.arange(S), O), np.tile(np.arange(O), S)
-            # Static shapes: one pose for every configuration.
-            opose = np.broadcast_to((pose @ shapes.origin)[None], (n, O, 4, 4))
-            hits.append(self._test(poses, rs, ia, opose, shapes, ib, names=(rs.link, shapes.link)))
+        if static:
+            # Static shapes have one pose for every configuration.
+            fixed = np.concatenate([pose @ s.origin for s, pose in static])
+            poses = np.concatenate([poses, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
+        cfg, a, b = self._test(poses, shapes, ia, ib)
         collides = np.zeros(n, bool)
-        pairs = [set() for _ in range(n)] if return_pairs else None
-        for cfg, a, b, na, nb in hits:
-            collides[cfg] = True
-            if return_pairs:
-                for c, x, y in zip(cfg, na, nb):
-                    pairs[c].add(tuple(sorted((x, y))))
-        out_pairs = [sorted(p) for p in pairs] if return_pairs else None
+        collides[cfg] = True
+        out_pairs = None
+        if return_pairs:
+            pairs = [set() for _ in range(n)]
+            for c, x, y in zip(cfg, shapes.link[a], shapes.link[b]):
+                pairs[c].add(tuple(sorted((x, y))))
+            out_pairs = [sorted(p) for p in pairs]
         if single:
             return CollisionResult(collides[:1], out_pairs[:1] if return_pairs else None)
         return CollisionResult(collides, out_pairs)
+
+    def _pairs(self, self_collision: bool, table: bool, names: tuple) -> tuple[ShapeSet, np.ndarray, np.ndarray]:
+        """All shapes (robot, then table, then the named obstacles) and the pairs to test."""
+        key = (self_collision, table, names)
+        if key not in self._pair_cache:
+            sets = [self.robot_shapes] + ([self.table_shapes] if table else [])
+            sets += [self._obstacles[name][0] for name in names]
+            shapes = _concat(sets)
+            S = len(self.robot_shapes.link)
+            ia, ib = (list(self._self_pairs[0]), list(self._self_pairs[1])) if self_collision else ([], [])
+            start = S
+            for s in sets[1:]:  # the robot against every static shape
+                O = len(s.link)
+                ia += list(np.repeat(np.arange(S), O))
+                ib += list(start + np.tile(np.arange(O), S))
+                start += O
+            self._pair_cache[key] = (shapes, np.array(ia, dtype=int), np.array(ib, dtype=int))
+        return self._pair_cache[key]
 
     def collides(self, q, jaw=None, **kw) -> np.ndarray:
         """Boolean (N,) verdicts of ``check``."""
         return self.check(q, jaw, **kw).collides
 
-    def _test(self, PA, A: ShapeSet, ia, PB, B: ShapeSet, ib, names):
-        """Colliding (config, a, b) triples among shape pairs (ia, ib) over all configurations."""
-        cA = PA[..., :3, 3][:, ia]
-        cB = PB[..., :3, 3][:, ib]
-        near = np.sum((cA - cB) ** 2, axis=-1) <= (A.radius[ia] + B.radius[ib]) ** 2
-        cfg, k = np.nonzero(near)
+    def _test(self, P: np.ndarray, S: ShapeSet, ia: np.ndarray, ib: np.ndarray):
+        """Colliding (config, shape a, shape b) triples among shape pairs over all configurations.
+
+        P (N, S, 4, 4) holds every shape's world pose in every configuration.
+        """
+        # World-axis bounding boxes, shape-major (S, N) per axis: exact for boxes (|R| h),
+        # the bounding sphere for other shapes. Gathers along the first axis are cheap.
+        A = np.abs(P[..., :3, :3])
+        round_r = np.where(S.kind == "box", 0.0, S.radius)
+        near = None
+        for i in range(3):
+            c = np.ascontiguousarray(P[..., i, 3].T)
+            e = np.ascontiguousarray((A[..., i, 0] * S.half[:, 0] + A[..., i, 1] * S.half[:, 1]
+                                      + A[..., i, 2] * S.half[:, 2] + round_r).T)
+            ok = np.abs(c[ia] - c[ib]) <= e[ia] + e[ib]
+            near = ok if near is None else near & ok
+        k, cfg = np.nonzero(near)
         a, b = ia[k], ib[k]
         hit = np.zeros(len(cfg), bool)
-        boxes = (A.kind[a] == "box") & (B.kind[b] == "box") if self.narrow_phase == "auto" else np.zeros(len(cfg), bool)
+        if self.narrow_phase == "auto":
+            boxes = (S.kind[a] == "box") & (S.kind[b] == "box")
+        else:
+            boxes = np.zeros(len(cfg), bool)
         if boxes.any():
-            c, x, y = cfg[boxes], a[boxes], b[boxes]
-            hit[boxes] = obb_overlap(PA[c, x, :3, 3], PA[c, x, :3, :3], A.half[x],
-                                     PB[c, y, :3, 3], PB[c, y, :3, :3], B.half[y])
-        rest = np.flatnonzero(~boxes)
-        if len(rest):
-            req = fcl.CollisionRequest()
-            for i in rest:
-                c, x, y = cfg[i], a[i], b[i]
-                oa = fcl.CollisionObject(A.geometry[x], fcl.Transform(PA[c, x, :3, :3], PA[c, x, :3, 3]))
-                ob = fcl.CollisionObject(B.geometry[y], fcl.Transform(PB[c, y, :3, :3], PB[c, y, :3, 3]))
-                hit[i] = fcl.collide(oa, ob, req, fcl.CollisionResult()) > 0
-        return cfg[hit], a[hit], b[hit], names[0][a[hit]], names[1][b[hit]]
+            cb, x, y = cfg[boxes], a[boxes], b[boxes]
+            hit[boxes] = obb_overlap(P[cb, x, :3, 3], P[cb, x, :3, :3], S.half[x],
+                                     P[cb, y, :3, 3], P[cb, y, :3, :3], S.half[y])
+        req = fcl.CollisionRequest()
+        for i in np.flatnonzero(~boxes):
+            ci, x, y = cfg[i], a[i], b[i]
+            oa = fcl.CollisionObject(S.geometry[x], fcl.Transform(P[ci, x, :3, :3], P[ci, x, :3, 3]))
+            ob = fcl.CollisionObject(S.geometry[y], fcl.Transform(P[ci, y, :3, :3], P[ci, y, :3, 3]))
+            hit[i] = fcl.collide(oa, ob, req, fcl.CollisionResult()) > 0
+        return cfg[hit], a[hit], b[hit]
 
     def full_configuration(self, arm_q=None, arm: str = "right", other=None, waist: float = 0.0,
                            head=(0.0, 0.0)) -> np.ndarray:

@@ -13,7 +13,7 @@ from functools import cached_property
 import numpy as np
 
 from .resources import HIRONX_URDF, asset_path
-from .transforms import axis_angle_matrix, make_pose, rotation_log
+from .transforms import axis_angle_matrix, invert_pose, make_pose
 from .urdf import URDF, load_urdf
 
 WAIST_HEIGHT = 0.97  # the WAIST frame above the floor, metres (hironx.md)
@@ -222,25 +222,17 @@ class ArmKinematics:
         J = self._jacobian(*self._frames(self._full_q(q, waist)))[0]
         return J[0] if single else J
 
-    def _jacobian_rows(self, Rs, ps) -> np.ndarray:
-        """Jacobians (6, dof, N), batch last, of the TCP from joint-major frames."""
-        R, p = self._tip(Rs, ps)
+    def _jacobian_rows(self, Rs, ps, p) -> np.ndarray:
+        """Jacobians (6, dof, N), batch last, of the TCP at p (3, N) from joint-major frames."""
         first = 0 if self.waist_free else 1
-        out = np.empty((6, Rs.shape[0] - first, Rs.shape[-1]))
-        for col, i in enumerate(range(first, Rs.shape[0])):
-            k = self._principal[i]
-            z = Rs[i][:, k] * self._axis_sign[i] if k >= 0 else np.einsum("ijn,j->in", Rs[i], self._axes[i])
-            d = p - ps[i]
-            out[0, col] = z[1] * d[2] - z[2] * d[1]
-            out[1, col] = z[2] * d[0] - z[0] * d[2]
-            out[2, col] = z[0] * d[1] - z[1] * d[0]
-            out[3:, col] = z
-        return out
+        z = np.einsum("jabn,jb->jan", Rs[first:], self._axes[first:])  # world joint axes (J, 3, N)
+        v = np.cross(z, p[None] - ps[first:], axis=1)
+        return np.concatenate([v, z], axis=1).transpose(1, 0, 2)
 
     def _jacobian(self, Rs, ps):
         """Jacobians (N, 6, dof) plus the tip rotation (3, 3, N) and position (3, N)."""
         R, p = self._tip(Rs, ps)
-        return self._jacobian_rows(Rs, ps).transpose(2, 0, 1), R, p
+        return self._jacobian_rows(Rs, ps, p).transpose(2, 0, 1), R, p
 
     def manipulability(self, q, waist=0.0) -> np.ndarray:
         """Yoshikawa manipulability sqrt(det(J J^T)) (N,) of the TCP Jacobian."""
@@ -295,8 +287,7 @@ class ArmKinematics:
         Rz = np.zeros((len(waist), 4, 4))
         Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
         Rz[:, 2, 2] = Rz[:, 3, 3] = 1.0
-        inv_base = np.linalg.inv(base)
-        return base @ Rz @ inv_base @ targets
+        return base @ Rz @ invert_pose(base) @ targets
 
     def ik(self, targets, rng: np.random.Generator | None = None, *, waist=0.0, q0=None,
            seeds_per_round: tuple[int, ...] = (1, 6, 24), max_iterations: int | None = None,
@@ -335,25 +326,32 @@ class ArmKinematics:
         def seeds(todo: np.ndarray, first: int, k: int) -> np.ndarray:
             """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows."""
             out = np.empty((len(todo), k, self.dof))
-            for col, slot in enumerate(range(first, first + k)):
-                slot -= q0 is not None
-                if slot < 0:
-                    out[:, col] = q0[todo]
-                elif slot < n_table:
-                    off = offsets[slot % len(offsets)]
-                    w = np.clip(waist_all[todo] + off, self._all_lower[0], self._all_upper[0])
-                    t0 = self._waist_zero_targets(targets[todo], w)
-                    rank = slot // len(offsets)
-                    _, near = tree.query(self._pose_features(t0[:, :3, :3].transpose(1, 2, 0), t0[:, :3, 3].T),
-                                         k=[rank + 1])
-                    arm_q = table_q[near[:, 0]].copy()
-                    # The last joint turns the TCP about its approach axis (the wrist roll
-                    # axis points the other way, hence the minus).
-                    roll = arm_q[:, -1] - self._roll_angle(table_R[near[:, 0]], t0[:, :3, :3])
-                    arm_q[:, -1] = np.clip(np.angle(np.exp(1j * roll)), self.lower[-1], self.upper[-1])
-                    out[:, col] = np.concatenate([w[:, None], arm_q], axis=1) if self.waist_free else arm_q
-                else:
-                    out[:, col] = self.random_configurations(rng, len(todo))
+            slots = np.arange(first, first + k) - (q0 is not None)
+            if q0 is not None and first == 0:
+                out[:, 0] = q0[todo]
+            for o, off in enumerate(offsets):
+                # Table slot s uses waist offset s % len(offsets) and the (s // len)-th neighbour.
+                cols = np.flatnonzero((slots >= 0) & (slots < n_table) & (slots % len(offsets) == o))
+                if not len(cols):
+                    continue
+                w = np.clip(waist_all[todo] + off, self._all_lower[0], self._all_upper[0])
+                t0 = self._waist_zero_targets(targets[todo], w)
+                ranks = slots[cols] // len(offsets)
+                _, near = tree.query(self._pose_features(t0[:, :3, :3].transpose(1, 2, 0), t0[:, :3, 3].T),
+                                     k=list(ranks + 1))
+                near = near.reshape(len(todo), len(cols))
+                arm_q = table_q[near]  # (T, C, 6)
+                # The last joint turns the TCP about its approach axis (the wrist roll axis
+                # points the other way, hence the minus).
+                roll = self._roll_angle(table_R[near].reshape(-1, 3, 3),
+                                        np.repeat(t0[:, :3, :3], len(cols), axis=0)).reshape(near.shape)
+                arm_q[..., -1] = np.clip(np.angle(np.exp(1j * (arm_q[..., -1] - roll))), self.lower[-1], self.upper[-1])
+                if self.waist_free:
+                    arm_q = np.concatenate([np.broadcast_to(w[:, None, None], near.shape + (1,)), arm_q], axis=2)
+                out[:, cols] = arm_q
+            rand = np.flatnonzero(slots >= n_table)
+            if len(rand):
+                out[:, rand] = self.random_configurations(rng, len(todo) * len(rand)).reshape(len(todo), len(rand), -1)
             return out.reshape(-1, self.dof)
 
         best_q = np.empty((n, self.dof))
@@ -363,14 +361,22 @@ class ArmKinematics:
         done = np.zeros(n, bool)
         used = 0
         total = 0
-        for k in seeds_per_round:
+        for r, k in enumerate(seeds_per_round):
             todo = np.flatnonzero(~done)
             if not len(todo):
                 break
             rows_t = np.repeat(todo, k)  # target index of each row
-            rows_q = seeds(todo, used, k)
-            used += k
-            total += self._newton(targets, waist_all, rows_t, rows_q, max_iterations, position_tolerance,
+            if r == 0:
+                rows_q = seeds(todo, used, k)
+                used += k
+            else:
+                # Each round goes on from the best point so far, beside k - 1 fresh seeds:
+                # a slow but steady row is not thrown away at a round's end.
+                fresh = seeds(todo, used, k - 1).reshape(len(todo), k - 1, self.dof)
+                used += k - 1
+                rows_q = np.concatenate([best_q[todo, None], fresh], axis=1).reshape(-1, self.dof)
+            iters = max(2, max_iterations // 2) if r == 0 and len(seeds_per_round) > 1 else max_iterations
+            total += self._newton(targets, waist_all, rows_t, rows_q, iters, position_tolerance,
                                   rotation_tolerance, damping, best_q, best_err, best_pe, best_re, done)
         if single:
             return IKResult(best_q[0], done[0], best_pe[0], best_re[0], total)
@@ -381,26 +387,23 @@ class ArmKinematics:
         """Damped Newton steps on rows (target index, seed); updates the per-target bests in place.
 
         Arrays are joint-major (batch last) throughout, and the 6x6 damped normal equations
-        are solved by an unrolled Cholesky factorisation, which numpy runs far faster on
-        many small systems than a batched LAPACK call.
+        of many rows are solved by an unrolled Cholesky factorisation, which numpy runs
+        faster on thousands of small systems than a batched LAPACK call.
         """
         rw = self._ROTATION_WEIGHT
         w = np.array([1, 1, 1, rw, rw, rw])
         tgt_p = targets[rows_t, :3, 3].T.copy()
         tgt_R = targets[rows_t, :3, :3].transpose(1, 2, 0).copy()
         wst = waist[rows_t]
+        shared = len(np.unique(rows_t)) < len(rows_t)
         for it in range(max_iterations + 1):
             Rs, ps = self._frames(self._full_q(q, wst))
             R, p = self._tip(Rs, ps)
             ep = tgt_p - p
             # Rotation error: the log of Rt R^T from its antisymmetric part and trace.
-            v = np.zeros((3, len(rows_t)))
-            for k in range(3):
-                a, b = R[:, k], tgt_R[:, k]
-                v[0] += a[1] * b[2] - a[2] * b[1]
-                v[1] += a[2] * b[0] - a[0] * b[2]
-                v[2] += a[0] * b[1] - a[1] * b[0]
-            cos = 0.5 * (np.einsum("ijn,ijn->n", R, tgt_R) - 1.0)
+            M = np.einsum("ikn,jkn->ijn", tgt_R, R)
+            v = np.stack([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+            cos = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
             sin = 0.5 * np.sqrt(np.einsum("in,in->n", v, v))
             angle = np.arctan2(sin, cos)
             er = 0.5 * v * np.where(sin > 1e-12, angle / np.maximum(sin, 1e-300), 1.0)
@@ -408,10 +411,13 @@ class ArmKinematics:
             re = angle
             err = pe + rw * re
             # Keep each target's best row (several rows may share a target).
-            order = np.lexsort((err, rows_t))
-            first = np.ones(len(order), bool)
-            first[1:] = rows_t[order][1:] != rows_t[order][:-1]
-            sel = order[first]
+            if shared:
+                order = np.lexsort((err, rows_t))
+                first = np.ones(len(order), bool)
+                first[1:] = rows_t[order][1:] != rows_t[order][:-1]
+                sel = order[first]
+            else:
+                sel = np.arange(len(rows_t))
             t = rows_t[sel]
             better = err[sel] < best_err[t]
             t, sel = t[better], sel[better]
@@ -427,19 +433,26 @@ class ArmKinematics:
             if not keep.all():
                 q, rows_t, wst = q[keep], rows_t[keep], wst[keep]
                 tgt_p, tgt_R = tgt_p[:, keep], tgt_R[:, :, keep]
-                Rs, ps, ep, er = Rs[..., keep], ps[..., keep], ep[:, keep], er[:, keep]
-            J = self._jacobian_rows(Rs, ps)  # (6, dof, N)
+                Rs, ps, p, ep, er = Rs[..., keep], ps[..., keep], p[:, keep], ep[:, keep], er[:, keep]
+            J = self._jacobian_rows(Rs, ps, p)  # (6, dof, N)
             e = np.concatenate([ep, er], axis=0)
             # dq = J^T W (J W J^T + lambda^2 I)^-1 W e, with W the row weights w2.
             Jw = J * w[:, None, None]
             M = np.einsum("ikn,jkn->ijn", Jw, Jw)
             M[np.arange(6), np.arange(6)] += damping ** 2
-            dq = np.einsum("ikn,in->kn", Jw, _cholesky_solve(M, e * w[:, None]))
+            dq = np.einsum("ikn,in->kn", Jw, _spd_solve(M, e * w[:, None]))
             # A bounded step keeps the linearisation honest far from the solution.
             m = np.max(np.abs(dq), axis=0)
             dq *= np.minimum(1.0, 0.4 / np.maximum(m, 1e-12))
-            q = np.clip(q + dq.T, self.lower, self.upper)
+            q = np.minimum(np.maximum(q + dq.T, self.lower), self.upper)
         return max_iterations + 1
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve A x = b for symmetric positive definite A (n, n, N) and b (n, N), batch last."""
+    if A.shape[-1] < 600:  # few systems: one LAPACK call beats the unrolled loop's overhead
+        return np.linalg.solve(A.transpose(2, 0, 1), b.T[..., None])[..., 0].T
+    return _cholesky_solve(A, b)
 
 
 def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
