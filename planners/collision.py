@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import fcl
 import numpy as np
 
-from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix
+from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
+from .transforms import make_pose
 from .resources import HIRONX_SRDF, TABLE_URDF, asset_path
 from .urdf import Shape, load_srdf_allowed, load_urdf
 
@@ -66,6 +67,32 @@ def convex_geometry(vertices, faces):
     f = np.asarray(faces, dtype=np.int64)
     flat = np.concatenate([np.full((len(f), 1), 3), f], axis=1).ravel()
     return fcl.Convex(v, len(f), flat)
+
+
+def _mesh_shapes(owner: str, pieces) -> ShapeSet:
+    """A ShapeSet of mesh pieces (trimesh objects or (vertices, faces)), each centred on its box."""
+    import trimesh
+
+    entries = []
+    for piece in pieces:
+        v, f = (piece.vertices, piece.faces) if hasattr(piece, "vertices") else piece
+        v, f = np.asarray(v, dtype=float), np.asarray(f)
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4 or not np.all(np.isfinite(v)):
+            raise ValueError(f"obstacle {owner!r}: vertices must be a finite (V >= 4, 3) array")
+        if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
+            raise ValueError(f"obstacle {owner!r}: faces must be an (F >= 4, 3) array of vertex indices")
+        c = 0.5 * (v.min(0) + v.max(0))
+        if trimesh.Trimesh(v, f, process=False).is_convex:
+            geom = convex_geometry(v - c, f)
+        else:
+            geom = fcl.BVHModel()
+            geom.beginModel(len(v), len(f))
+            geom.addSubModel(v - c, f.astype(np.int64))
+            geom.endModel()
+        entries.append((owner, "fcl", np.zeros(3), make_pose(None, c), float(np.linalg.norm(v - c, axis=1).max()), geom))
+    if not entries:
+        raise ValueError(f"obstacle {owner!r} has no pieces")
+    return _shape_set(entries)
 
 
 def _shape_set(entries) -> ShapeSet:
@@ -163,27 +190,16 @@ class CollisionModel:
 
     # -- obstacles ---------------------------------------------------------------------
     def add_obstacle(self, name: str, pieces, pose=None) -> None:
-        """Add (or replace) an obstacle made of convex pieces at a world pose (4, 4).
+        """Add (or replace) an obstacle made of mesh pieces at a world pose (4, 4).
 
-        ``pieces`` is a list of (vertices (V, 3), faces (F, 3)) convex meshes in the
-        obstacle's frame, metres (a trimesh.Trimesh also works: its vertices and faces).
+        ``pieces`` is a list of meshes in the obstacle's frame, metres: trimesh.Trimesh
+        objects or (vertices (V, 3), faces (F, 3)) pairs. Convex pieces collide as solids;
+        a non-convex piece collides by its surface (FCL's triangle-mesh test), so give a
+        concave object as its convex parts when solid behaviour matters.
         """
         if name in ("table",) or name in self.robot.urdf.links:
             raise ValueError(f"obstacle name {name!r} is taken")
-        entries = []
-        for piece in pieces:
-            v, f = (piece.vertices, piece.faces) if hasattr(piece, "vertices") else piece
-            v = np.asarray(v, dtype=float)
-            if v.ndim != 2 or v.shape[1] != 3 or not np.all(np.isfinite(v)):
-                raise ValueError(f"obstacle {name!r}: vertices must be a finite (V, 3) array")
-            c = 0.5 * (v.min(0) + v.max(0))
-            origin = np.eye(4)
-            origin[:3, 3] = c
-            entries.append((name, "fcl", np.zeros(3), origin, float(np.linalg.norm(v - c, axis=1).max()),
-                            convex_geometry(v - c, f)))
-        if not entries:
-            raise ValueError(f"obstacle {name!r} has no pieces")
-        self._obstacles[name] = (_shape_set(entries), np.eye(4))
+        self._obstacles[name] = (_mesh_shapes(name, pieces), np.eye(4))
         self._pair_cache.clear()
         self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
 
@@ -297,21 +313,55 @@ class CollisionModel:
             hit[i] = fcl.collide(oa, ob, req, fcl.CollisionResult()) > 0
         return cfg[hit], a[hit], b[hit]
 
-    def full_configuration(self, arm_q=None, arm: str = "right", other=None, waist: float = 0.0,
-                           head=(0.0, 0.0)) -> np.ndarray:
-        """(N, 15) configurations in JOINT_ORDER from one arm's (N, 6) joints.
+    def gripper_collides(self, tcp_poses, jaw, obstacle: str, arm: str = "right",
+                         return_pairs: bool = False):
+        """Whether a free-floating gripper at TCP poses (N, 4, 4) with jaw widths (N,) (m) hits an obstacle.
 
-        ``other`` gives the other arm's joints (default: its home pose).
+        The hand and both fingers are the URDF's own shapes of that arm's gripper; the rest
+        of the robot is left out. Returns (N,) booleans, and the colliding link names per
+        pose if asked.
         """
-        from .kinematics import HOME
+        T = np.asarray(tcp_poses, dtype=float)
+        single = T.ndim == 2
+        T = T[None] if single else T
+        if T.shape[1:] != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError(f"tcp_poses must be finite (N, 4, 4) poses, got shape {np.shape(tcp_poses)}")
+        n = len(T)
+        width = np.broadcast_to(np.asarray(jaw, dtype=float), (n,))
+        if not np.all(np.isfinite(width)):
+            raise ValueError("jaw widths contain NaN or infinite values")
+        if obstacle not in self._obstacles:
+            raise KeyError(f"no obstacle {obstacle!r}; obstacles are {self.obstacles}")
+        idx, rel, slide = self._gripper_frames(arm)
+        # Shape poses relative to the TCP: fixed, plus each finger's slide by half the jaw.
+        local = np.broadcast_to(rel, (n,) + rel.shape).copy()
+        local[:, :, :3, 3] += slide[None] * 0.5 * np.clip(width, *self.robot.jaw_limits)[:, None, None]
+        grip = self.robot_shapes
+        obs, pose = self._obstacles[obstacle]
+        shapes = _concat([ShapeSet(grip.link[idx], grip.kind[idx], grip.half[idx], grip.origin[idx],
+                                   grip.radius[idx], [grip.geometry[i] for i in idx]), obs])
+        fixed = pose @ obs.origin
+        poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
+        G, O = len(idx), len(obs.link)
+        cfg, a, b = self._test(poses, shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G))
+        out = np.zeros(n, bool)
+        out[cfg] = True
+        if return_pairs:
+            names = [sorted({shapes.link[x] for c, x in zip(cfg, a) if c == i}) for i in range(n)]
+            return (out[0], names[0]) if single else (out, names)
+        return out[0] if single else out
 
-        arm_q = np.atleast_2d(np.asarray(arm_q, dtype=float))
-        q = np.broadcast_to(HOME, (len(arm_q), len(JOINT_ORDER))).copy()
-        q[:, 0] = waist
-        q[:, 1:3] = head
-        mine = slice(3, 9) if arm == "right" else slice(9, 15)
-        theirs = slice(9, 15) if arm == "right" else slice(3, 9)
-        q[:, mine] = arm_q
-        if other is not None:
-            q[:, theirs] = other
-        return q
+    def _gripper_frames(self, arm: str):
+        """Gripper shape indices, their poses relative to the TCP at jaw 0, and each one's slide direction."""
+        key = ("gripper", arm)
+        if key not in self._pair_cache:
+            p = arm_prefix(arm).lower()
+            links = (f"{p}_hand", f"{p}_finger0", f"{p}_finger1")
+            idx = np.flatnonzero(np.isin(self.robot_shapes.link, links))
+            closed = self.robot.link_poses(np.zeros(len(JOINT_ORDER)), jaw=[0.0, 0.0])
+            opened = self.robot.link_poses(np.zeros(len(JOINT_ORDER)), jaw=[0.02, 0.02])
+            inv_tcp = np.linalg.inv(closed[tcp_link(arm)][0])
+            rel = np.array([inv_tcp @ closed[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
+            moved = np.array([inv_tcp @ opened[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
+            self._pair_cache[key] = (idx, rel, (moved[:, :3, 3] - rel[:, :3, 3]) / 0.01)
+        return self._pair_cache[key]

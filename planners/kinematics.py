@@ -560,6 +560,21 @@ class RobotModel:
         return 2 * j.lower, 2 * j.upper
 
 
+def full_configuration(arm_q, arm: str = "right", other=None, waist=0.0) -> np.ndarray:
+    """(N, 15) configurations in JOINT_ORDER from one arm's joints (N, 6), the rest at HOME.
+
+    ``other`` sets the other arm's joints and ``waist`` the waist angle (radians).
+    """
+    arm_q = np.atleast_2d(np.asarray(arm_q, dtype=float))
+    q = np.tile(HOME, (len(arm_q), 1))
+    mine, theirs = (slice(3, 9), slice(9, 15)) if arm_prefix(arm) == "RARM" else (slice(9, 15), slice(3, 9))
+    q[:, 0] = waist
+    q[:, mine] = arm_q
+    if other is not None:
+        q[:, theirs] = other
+    return q
+
+
 def mirror_configuration(q: np.ndarray) -> np.ndarray:
     """Joint values (..., 6) or (..., 7 with the waist first) of the other arm mirrored in y."""
     q = np.asarray(q, dtype=float)

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel, obb_overlap
-from planners.kinematics import HOME
+from planners.kinematics import HOME, full_configuration
 from planners.transforms import axis_angle_matrix, make_pose
 from regrasp_gym.world import World
 
@@ -73,6 +73,44 @@ def test_agrees_with_pybullet_on_2000_random_configurations(robot, scene):
     assert any(p[0].startswith("LARM") and p[1].startswith("RARM") or
                p[0].startswith("larm") and p[1].startswith("rarm") for p in seen)
     assert 0.05 < ours.collides.mean() < 0.98
+
+
+def test_free_gripper_matches_the_gripper_on_the_robot(robot, scene):
+    model, world = scene
+    rng = np.random.default_rng(3)
+    for k, arm in enumerate(("right", "left")):
+        # Grippers in random orientations within 6 cm of the object's centre, reached by IK.
+        kin = robot.arm(arm)
+        n = 300
+        targets = np.tile(np.eye(4), (n, 1, 1))
+        targets[:, :3, :3] = axis_angle_matrix(_unit(rng.normal(size=(n, 3))), rng.uniform(0, np.pi, n))
+        targets[:, :3, 3] = OBJECT_POSE[:3, 3] + rng.uniform(-0.06, 0.06, (n, 3))
+        ik = kin.ik(targets, rng)
+        q = full_configuration(ik.q[ik.success], arm)
+        jaw = np.zeros((len(q), 2))
+        jaw[:, k] = rng.uniform(0.0, 0.085, len(q))
+        hits, names = model.gripper_collides(kin.fk(ik.q[ik.success]), jaw[:, k], "object", arm=arm,
+                                             return_pairs=True)
+        full = model.check(q, jaw, return_pairs=True)
+        p = arm[0] + "arm_"
+        grip = (p + "hand", p + "finger0", p + "finger1")
+        expected = np.array([any("object" in pair and set(pair) & set(grip) for pair in pairs)
+                             for pairs in full.pairs])
+        np.testing.assert_array_equal(hits, expected)
+        assert 0.1 < hits.mean() < 0.95
+        assert all(set(ns) <= set(grip) for ns in names)
+        # And pybullet, as the independent judge, sees the same gripper contacts.
+        for i in range(0, len(q), 10):
+            seen = {n for pair in _pybullet_pairs(world, q[i], jaw[i]) if "object" in pair
+                    for n in pair if n in grip}
+            assert seen == set(names[i])
+    # Known cases: a gripper around the object (jaw wide open, fingers either side) is
+    # free; closed onto it, the fingers hit it.
+    around = OBJECT_POSE @ make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0, 0, 0.02))
+    assert not model.gripper_collides(around, 0.085, "object")
+    assert model.gripper_collides(around, 0.03, "object")
+    with pytest.raises(KeyError, match="no obstacle"):
+        model.gripper_collides(around, 0.085, "nothing")
 
 
 def test_box_test_agrees_with_fcl(robot):
@@ -151,6 +189,29 @@ def test_obstacles_move_and_go(robot):
     assert model.check(HOME).collides[0]
     model.remove_obstacle("box")
     assert not model.check(HOME).collides[0] and model.obstacles == []
+
+
+def test_concave_obstacles_collide_by_their_surface(robot):
+    model = CollisionModel(robot, table=False)
+    # An open bin around the right gripper: inside the hollow it touches nothing, though
+    # it is well inside the bin's convex hull; moved against a wall, it does.
+    tcp = robot.arm("right").fk(HOME[3:9])
+    bin_mesh = _open_box(0.4, 0.02)
+    assert not bin_mesh.is_convex
+    model.add_obstacle("bin", [bin_mesh], tcp @ make_pose(None, (-0.11, 0.0, 0.0)))
+    assert not model.gripper_collides(tcp, 0.085, "bin")
+    model.set_obstacle_pose("bin", tcp @ make_pose(None, (-0.11, 0.16, 0.0)))
+    assert model.gripper_collides(tcp, 0.085, "bin")
+
+
+def _open_box(size: float, wall: float) -> trimesh.Trimesh:
+    """An open-top box, size across with walls of the given thickness, as one triangle mesh."""
+    h = size / 2 - wall / 2
+    parts = [trimesh.creation.box((size, size, wall), transform=make_pose(None, (0, 0, -h)))]
+    for x, y, extent in ((h, 0, (wall, size, size)), (-h, 0, (wall, size, size)),
+                         (0, h, (size, wall, size)), (0, -h, (size, wall, size))):
+        parts.append(trimesh.creation.box(extent, transform=make_pose(None, (x, y, 0))))
+    return trimesh.util.concatenate(parts)
 
 
 def test_bad_input(robot):

@@ -5,20 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.kinematics import HOME, JOINT_ORDER, RobotModel, mirror_configuration
+from planners.kinematics import HOME, JOINT_ORDER, RobotModel, full_configuration, mirror_configuration
 from planners.transforms import rotation_angle
 
 ARMS = ("right", "left")
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])
-
-
-def _full(robot, arm, q, waist=None):
-    """(N, 15) configurations with one arm set and the rest at home."""
-    full = np.tile(HOME, (len(q), 1))
-    full[:, slice(3, 9) if arm == "right" else slice(9, 15)] = q
-    if waist is not None:
-        full[:, 0] = waist
-    return full
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -29,7 +20,7 @@ def test_fk_matches_pybullet_on_1000_random_configurations(robot, world, arm):
     tcp = kin.fk(q)
     worst_p = worst_r = 0.0
     for i in range(len(q)):
-        world.set_joint_positions(_full(robot, arm, q[i:i + 1, 1:], q[i, 0])[0])
+        world.set_joint_positions(full_configuration(q[i, 1:], arm, waist=q[i, 0])[0])
         for link in kin.link_names:
             T = world.link_pose(link)
             worst_p = max(worst_p, float(np.abs(T[:3, 3] - ours[link][i, :3, 3]).max()))
