@@ -22,13 +22,17 @@ from .urdf import Shape, load_srdf_allowed, load_urdf
 
 @dataclass(frozen=True)
 class ShapeSet:
-    """Collision shapes as arrays: owner link, kind, half extents and pose in the owner frame."""
+    """Collision shapes as arrays: owner, kind, bounding box and pose in the owner frame.
+
+    Every shape is described by a box: the shape itself for kind 'box', its oriented
+    bounding box for kind 'fcl' (whose exact test is FCL's, on ``geometry`` expressed in
+    that box's frame).
+    """
 
     link: np.ndarray  # (S,) owner name per shape (a link, 'table' or an obstacle name)
     kind: np.ndarray  # (S,) 'box' or 'fcl'
-    half: np.ndarray  # (S, 3) box half extents (zeros for non-boxes), metres
-    origin: np.ndarray  # (S, 4, 4) shape pose in its owner's frame
-    radius: np.ndarray  # (S,) bounding-sphere radius about the shape origin, metres
+    half: np.ndarray  # (S, 3) half extents of the (bounding) box, metres
+    origin: np.ndarray  # (S, 4, 4) the box's pose in its owner's frame
     geometry: list = field(default_factory=list)  # (S,) fcl geometry per shape
 
 
@@ -52,13 +56,14 @@ def _fcl_geometry(shape: Shape):
     raise ValueError(f"unsupported collision shape {shape.kind!r}")
 
 
-def _radius(shape: Shape) -> float:
+def _half_extents(shape: Shape) -> np.ndarray:
+    """Half extents of a URDF primitive's bounding box in its own frame (axis along z)."""
     if shape.kind == "box":
-        return 0.5 * float(np.linalg.norm(shape.size))
+        return 0.5 * np.array(shape.size, dtype=float)
     if shape.kind in ("cylinder", "capsule"):
         r, length = shape.size
-        return float(np.hypot(r, length / 2) + (r if shape.kind == "capsule" else 0.0))
-    return float(shape.size[0])
+        return np.array([r, r, length / 2 + (r if shape.kind == "capsule" else 0.0)])
+    return np.full(3, float(shape.size[0]))
 
 
 def convex_geometry(vertices, faces):
@@ -81,35 +86,39 @@ def _mesh_shapes(owner: str, pieces) -> ShapeSet:
             raise ValueError(f"obstacle {owner!r}: vertices must be a finite (V >= 4, 3) array")
         if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
             raise ValueError(f"obstacle {owner!r}: faces must be an (F >= 4, 3) array of vertex indices")
-        c = 0.5 * (v.min(0) + v.max(0))
-        if trimesh.Trimesh(v, f, process=False).is_convex:
-            geom = convex_geometry(v - c, f)
+        mesh = trimesh.Trimesh(v, f, process=False)
+        # The piece's oriented bounding box frames it: tight boxes keep the cheap tests sharp.
+        box = mesh.bounding_box_oriented.primitive
+        frame = np.asarray(box.transform, dtype=float)
+        local = (v - frame[:3, 3]) @ frame[:3, :3]
+        if mesh.is_convex:
+            geom = convex_geometry(local, f)
         else:
             geom = fcl.BVHModel()
             geom.beginModel(len(v), len(f))
-            geom.addSubModel(v - c, f.astype(np.int64))
+            geom.addSubModel(local, f.astype(np.int64))
             geom.endModel()
-        entries.append((owner, "fcl", np.zeros(3), make_pose(None, c), float(np.linalg.norm(v - c, axis=1).max()), geom))
+        entries.append((owner, "fcl", 0.5 * np.asarray(box.extents, dtype=float), frame, geom))
     if not entries:
         raise ValueError(f"obstacle {owner!r} has no pieces")
     return _shape_set(entries)
 
 
 def _shape_set(entries) -> ShapeSet:
-    """ShapeSet from (owner, kind, half, origin, radius, geometry) tuples."""
+    """ShapeSet from (owner, kind, half, origin, geometry) tuples."""
     if not entries:
         return ShapeSet(np.array([], dtype=object), np.array([], dtype=object), np.zeros((0, 3)),
-                        np.zeros((0, 4, 4)), np.zeros(0), [])
-    link, kind, half, origin, radius, geom = zip(*entries)
+                        np.zeros((0, 4, 4)), [])
+    link, kind, half, origin, geom = zip(*entries)
     return ShapeSet(np.array(link, dtype=object), np.array(kind, dtype=object), np.array(half),
-                    np.array(origin), np.array(radius), list(geom))
+                    np.array(origin), list(geom))
 
 
 def _concat(sets: list[ShapeSet]) -> ShapeSet:
     """One ShapeSet holding the shapes of several, in order."""
     return ShapeSet(np.concatenate([s.link for s in sets]), np.concatenate([s.kind for s in sets]),
                     np.concatenate([s.half for s in sets]), np.concatenate([s.origin for s in sets]),
-                    np.concatenate([s.radius for s in sets]), [g for s in sets for g in s.geometry])
+                    [g for s in sets for g in s.geometry])
 
 
 def _urdf_entries(urdf, links=None) -> list:
@@ -118,8 +127,7 @@ def _urdf_entries(urdf, links=None) -> list:
         if links is not None and name not in links:
             continue
         for s in link.shapes:
-            half = 0.5 * np.array(s.size) if s.kind == "box" else np.zeros(3)
-            out.append((name, "box" if s.kind == "box" else "fcl", half, s.origin, _radius(s), _fcl_geometry(s)))
+            out.append((name, "box" if s.kind == "box" else "fcl", _half_extents(s), s.origin, _fcl_geometry(s)))
     return out
 
 
@@ -127,12 +135,16 @@ _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 
 
-def obb_overlap(cA, RA, hA, cB, RB, hB) -> np.ndarray:
+def obb_overlap(cA, RA, hA, cB, RB, hB, chunk: int = 8192) -> np.ndarray:
     """Whether oriented boxes overlap (M,), by the separating-axis test over all 15 axes.
 
     Centres (M, 3) and rotations (M, 3, 3) in a common frame, half extents (M, 3), metres.
     Boxes that only touch count as overlapping.
     """
+    if len(cA) > chunk:  # in pieces that stay in cache
+        return np.concatenate([obb_overlap(cA[s:s + chunk], RA[s:s + chunk], hA[s:s + chunk], cB[s:s + chunk],
+                                           RB[s:s + chunk], hB[s:s + chunk], chunk)
+                               for s in range(0, len(cA), chunk)])
     # Batch-last layout: every product below runs over contiguous rows of M, and the sums
     # run over the first axis, which numpy does fastest.
     RA, RB = np.ascontiguousarray(RA.transpose(1, 2, 0)), np.ascontiguousarray(RB.transpose(1, 2, 0))
@@ -243,7 +255,7 @@ class CollisionModel:
             # Static shapes have one pose for every configuration.
             fixed = np.concatenate([pose @ s.origin for s, pose in static])
             poses = np.concatenate([poses, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
-        cfg, a, b = self._test(poses, shapes, ia, ib)
+        cfg, a, b = self._test(poses, shapes, ia, ib, first_only=not return_pairs)
         collides = np.zeros(n, bool)
         collides[cfg] = True
         out_pairs = None
@@ -278,48 +290,53 @@ class CollisionModel:
         """Boolean (N,) verdicts of ``check``."""
         return self.check(q, jaw, **kw).collides
 
-    def _test(self, P: np.ndarray, S: ShapeSet, ia: np.ndarray, ib: np.ndarray):
+    def _test(self, P: np.ndarray, S: ShapeSet, ia: np.ndarray, ib: np.ndarray, first_only: bool = False):
         """Colliding (config, shape a, shape b) triples among shape pairs over all configurations.
 
-        P (N, S, 4, 4) holds every shape's world pose in every configuration.
+        P (N, S, 4, 4) holds every shape's world pose in every configuration. With
+        ``first_only`` a configuration's FCL tests stop at its first hit (enough for a verdict).
         """
-        # World-axis bounding boxes, shape-major (S, N) per axis: exact for boxes (|R| h),
-        # the bounding sphere for other shapes. Gathers along the first axis are cheap.
+        # World-axis bounding boxes of every shape's box, shape-major (S, N) per axis.
+        # Gathers along the first axis are cheap.
         A = np.abs(P[..., :3, :3])
-        round_r = np.where(S.kind == "box", 0.0, S.radius)
         near = None
         for i in range(3):
             c = np.ascontiguousarray(P[..., i, 3].T)
             e = np.ascontiguousarray((A[..., i, 0] * S.half[:, 0] + A[..., i, 1] * S.half[:, 1]
-                                      + A[..., i, 2] * S.half[:, 2] + round_r).T)
+                                      + A[..., i, 2] * S.half[:, 2]).T)
             ok = np.abs(c[ia] - c[ib]) <= e[ia] + e[ib]
             near = ok if near is None else near & ok
         k, cfg = np.nonzero(near)
         a, b = ia[k], ib[k]
-        hit = np.zeros(len(cfg), bool)
+        # The exact box test settles box pairs, and prunes the others before FCL.
+        hit = obb_overlap(P[cfg, a, :3, 3], P[cfg, a, :3, :3], S.half[a], P[cfg, b, :3, 3], P[cfg, b, :3, :3], S.half[b])
         if self.narrow_phase == "auto":
-            boxes = (S.kind[a] == "box") & (S.kind[b] == "box")
+            exact = (S.kind[a] == "box") & (S.kind[b] == "box")
         else:
-            boxes = np.zeros(len(cfg), bool)
-        if boxes.any():
-            cb, x, y = cfg[boxes], a[boxes], b[boxes]
-            hit[boxes] = obb_overlap(P[cb, x, :3, 3], P[cb, x, :3, :3], S.half[x],
-                                     P[cb, y, :3, 3], P[cb, y, :3, :3], S.half[y])
+            exact = np.zeros(len(cfg), bool)
         req = fcl.CollisionRequest()
-        for i in np.flatnonzero(~boxes):
+        settled = np.zeros(P.shape[0], bool)
+        if first_only:
+            settled[cfg[hit & exact]] = True
+        for i in np.flatnonzero(hit & ~exact):
             ci, x, y = cfg[i], a[i], b[i]
+            if settled[ci]:
+                hit[i] = False
+                continue
             oa = fcl.CollisionObject(S.geometry[x], fcl.Transform(P[ci, x, :3, :3], P[ci, x, :3, 3]))
             ob = fcl.CollisionObject(S.geometry[y], fcl.Transform(P[ci, y, :3, :3], P[ci, y, :3, 3]))
             hit[i] = fcl.collide(oa, ob, req, fcl.CollisionResult()) > 0
+            settled[ci] = first_only and hit[i]
         return cfg[hit], a[hit], b[hit]
 
     def gripper_collides(self, tcp_poses, jaw, obstacle: str, arm: str = "right",
-                         return_pairs: bool = False):
+                         return_pairs: bool = False, margin: float = 0.0):
         """Whether a free-floating gripper at TCP poses (N, 4, 4) with jaw widths (N,) (m) hits an obstacle.
 
-        The hand and both fingers are the URDF's own shapes of that arm's gripper; the rest
-        of the robot is left out. Returns (N,) booleans, and the colliding link names per
-        pose if asked.
+        The hand and both fingers are the URDF's own box shapes of that arm's gripper
+        (the rest of the robot is left out), grown by ``margin`` metres on every side so
+        that a clearance can be demanded. Returns (N,) booleans, and the colliding link
+        names per pose if asked.
         """
         T = np.asarray(tcp_poses, dtype=float)
         single = T.ndim == 2
@@ -337,13 +354,17 @@ class CollisionModel:
         local = np.broadcast_to(rel, (n,) + rel.shape).copy()
         local[:, :, :3, 3] += slide[None] * 0.5 * np.clip(width, *self.robot.jaw_limits)[:, None, None]
         grip = self.robot_shapes
+        if margin < 0 or not np.isfinite(margin):
+            raise ValueError(f"margin must be a non-negative distance, got {margin}")
+        half = grip.half[idx] + margin
+        geoms = [fcl.Box(*(2 * h)) for h in half] if margin else [grip.geometry[i] for i in idx]
         obs, pose = self._obstacles[obstacle]
-        shapes = _concat([ShapeSet(grip.link[idx], grip.kind[idx], grip.half[idx], grip.origin[idx],
-                                   grip.radius[idx], [grip.geometry[i] for i in idx]), obs])
+        shapes = _concat([ShapeSet(grip.link[idx], grip.kind[idx], half, grip.origin[idx], geoms), obs])
         fixed = pose @ obs.origin
         poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
         G, O = len(idx), len(obs.link)
-        cfg, a, b = self._test(poses, shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G))
+        cfg, a, b = self._test(poses, shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G),
+                               first_only=not return_pairs)
         out = np.zeros(n, bool)
         out[cfg] = True
         if return_pairs:

@@ -26,3 +26,4 @@ def asset_path(*parts: str) -> Path:
 HIRONX_URDF = ("robots", "hironx", "hironx.urdf")
 HIRONX_SRDF = ("robots", "hironx", "hironx.srdf")
 TABLE_URDF = ("table", "table.urdf")
+GRIPPER_URDF = ("robots", "hironx", "gripper.urdf")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 
 import numpy as np
 
@@ -39,6 +40,59 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _info(args: argparse.Namespace) -> int:
+    """Describe an object: size, facets, grasps, placements (planned or from the cache)."""
+    from planners.facets import cluster_facets
+    from planners.grasps import GraspParams
+    from planners.objects import MeshError, load_object
+    from planners.prepare import prepare_object
+
+    try:
+        obj = load_object(args.object, scale=args.scale)
+    except MeshError as e:
+        print(f"regrasp info: {e}", file=sys.stderr)
+        return 2
+    t = time.perf_counter()
+    prep = prepare_object(obj)
+    seconds = time.perf_counter() - t
+    facets = cluster_facets(obj.mesh, GraspParams().facet_tolerance)
+    report = {
+        "object": obj.name,
+        "extents_m": obj.extents.round(6).tolist(),
+        "volume_m3": round(obj.volume, 12),
+        "center_of_mass_m": obj.center_mass.round(6).tolist(),
+        "triangles": int(len(obj.mesh.faces)),
+        "facets": int(len(facets.faces)),
+        "convex_pieces": len(obj.pieces),
+        "repairs": list(obj.repairs),
+        "grasps": int(len(prep.grasps)),
+        "contact_pairs": int(len(np.unique(prep.grasps.pair))),
+        "placements": [{"index": k, "stability": round(float(s), 4),
+                        "standing_normal": prep.placements.normals[k].round(4).tolist(),
+                        "grasps": int(len(prep.placements.grasps[k]))}
+                       for k, s in enumerate(prep.placements.stability)],
+        "from_cache": prep.loaded,
+        "seconds": round(seconds, 3),
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    x, y, z = report["extents_m"]
+    print(f"{obj.name}: {x:.4f} x {y:.4f} x {z:.4f} m, volume {obj.volume * 1e6:.2f} cm^3, "
+          f"{report['triangles']} triangles, {report['facets']} facets, {report['convex_pieces']} convex pieces")
+    if obj.repairs:
+        print(f"  repaired: {', '.join(obj.repairs)}")
+    if not len(prep.grasps):
+        print("  no grasps: no pair of opposite faces fits the 0.085 m jaw with force closure")
+    else:
+        print(f"  {report['grasps']} grasps on {report['contact_pairs']} contact pairs")
+    print(f"  {len(prep.placements)} stable placements ({'cached' if prep.loaded else 'planned'} in {seconds:.2f} s):")
+    for p in report["placements"]:
+        print(f"    [{p['index']}] stability {p['stability']:.3f}  standing on normal "
+              f"{p['standing_normal']}  {p['grasps']} grasps")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -50,6 +104,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--json", action="store_true", help="print JSON")
     demo.add_argument("--gui", action="store_true", help="open the pybullet GUI")
     demo.set_defaults(func=_demo)
+    info = sub.add_parser("info", help="an object's size, grasps and stable placements")
+    info.add_argument("object", help="a built-in object (t_tube, l_block, box_part) or a mesh file")
+    info.add_argument("--scale", type=float, default=1.0, help="multiply the mesh (0.001 for millimetres)")
+    info.add_argument("--json", action="store_true", help="print JSON")
+    info.set_defaults(func=_info)
     return parser
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as pb
 
 from planners.kinematics import ARMS, HOME, JOINT_ORDER, default_base_pose, gripper_joints, tcp_link
-from planners.resources import HIRONX_SRDF, HIRONX_URDF, TABLE_URDF, asset_path
+from planners.resources import GRIPPER_URDF, HIRONX_SRDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
 from planners.urdf import load_srdf_allowed, load_urdf
 
@@ -59,6 +59,29 @@ class _Body:
     links: dict[str, int] = field(default_factory=dict)  # link name -> pybullet link index (-1: base)
 
 
+def _inertia(mesh, mass: float):
+    """Centre of mass (3,), principal axes (3, 3) as columns and moments (3,) (kg m^2) of a uniform solid."""
+    com = np.asarray(mesh.center_mass, dtype=float)
+    if mass <= 0 or mesh.volume <= 0:
+        return com, np.eye(3), np.zeros(3)
+    inertia = np.asarray(mesh.moment_inertia, dtype=float) * (mass / mesh.volume)  # about the centre of mass
+    moments, axes = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    return com, axes, np.maximum(moments, 1e-12)
+
+
+def _pieces_obj(pieces) -> str:
+    """Convex pieces as one OBJ text, each piece its own object."""
+    lines, base = [], 1
+    for i, p in enumerate(pieces):
+        lines.append(f"o piece_{i}")
+        lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in np.asarray(p.vertices)]
+        lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in np.asarray(p.faces)]
+        base += len(p.vertices)
+    return "\n".join(lines) + "\n"
+
+
 class World:
     """A pybullet simulation of the HiroNX at its table, with optional objects.
 
@@ -66,7 +89,7 @@ class World:
     """
 
     def __init__(self, gui: bool = False, table: bool = True, camera: Camera | None = None,
-                 time_step: float = 1.0 / 240.0):
+                 time_step: float = 1.0 / 240.0, robot: bool = True):
         self.camera = camera or Camera()
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
@@ -74,14 +97,23 @@ class World:
         self._closed = False
         self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
         self._bodies: dict[str, _Body] = {}
+        self._gripper_fingers: dict[str, list[int]] = {}
+        self._gripper_tcp: dict[str, np.ndarray] = {}
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
+        self._joint_index: dict[str, int] = {}
+        if robot:
+            self._load_robot()
+        if table:
+            tid = pb.loadURDF(str(asset_path(*TABLE_URDF)), useFixedBase=True, physicsClientId=self._client)
+            self._bodies["table"] = _Body(tid, self._link_map(tid))
+
+    def _load_robot(self) -> None:
         base = default_base_pose()
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         uid = pb.loadURDF(str(asset_path(*HIRONX_URDF)), base[:3, 3].tolist(), [0, 0, 0, 1],
                           useFixedBase=True, flags=flags, physicsClientId=self._client)
         self._bodies["robot"] = _Body(uid, self._link_map(uid))
-        self._joint_index = {}
         for i in range(pb.getNumJoints(uid, physicsClientId=self._client)):
             info = pb.getJointInfo(uid, i, physicsClientId=self._client)
             self._joint_index[info[1].decode()] = i
@@ -90,9 +122,6 @@ class World:
         for pair in load_srdf_allowed(asset_path(*HIRONX_SRDF)):
             a, b = sorted(pair)
             pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=self._client)
-        if table:
-            tid = pb.loadURDF(str(asset_path(*TABLE_URDF)), useFixedBase=True, physicsClientId=self._client)
-            self._bodies["table"] = _Body(tid, self._link_map(tid))
         self.set_joint_positions(HOME)
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -164,23 +193,62 @@ class World:
             raise ValueError("an object needs at least one collision piece")
         visual_file = Path(self._tmp.name) / f"{name}_visual.obj"
         mesh.export(visual_file)
-        col_ids = []
-        for i, piece in enumerate(pieces):
-            col_ids.append(pb.createCollisionShape(pb.GEOM_MESH, vertices=np.asarray(piece.vertices).tolist(),
-                                                   physicsClientId=self._client))
+        # pybullet reads each object ('o') of an OBJ file as one convex hull of a compound.
+        pieces_file = Path(self._tmp.name) / f"{name}_pieces.obj"
+        pieces_file.write_text(_pieces_obj(pieces))
+        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(pieces_file), physicsClientId=self._client)
         vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(visual_file), rgbaColor=list(rgba),
                                    physicsClientId=self._client)
-        if len(col_ids) == 1:
-            col = col_ids[0]
-        else:
-            col = pb.createCollisionShapeArray([pb.GEOM_MESH] * len(pieces),
-                                               vertices=[np.asarray(p.vertices).tolist() for p in pieces],
-                                               physicsClientId=self._client)
+        # The inertial frame: the mesh's centre of mass and principal axes (uniform density).
+        com, axes, moments = _inertia(mesh, mass)
         uid = pb.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
+                                 baseInertialFramePosition=com.tolist(),
+                                 baseInertialFrameOrientation=matrix_to_quaternion(axes).tolist(),
                                  physicsClientId=self._client)
+        if mass > 0:
+            pb.changeDynamics(uid, -1, localInertiaDiagonal=moments.tolist(), physicsClientId=self._client)
         self._bodies[name] = _Body(uid, {name: -1})
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
+
+    def load_gripper(self, name: str, tcp_pose=None, jaw: float = 0.085) -> int:
+        """Add a free gripper (the robot's, without the arm) held fixed with its TCP at a pose."""
+        self._check_open()
+        if name in self._bodies:
+            raise ValueError(f"a body named {name!r} exists")
+        uid = pb.loadURDF(str(asset_path(*GRIPPER_URDF)), useFixedBase=True, physicsClientId=self._client)
+        self._bodies[name] = _Body(uid, self._link_map(uid))
+        joints = {pb.getJointInfo(uid, i, physicsClientId=self._client)[1].decode(): i
+                  for i in range(pb.getNumJoints(uid, physicsClientId=self._client))}
+        self._gripper_fingers[name] = [joints[j] for j in gripper_joints("right")]
+        self._gripper_tcp[name] = self._tcp_offset(uid)
+        self.set_gripper(name, np.eye(4) if tcp_pose is None else tcp_pose, jaw)
+        return uid
+
+    def _tcp_offset(self, uid: int) -> np.ndarray:
+        """The TCP's pose in the gripper's base (hand) frame."""
+        links = self._link_map(uid)
+        s = pb.getLinkState(uid, links["rarm_tcp"], computeForwardKinematics=True, physicsClientId=self._client)
+        pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
+        base = make_pose(quaternion_to_matrix(orn), pos) @ np.linalg.inv(self._inertial_frame(uid))
+        return np.linalg.inv(base) @ make_pose(quaternion_to_matrix(s[5]), s[4])
+
+    def set_gripper(self, name: str, tcp_pose, jaw: float) -> None:
+        """Teleport a free gripper so that its TCP is at a world pose, jaw opened to a width (m)."""
+        tcp_pose = np.asarray(tcp_pose, dtype=float)
+        self.set_pose(name, tcp_pose @ np.linalg.inv(self._gripper_tcp[name]))
+        uid = self.body_id(name)
+        for j in self._gripper_fingers[name]:
+            info = pb.getJointInfo(uid, j, physicsClientId=self._client)
+            pb.resetJointState(uid, j, float(np.clip(jaw / 2, info[8], info[9])), 0.0, physicsClientId=self._client)
+
+    def close_gripper(self, name: str, force: float = 20.0, steps: int = 240) -> None:
+        """Drive a free gripper's fingers closed with a force limit (N) for a number of time steps."""
+        uid = self.body_id(name)
+        for j in self._gripper_fingers[name]:
+            pb.setJointMotorControl2(uid, j, pb.POSITION_CONTROL, targetPosition=0.0, force=force,
+                                     maxVelocity=0.05, physicsClientId=self._client)
+        self.step(steps)
 
     def remove(self, name: str) -> None:
         """Remove a body other than the robot."""
@@ -188,6 +256,8 @@ class World:
             raise ValueError("the robot cannot be removed")
         pb.removeBody(self.body_id(name), physicsClientId=self._client)
         del self._bodies[name]
+        self._gripper_fingers.pop(name, None)
+        self._gripper_tcp.pop(name, None)
 
     def set_pose(self, name: str, pose) -> None:
         """Teleport a body's frame to a world pose (4, 4) and stop it."""
@@ -195,10 +265,9 @@ class World:
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise ValueError("pose must be a finite 4x4 matrix")
         uid = self.body_id(name)
-        # pybullet places a body by its centre of mass; convert from the body frame.
-        com = np.array(pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)[3])
-        com_pose = pose @ make_pose(None, com)
-        pb.resetBasePositionAndOrientation(uid, com_pose[:3, 3].tolist(), matrix_to_quaternion(pose[:3, :3]).tolist(),
+        # pybullet places a body by its inertial frame; convert from the body frame.
+        inertial = pose @ self._inertial_frame(uid)
+        pb.resetBasePositionAndOrientation(uid, inertial[:3, 3].tolist(), matrix_to_quaternion(inertial[:3, :3]).tolist(),
                                            physicsClientId=self._client)
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
         pb.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
@@ -207,9 +276,12 @@ class World:
         """World pose (4, 4) of a body's frame."""
         uid = self.body_id(name)
         pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
-        com = np.array(pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)[3])
-        T = make_pose(quaternion_to_matrix(orn), pos)
-        return T @ make_pose(None, -com)
+        return make_pose(quaternion_to_matrix(orn), pos) @ np.linalg.inv(self._inertial_frame(uid))
+
+    def _inertial_frame(self, uid: int) -> np.ndarray:
+        """A body's inertial frame (centre of mass, principal axes) in its own frame."""
+        info = pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)
+        return make_pose(quaternion_to_matrix(info[4]), info[3])
 
     # -- the robot ---------------------------------------------------------------------
     def set_joint_positions(self, q, jaw=None) -> None:
@@ -271,32 +343,33 @@ class World:
                         return name, ln
         return str(uid), str(link)
 
-    def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0,
-                 detect: bool = True) -> list[Contact]:
-        """Contacts of body_a with body_b (or with everything), within max_distance metres.
+    def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0) -> list[Contact]:
+        """Contacts of body_a with body_b (or with every body, itself included), within max_distance m.
 
-        With ``max_distance`` 0 this lists touching and penetrating pairs, from pybullet's
-        collision detection run on the current state (no simulation step). Robot
-        self-contacts honour the same allowed pairs as the planners.
+        With ``max_distance`` 0 this lists touching and penetrating link pairs of the
+        current state (no simulation step). Pairs between bodies come from pybullet's
+        closest-point query, which also sees two fixed bodies; a body's contacts with
+        itself (the robot's self-collisions) honour the same allowed pairs as the planners.
         """
         self._check_open()
-        if detect:
-            pb.performCollisionDetection(physicsClientId=self._client)
         a = self.body_id(body_a)
-        if body_b is None:
-            pts = pb.getContactPoints(bodyA=a, physicsClientId=self._client)
-        else:
-            pts = pb.getContactPoints(bodyA=a, bodyB=self.body_id(body_b), physicsClientId=self._client)
-        seen = {}
-        for pt in pts:
-            d = pt[8]
-            if d > max_distance:
-                continue
-            ka = self._name_of(pt[1], pt[3])
-            kb = self._name_of(pt[2], pt[4])
-            key = (ka, kb)
-            if key not in seen or d < seen[key]:
-                seen[key] = d
+        others = [body_b] if body_b is not None else list(self._bodies)
+        seen: dict = {}
+        for other in others:
+            b = self.body_id(other)
+            if b == a:
+                pb.performCollisionDetection(physicsClientId=self._client)
+                pts = pb.getContactPoints(bodyA=a, bodyB=a, physicsClientId=self._client)
+            else:
+                pts = pb.getClosestPoints(a, b, max_distance, physicsClientId=self._client)
+            for pt in pts:
+                d = pt[8]
+                if d > max_distance:
+                    continue
+                key = (self._name_of(pt[1], pt[3]), self._name_of(pt[2], pt[4]))
+                if b == a:
+                    key = tuple(sorted(key))
+                seen[key] = min(d, seen.get(key, np.inf))
         return [Contact(ka[0], ka[1], kb[0], kb[1], d) for (ka, kb), d in sorted(seen.items())]
 
     def closest_points(self, body_a: str, link_a: str, body_b: str, link_b: str,

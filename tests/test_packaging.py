@@ -58,3 +58,26 @@ def test_console_script_help_and_demo(capsys):
     assert set(report["tcp"]) == {"right", "left"}
     assert report["contacts"] == 0
     assert report["tcp"]["right"]["fk_vs_pybullet_m"] < 1e-6
+
+
+def test_info_command(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path / "cache"))
+    assert main(["info", "l_block", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["object"] == "l_block" and report["extents_m"] == [0.08, 0.03, 0.06]
+    assert report["grasps"] > 0 and len(report["placements"]) >= 2 and not report["from_cache"]
+    stabilities = [p["stability"] for p in report["placements"]]
+    assert stabilities == sorted(stabilities, reverse=True)
+    assert main(["info", "l_block"]) == 0
+    text = capsys.readouterr().out
+    assert "stable placements (cached" in text and "l_block: 0.0800 x 0.0300 x 0.0600 m" in text
+    # A big cube has no grasps, said plainly; a millimetre mesh gets a hint; nothing raises.
+    import trimesh
+
+    trimesh.creation.box((0.1, 0.1, 0.1)).export(tmp_path / "cube.stl")
+    assert main(["info", str(tmp_path / "cube.stl")]) == 0
+    assert "no grasps" in capsys.readouterr().out
+    trimesh.creation.box((80.0, 50.0, 30.0)).export(tmp_path / "mm.stl")
+    assert main(["info", str(tmp_path / "mm.stl")]) == 2
+    assert "scale=0.001" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "mm.stl"), "--scale", "0.001"]) == 0

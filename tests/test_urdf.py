@@ -10,7 +10,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from planners.resources import HIRONX_URDF, TABLE_URDF, asset_path, assets_dir
+from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path, assets_dir
 from planners.urdf import URDFError, load_urdf
 from planners.transforms import rpy_matrix
 
@@ -53,6 +53,7 @@ def test_generated_files_match_the_generator():
     assert asset_path(*HIRONX_URDF).read_text() == gen.urdf_text()
     assert asset_path("robots", "hironx", "hironx.srdf").read_text() == gen.srdf_text()
     assert asset_path(*TABLE_URDF).read_text() == gen.table_text()
+    assert asset_path(*GRIPPER_URDF).read_text() == gen.gripper_text()
 
 
 def test_joints_equal_the_hironx_table(urdf):
@@ -105,7 +106,7 @@ def _captured_load(path: str) -> str:
         return out.read()
 
 
-@pytest.mark.parametrize("parts", [HIRONX_URDF, TABLE_URDF])
+@pytest.mark.parametrize("parts", [HIRONX_URDF, TABLE_URDF, GRIPPER_URDF])
 def test_urdf_loads_in_pybullet_without_warnings(parts):
     printed = _captured_load(str(asset_path(*parts)))
     assert "warn" not in printed.lower() and "error" not in printed.lower(), printed

@@ -1,0 +1,94 @@
+"""A disk cache for per-object precomputation (grasps, placements, hand-over tables).
+
+Entries are ``.npz`` files named by a SHA-256 key of the object's mesh bytes, the
+parameters and the cache format version. The location is ``$REGRASP_GYM_CACHE`` (default
+``~/.cache/regrasp-gym``); ``REGRASP_GYM_CACHE=off`` turns caching off. A file that is
+corrupt, truncated or holds another key is recomputed and replaced, never trusted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+FORMAT_VERSION = 1
+ENV = "REGRASP_GYM_CACHE"
+
+
+def cache_dir() -> Path | None:
+    """The cache folder, or None when caching is off."""
+    where = os.environ.get(ENV, "")
+    if where.lower() in ("off", "0", "none", "false"):
+        return None
+    return Path(where).expanduser() if where else Path.home() / ".cache" / "regrasp-gym"
+
+
+def cache_key(kind: str, digest: str, params: dict) -> str:
+    """The key of one entry: what it is, the object's mesh digest, its parameters, the format."""
+    blob = json.dumps({"kind": kind, "mesh": digest, "params": params, "version": FORMAT_VERSION},
+                      sort_keys=True, default=float)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def cached(kind: str, digest: str, params: dict, compute: Callable[[], dict]) -> tuple[dict, bool]:
+    """The arrays of an entry, loaded if a valid file exists, else computed and stored.
+
+    Returns (arrays, loaded): ``loaded`` tells whether they came from disk.
+    """
+    key = cache_key(kind, digest, params)
+    folder = cache_dir()
+    path = folder / f"{kind}-{key[:32]}.npz" if folder else None
+    if path is not None and path.exists():
+        arrays = _read(path, key)
+        if arrays is not None:
+            return arrays, True
+    arrays = compute()
+    if path is not None:
+        _write(path, key, arrays)
+    return arrays, False
+
+
+def _read(path: Path, key: str) -> dict | None:
+    """The arrays of a cache file if it is whole and holds this key; None otherwise."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["__key__"]) != key:
+                return None
+            arrays = {k: z[k] for k in z.files if k != "__key__" and k != "__sha__"}
+            if str(z["__sha__"]) != _checksum(arrays):
+                return None
+            return arrays
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
+
+
+def _write(path: Path, key: str, arrays: dict) -> None:
+    """Store atomically: a half-written file never takes the entry's name."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, __key__=np.array(key), __sha__=np.array(_checksum(arrays)), **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        # A read-only or full disk only costs the recomputation next time.
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _checksum(arrays: dict) -> str:
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode())
+        h.update(str(a.dtype).encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()

@@ -1,0 +1,317 @@
+"""Antipodal grasp planning for the parallel-jaw gripper, in the object frame (paper IV-A).
+
+1. Cluster the mesh into facets (nearly coplanar adjacent triangles).
+2. Sample contact points on a grid along each facet's principal axes, away from its edges.
+3. Pair each sample with the surface points straight across (ray cast against the mesh)
+   whose normal is anti-parallel and whose distance fits the jaw.
+4. Keep pairs that resist torque (the contact axis passes near the centre of mass) and are
+   in force closure with Coulomb friction, scored by the epsilon (wrench-space ball) quality.
+5. Turn each pair into hands rotated about the contact axis, and drop the hands that
+   collide with the object (the gripper's own URDF shapes, jaw open by a clearance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .facets import cluster_facets, plane_basis
+from .objects import ObjectModel
+
+STROKE = 0.085  # the gripper's largest jaw width, metres
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """Grasp planning parameters (metres, radians)."""
+
+    step: float = 0.01  # contact sampling grid step
+    margin: float = 0.001  # closest a contact may be to its facet's edge
+    facet_tolerance: float = 0.1  # normals within this of a facet's seed merge into it
+    antipodal_tolerance: float = 0.05  # largest angle between one normal and the other's opposite
+    friction: float = 0.5  # Coulomb friction coefficient
+    min_quality: float = 0.02  # smallest epsilon quality kept
+    max_torque_ratio: float = 0.6  # contact axis to centre of mass, over the object's radius
+    rotations: int = 8  # hands about each contact axis, evenly spaced
+    clearance: float = 0.005  # the jaw opens this much wider than the contacts when approaching
+    collision_margin: float = 0.002  # the open hand must stay this far from the object
+    patch_radius: float = 0.004  # radius of each finger's contact patch, for the quality
+    cone_edges: int = 4  # friction cone discretisation (edges per cone)
+
+    def __post_init__(self):
+        for k, v in asdict(self).items():
+            if not np.isfinite(v) or v < 0 or (k in ("step", "rotations", "cone_edges", "friction") and v <= 0):
+                raise ValueError(f"grasp parameter {k} must be a positive number, got {v}")
+
+
+@dataclass(frozen=True)
+class GraspSet:
+    """Grasps in the object frame, as arrays over N grasps.
+
+    ``poses`` are TCP poses (x: approach, y: closing direction), ``jaw`` the contact widths
+    (m), ``contacts`` and ``normals`` the two contact points and their outward surface
+    normals, ``quality`` the epsilon quality of the contact pair, ``pair`` its index.
+    """
+
+    poses: np.ndarray  # (N, 4, 4)
+    jaw: np.ndarray  # (N,)
+    contacts: np.ndarray  # (N, 2, 3)
+    normals: np.ndarray  # (N, 2, 3)
+    quality: np.ndarray  # (N,)
+    pair: np.ndarray  # (N,)
+
+    def __len__(self) -> int:
+        return len(self.jaw)
+
+    def subset(self, idx) -> GraspSet:
+        """The grasps at indices idx."""
+        return GraspSet(*(getattr(self, f)[idx] for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")))
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {f: getattr(self, f) for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")}
+
+    @classmethod
+    def from_arrays(cls, a) -> GraspSet:
+        return cls(*(np.asarray(a[f]) for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")))
+
+    @classmethod
+    def empty(cls) -> GraspSet:
+        return cls(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0),
+                   np.zeros(0, int))
+
+
+# -- sampling -------------------------------------------------------------------------------
+def sample_contacts(obj: ObjectModel, params: GraspParams, facets=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contact candidates: points (M, 3) on the surface, their facet's normal (M, 3), facet index (M,).
+
+    The facet's normal, not the triangle's, stands for the surface there: on a finely
+    tessellated curve it points through the curve's axis, so pairs become diameters.
+    """
+    mesh = obj.mesh
+    facets = facets or cluster_facets(mesh, params.facet_tolerance)
+    tri = mesh.triangles
+    pts, nrm, fid = [], [], []
+    for k, faces in enumerate(facets.faces):
+        n = facets.normals[k]
+        corners = mesh.vertices[np.unique(mesh.faces[faces])]
+        basis = plane_basis(n, corners)
+        o = facets.origins[k]
+        uv = (corners - o) @ basis.T
+        lo, hi = uv.min(0), uv.max(0)
+        ticks = [_ticks(lo[i], hi[i], params.step) for i in range(2)]
+        g = np.stack(np.meshgrid(*ticks, indexing="ij"), -1).reshape(-1, 2)
+        # Which facet triangle holds each grid point (in the plane), and the surface point.
+        t2 = ((tri[faces] - o) @ basis.T)  # (F, 3, 2)
+        bary, inside = _barycentric(g, t2)
+        hit = inside.any(1)
+        if not hit.any():
+            continue
+        which = np.argmax(inside, axis=1)[hit]
+        w = bary[hit, which]
+        p = np.einsum("mk,mkd->md", w, tri[faces][which])
+        # Far enough from the facet's boundary.
+        edges = _boundary_edges(mesh, faces)
+        d = _segment_distance(g[hit], ((edges - o) @ basis.T))
+        keep = d >= params.margin
+        pts.append(p[keep])
+        nrm.append(np.broadcast_to(n, (int(keep.sum()), 3)))
+        fid.append(np.full(int(keep.sum()), k))
+    if not pts:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, int)
+    return np.concatenate(pts), np.concatenate(nrm), np.concatenate(fid)
+
+
+def _ticks(lo: float, hi: float, step: float) -> np.ndarray:
+    """Grid values every step, centred on [lo, hi]."""
+    k = int(np.floor((hi - lo) / step / 2 + 1e-9))
+    return 0.5 * (lo + hi) + step * np.arange(-k, k + 1)
+
+
+def _barycentric(p: np.ndarray, t: np.ndarray):
+    """Barycentric coordinates (M, F, 3) of 2D points p (M, 2) in triangles t (F, 3, 2), and insideness."""
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    v0, v1 = b - a, c - a
+    den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+    den = np.where(np.abs(den) < 1e-18, 1e-18, den)
+    v2 = p[:, None, :] - a[None]
+    l1 = (v2[..., 0] * v1[:, 1] - v1[:, 0] * v2[..., 1]) / den
+    l2 = (v0[:, 0] * v2[..., 1] - v2[..., 0] * v0[:, 1]) / den
+    bary = np.stack([1 - l1 - l2, l1, l2], -1)
+    return bary, np.all(bary >= -1e-9, axis=-1)
+
+
+def _boundary_edges(mesh, faces: np.ndarray) -> np.ndarray:
+    """(E, 2, 3) edges of a facet that border faces outside it (or nothing)."""
+    e = np.sort(mesh.faces[faces][:, [[0, 1], [1, 2], [2, 0]]].reshape(-1, 2), axis=1)
+    uniq, count = np.unique(e, axis=0, return_counts=True)
+    return mesh.vertices[uniq[count == 1]]
+
+
+def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Smallest distance (M,) from 2D points (M, 2) to 2D segments (E, 2, 2)."""
+    if len(seg) == 0:
+        return np.full(len(p), np.inf)
+    a, b = seg[:, 0], seg[:, 1]
+    ab = b - a
+    t = np.clip(np.einsum("med,ed->me", p[:, None] - a, ab) / np.maximum((ab * ab).sum(1), 1e-18), 0, 1)
+    closest = a + t[..., None] * ab
+    return np.sqrt(((p[:, None] - closest) ** 2).sum(-1)).min(1)
+
+
+def cast_rays(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray, chunk: int = 256):
+    """All hits of rays on triangles (Moller-Trumbore): (ray index, triangle index, distance) arrays."""
+    v0 = triangles[:, 0]
+    e1, e2 = triangles[:, 1] - v0, triangles[:, 2] - v0
+    out_r, out_t, out_d = [], [], []
+    for s in range(0, len(origins), chunk):
+        o, d = origins[s:s + chunk], directions[s:s + chunk]
+        pv = np.cross(d[:, None], e2[None])
+        det = np.einsum("rtk,tk->rt", pv, e1)
+        ok = np.abs(det) > 1e-15
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tv = o[:, None] - v0[None]
+        u = np.einsum("rtk,rtk->rt", tv, pv) * inv
+        qv = np.cross(tv, e1[None])
+        v = np.einsum("rk,rtk->rt", d, qv) * inv
+        dist = np.einsum("tk,rtk->rt", e2, qv) * inv
+        hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (dist > 1e-7)
+        r, t = np.nonzero(hit)
+        out_r.append(r + s)
+        out_t.append(t)
+        out_d.append(dist[r, t])
+    return np.concatenate(out_r), np.concatenate(out_t), np.concatenate(out_d)
+
+
+def antipodal_pairs(obj: ObjectModel, params: GraspParams, points, normals, facets=None):
+    """Contact pairs (P, 2, 3), their facet normals (P, 2, 3) and widths (P,) from sampled points."""
+    mesh = obj.mesh
+    facets = facets or cluster_facets(mesh, params.facet_tolerance)
+    facet_of = np.empty(len(mesh.faces), int)
+    for k, faces in enumerate(facets.faces):
+        facet_of[faces] = k
+    d = -normals
+    ray, face, dist = cast_rays(mesh.triangles, points - 1e-9 * normals, d)
+    fn = facets.normals[facet_of[face]]
+    # Exits from the solid along the ray, facing the first contact, and within the jaw.
+    exit_ = np.einsum("mk,mk->m", fn, d[ray]) >= np.cos(params.antipodal_tolerance)
+    fits = dist + params.clearance <= STROKE + 1e-9
+    sel = exit_ & fits
+    ray, face, dist = ray[sel], face[sel], dist[sel]
+    # A ray through an edge or a vertex hits every face there: keep one hit per place.
+    _, first = np.unique(np.stack([ray, np.round(dist / 1e-7)], 1), axis=0, return_index=True)
+    ray, face, dist = ray[first], face[first], dist[first]
+    p = points[ray]
+    q = p + d[ray] * dist[:, None]
+    contacts = np.stack([p, q], 1)
+    nrm = np.stack([normals[ray], fn[sel][first]], 1)
+    return contacts, nrm, dist
+
+
+# -- quality ----------------------------------------------------------------------------------
+def torque_ratio(obj: ObjectModel, contacts: np.ndarray) -> np.ndarray:
+    """Distance (P,) from the centre of mass to each contact axis, over the object's radius."""
+    com = obj.center_mass
+    radius = np.linalg.norm(obj.mesh.vertices - com, axis=1).max()
+    a = contacts[:, 1] - contacts[:, 0]
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    r = com - contacts[:, 0]
+    perp = r - np.einsum("pk,pk->p", r, a)[:, None] * a
+    return np.linalg.norm(perp, axis=1) / radius
+
+
+def epsilon_quality(obj: ObjectModel, contacts: np.ndarray, normals: np.ndarray, params: GraspParams) -> np.ndarray:
+    """Epsilon quality (P,): radius of the largest origin-centred ball in the grasp wrench space.
+
+    Each finger presses a small patch (points on a circle of ``patch_radius`` about the
+    contact) with unit normal force; each patch point carries a friction cone of
+    ``friction``, discretised into ``cone_edges`` edges. Torques are about the centre of
+    mass, divided by the object's radius so that forces and torques weigh alike.
+    A pair that is not in force closure scores 0.
+    """
+    com = obj.center_mass
+    radius = np.linalg.norm(obj.mesh.vertices - com, axis=1).max()
+    phi = 2 * np.pi * np.arange(params.cone_edges) / params.cone_edges
+    psi = 2 * np.pi * np.arange(4) / 4
+    out = np.zeros(len(contacts))
+    for i in range(len(contacts)):
+        wrenches = []
+        for c, n in zip(contacts[i], normals[i]):
+            inward = -n / np.linalg.norm(n)
+            t1 = np.cross(inward, [1.0, 0, 0] if abs(inward[0]) < 0.9 else [0, 1.0, 0])
+            t1 /= np.linalg.norm(t1)
+            t2 = np.cross(inward, t1)
+            pts = c + params.patch_radius * (np.cos(psi)[:, None] * t1 + np.sin(psi)[:, None] * t2)
+            f = inward + params.friction * (np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2)
+            f /= np.linalg.norm(f, axis=1, keepdims=True)
+            for pt in pts:
+                tau = np.cross(pt - com, f) / radius
+                wrenches.append(np.concatenate([f, tau], 1))
+        w = np.concatenate(wrenches)
+        try:
+            hull = ConvexHull(w, qhull_options="QJ")  # joggled input: the cones' symmetry slows exact qhull
+        except QhullError:  # degenerate (flat) wrench set: no closure
+            continue
+        offsets = hull.equations[:, -1]
+        if np.all(offsets < 0):
+            out[i] = float(-offsets.max())
+    return out
+
+
+# -- hands ------------------------------------------------------------------------------------
+def hand_poses(contacts: np.ndarray, rotations: int) -> np.ndarray:
+    """TCP poses (P, rotations, 4, 4): centred between the contacts, closing along them."""
+    y = contacts[:, 1] - contacts[:, 0]
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    ref = np.where(np.abs(y[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    u = np.cross(y, ref)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(y, u)
+    ang = 2 * np.pi * np.arange(rotations) / rotations
+    x = np.cos(ang)[None, :, None] * u[:, None] + np.sin(ang)[None, :, None] * v[:, None]
+    yy = np.broadcast_to(y[:, None], x.shape)
+    z = np.cross(x, yy)
+    T = np.zeros(x.shape[:2] + (4, 4))
+    T[..., :3, 0], T[..., :3, 1], T[..., :3, 2] = x, yy, z
+    T[..., :3, 3] = 0.5 * (contacts[:, 0] + contacts[:, 1])[:, None]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=None) -> GraspSet:
+    """Collision-free, force-closure grasps of an object, in its frame (see the module doc)."""
+    from .collision import CollisionModel
+
+    params = params or GraspParams()
+    facets = cluster_facets(obj.mesh, params.facet_tolerance)
+    points, normals, _ = sample_contacts(obj, params, facets)
+    if not len(points):
+        return GraspSet.empty()
+    contacts, nrm, width = antipodal_pairs(obj, params, points, normals, facets)
+    if not len(width):
+        return GraspSet.empty()
+    keep = torque_ratio(obj, contacts) <= params.max_torque_ratio
+    contacts, nrm, width = contacts[keep], nrm[keep], width[keep]
+    if not len(width):
+        return GraspSet.empty()
+    # Collision first: it is batched, and it settles most pairs before the costlier quality.
+    R = params.rotations
+    poses = hand_poses(contacts, R).reshape(-1, 4, 4)
+    pair = np.repeat(np.arange(len(width)), R)
+    model = collision or CollisionModel(table=False)
+    model.add_obstacle("_grasp_object", list(obj.pieces))
+    try:
+        free = ~model.gripper_collides(poses, width[pair] + params.clearance, "_grasp_object",
+                                       margin=params.collision_margin)
+    finally:
+        model.remove_obstacle("_grasp_object")
+    live = np.unique(pair[free])
+    quality = np.zeros(len(width))
+    quality[live] = epsilon_quality(obj, contacts[live], nrm[live], params)
+    idx = np.flatnonzero(free & (quality[pair] >= params.min_quality))
+    if not len(idx):
+        return GraspSet.empty()
+    # Renumber pairs so that they index the surviving ones only.
+    _, p = np.unique(pair[idx], return_inverse=True)
+    return GraspSet(poses[idx], width[pair[idx]], contacts[pair[idx]], nrm[pair[idx]], quality[pair[idx]], p)

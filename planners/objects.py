@@ -1,0 +1,177 @@
+"""Object models: a validated watertight mesh in its own frame, with convex pieces.
+
+An object comes from a built-in name (``t_tube``, ``l_block``, ``box_part``), a mesh file
+(STL, OBJ, PLY, GLB, anything trimesh reads) or a ``trimesh.Trimesh``. Metres throughout.
+The convex pieces (a decomposition whose union is the solid) are what collision checking
+and simulation use; the mesh itself is what grasp planning samples.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .resources import asset_path
+
+BUILTIN_OBJECTS = ("t_tube", "l_block", "box_part")
+# Plausible sizes for a tabletop part handled by a 2F-85-class gripper, metres.
+MIN_EXTENT, MAX_EXTENT = 0.005, 1.0
+
+
+class MeshError(ValueError):
+    """A mesh that cannot serve as an object model; the message says what is wrong."""
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectModel:
+    """A rigid object: its mesh and convex pieces in the object frame (metres)."""
+
+    name: str
+    mesh: trimesh.Trimesh
+    pieces: tuple = field(default=())
+    repairs: tuple = field(default=())  # what validation fixed, for the record
+
+    @cached_property
+    def center_mass(self) -> np.ndarray:
+        """Centre of mass (3,) in the object frame, uniform density."""
+        return np.asarray(self.mesh.center_mass, dtype=float)
+
+    @cached_property
+    def convex_hull(self) -> trimesh.Trimesh:
+        """The convex hull of the mesh."""
+        return self.mesh.convex_hull
+
+    @property
+    def extents(self) -> np.ndarray:
+        """Axis-aligned bounding box size (3,) in metres."""
+        return np.asarray(self.mesh.extents, dtype=float)
+
+    @property
+    def volume(self) -> float:
+        """Volume in cubic metres."""
+        return float(self.mesh.volume)
+
+    @cached_property
+    def digest(self) -> str:
+        """SHA-256 of the mesh and pieces (vertices and faces bytes): the cache identity."""
+        h = hashlib.sha256()
+        for m in (self.mesh, *self.pieces):
+            h.update(np.ascontiguousarray(m.vertices, dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(m.faces, dtype="<i8").tobytes())
+        return h.hexdigest()
+
+
+def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=None) -> ObjectModel:
+    """An ObjectModel from a built-in name, a mesh file path or a trimesh.Trimesh.
+
+    ``scale`` multiplies the mesh (0.001 for a mesh in millimetres). ``pieces`` may give
+    the convex decomposition; by default built-in objects ship theirs, a convex mesh is
+    its own single piece, and other meshes are decomposed (coacd).
+    """
+    if not np.isfinite(scale) or scale <= 0:
+        raise MeshError(f"scale must be a positive number, got {scale}")
+    if isinstance(source, trimesh.Trimesh):
+        mesh, label = source.copy(), name or "mesh"
+    elif isinstance(source, str) and source in BUILTIN_OBJECTS:
+        mesh = _read(asset_path("objects", f"{source}.stl"))
+        label = name or source
+        if pieces is None:
+            scene = trimesh.load(asset_path("objects", f"{source}_convex.obj"), force="scene", process=False)
+            pieces = list(scene.geometry.values())
+    else:
+        path = Path(source)
+        if not path.exists():
+            raise MeshError(f"no object {str(source)!r}: not a built-in ({', '.join(BUILTIN_OBJECTS)}) "
+                            f"and no such file")
+        mesh, label = _read(path), name or path.stem
+    if scale != 1.0:
+        mesh.apply_scale(scale)
+        pieces = [p.copy().apply_scale(scale) for p in pieces] if pieces is not None else None
+    mesh, repairs = validate_mesh(mesh, label)
+    if pieces is None:
+        pieces = [mesh] if _is_convex(mesh) else decompose(mesh)
+    pieces = tuple(_check_piece(p, label, i) for i, p in enumerate(pieces))
+    return ObjectModel(label, mesh, pieces, tuple(repairs))
+
+
+def _read(path: Path) -> trimesh.Trimesh:
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds for unreadable files
+        raise MeshError(f"cannot read mesh {path}: {e}") from e
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise MeshError(f"{path} holds no triangles")
+    return loaded
+
+
+def validate_mesh(mesh: trimesh.Trimesh, label: str = "mesh") -> tuple[trimesh.Trimesh, list[str]]:
+    """A clean copy of the mesh and the repairs made, or MeshError naming what is wrong."""
+    v = np.asarray(mesh.vertices, dtype=float)
+    if len(v) == 0 or len(mesh.faces) == 0:
+        raise MeshError(f"{label}: the mesh is empty")
+    bad = ~np.all(np.isfinite(v), axis=1)
+    if bad.any():
+        raise MeshError(f"{label}: {int(bad.sum())} vertices are NaN or infinite")
+    mesh = trimesh.Trimesh(v, np.asarray(mesh.faces), process=True)  # merges duplicate vertices
+    repairs = []
+    areas = mesh.area_faces
+    degenerate = areas <= 1e-14
+    if degenerate.any():
+        raise MeshError(f"{label}: {int(degenerate.sum())} degenerate (zero-area) faces; "
+                        f"remove them or re-export the mesh")
+    extent = float(np.max(mesh.extents))
+    if extent > MAX_EXTENT:
+        hint = " It looks like millimetres: load it with scale=0.001." if 5 <= extent <= 1000 else ""
+        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (more than "
+                        f"{MAX_EXTENT} m).{hint}")
+    if extent < MIN_EXTENT:
+        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (less than {MIN_EXTENT} m)."
+                        f" Is it in another unit?")
+    if not mesh.is_watertight:
+        fixed = mesh.copy()
+        trimesh.repair.fill_holes(fixed)
+        if not fixed.is_watertight:
+            raise MeshError(f"{label}: the mesh is not watertight (open edges or holes) and "
+                            f"could not be repaired")
+        mesh = fixed
+        repairs.append("filled holes")
+    if not mesh.is_winding_consistent:
+        trimesh.repair.fix_winding(mesh)
+        repairs.append("made the winding consistent")
+    if mesh.volume < 0:
+        mesh.invert()
+        repairs.append("turned the faces outward")
+    if not mesh.volume > 1e-12:
+        raise MeshError(f"{label}: zero volume (a flat or self-cancelling surface)")
+    return mesh, repairs
+
+
+def _is_convex(mesh: trimesh.Trimesh) -> bool:
+    return abs(mesh.convex_hull.volume - mesh.volume) <= 1e-6 * mesh.volume + 1e-15
+
+
+def _check_piece(piece, label: str, i: int) -> trimesh.Trimesh:
+    piece = piece if isinstance(piece, trimesh.Trimesh) else trimesh.Trimesh(*piece, process=False)
+    if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
+        raise MeshError(f"{label}: convex piece {i} is not a finite solid")
+    return piece.convex_hull if not _is_convex(piece) else piece
+
+
+def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0) -> list[trimesh.Trimesh]:
+    """Convex pieces of a non-convex mesh by approximate convex decomposition (coacd).
+
+    ``threshold`` is coacd's concavity tolerance, relative to the object's size.
+    """
+    try:
+        import coacd
+    except ImportError as e:  # an optional dependency
+        raise MeshError("this mesh is not convex; install coacd (pip install coacd) to decompose it, "
+                        "or pass its convex pieces with pieces=[...]") from e
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=seed)
+    return [trimesh.Trimesh(v, f, process=False).convex_hull for v, f in parts]

@@ -1,0 +1,32 @@
+"""Per-object precomputation, cached on disk: grasps and placements of an object."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from .cache import cached
+from .grasps import GraspParams, GraspSet, plan_grasps
+from .objects import ObjectModel
+from .placements import PlacementParams, PlacementSet, plan_placements
+
+
+@dataclass(frozen=True)
+class PreparedObject:
+    """An object with its grasps (object frame) and stable placements."""
+
+    object: ObjectModel
+    grasps: GraspSet
+    placements: PlacementSet
+    loaded: bool  # whether both came from the disk cache
+
+
+def prepare_object(obj: ObjectModel, grasp_params: GraspParams | None = None,
+                   placement_params: PlacementParams | None = None) -> PreparedObject:
+    """Grasps and placements of an object, from the cache when a valid entry exists."""
+    gp = grasp_params or GraspParams()
+    pp = placement_params or PlacementParams(jaw_clearance=gp.clearance)
+    g_arrays, g_loaded = cached("grasps", obj.digest, asdict(gp), lambda: plan_grasps(obj, gp).to_arrays())
+    grasps = GraspSet.from_arrays(g_arrays)
+    p_arrays, p_loaded = cached("placements", obj.digest, {**asdict(pp), **asdict(gp)},
+                                lambda: plan_placements(obj, grasps, pp).to_arrays())
+    return PreparedObject(obj, grasps, PlacementSet.from_arrays(p_arrays), g_loaded and p_loaded)

@@ -1,0 +1,60 @@
+"""The disk cache: a second call loads, a corrupt or foreign file is recomputed."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from planners.cache import cache_dir, cached
+from planners.grasps import GraspParams
+from planners.objects import load_object
+from planners.prepare import prepare_object
+
+
+def test_second_call_loads_and_corruption_is_recomputed(tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))
+    assert cache_dir() == tmp_path
+    obj = load_object(trimesh.creation.box((0.06, 0.04, 0.03)))
+    first = prepare_object(obj)
+    assert not first.loaded
+    files = sorted(tmp_path.glob("*.npz"))
+    assert len(files) == 2
+    second = prepare_object(obj)
+    assert second.loaded
+    np.testing.assert_array_equal(first.grasps.poses, second.grasps.poses)
+    # Truncate one file and flip a byte in the other: both are recomputed, not trusted.
+    files[0].write_bytes(files[0].read_bytes()[:100])
+    data = bytearray(files[1].read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    files[1].write_bytes(bytes(data))
+    third = prepare_object(obj)
+    assert not third.loaded
+    np.testing.assert_array_equal(first.grasps.poses, third.grasps.poses)
+    assert prepare_object(obj).loaded  # and the repaired entries load again
+
+
+def test_keys_follow_the_mesh_and_the_parameters(tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"x": np.arange(3)}
+
+    a, loaded = cached("t", "mesh-a", {"step": 0.01}, compute)
+    assert not loaded and len(calls) == 1
+    _, loaded = cached("t", "mesh-a", {"step": 0.01}, compute)
+    assert loaded and len(calls) == 1
+    cached("t", "mesh-b", {"step": 0.01}, compute)
+    cached("t", "mesh-a", {"step": 0.02}, compute)
+    assert len(calls) == 3
+    obj = load_object(trimesh.creation.box((0.06, 0.04, 0.03)))
+    assert not prepare_object(obj, GraspParams(step=0.02)).loaded
+
+
+def test_cache_can_be_turned_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", "off")
+    assert cache_dir() is None
+    _, loaded = cached("t", "m", {}, lambda: {"x": np.zeros(2)})
+    _, loaded2 = cached("t", "m", {}, lambda: {"x": np.zeros(2)})
+    assert not loaded and not loaded2
