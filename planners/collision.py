@@ -349,10 +349,10 @@ class CollisionModel:
             raise ValueError("jaw widths contain NaN or infinite values")
         if obstacle not in self._obstacles:
             raise KeyError(f"no obstacle {obstacle!r}; obstacles are {self.obstacles}")
-        idx, rel, slide = self._gripper_frames(arm)
-        # Shape poses relative to the TCP: fixed, plus each finger's slide by half the jaw.
+        idx, rel, slide = self.gripper_frames(arm)
+        # Shape poses in the TCP frame: fixed, plus each finger's slide with the jaw width.
         local = np.broadcast_to(rel, (n,) + rel.shape).copy()
-        local[:, :, :3, 3] += slide[None] * 0.5 * np.clip(width, *self.robot.jaw_limits)[:, None, None]
+        local[:, :, :3, 3] += slide[None] * np.clip(width, *self.robot.jaw_limits)[:, None, None]
         grip = self.robot_shapes
         if margin < 0 or not np.isfinite(margin):
             raise ValueError(f"margin must be a non-negative distance, got {margin}")
@@ -372,8 +372,8 @@ class CollisionModel:
             return (out[0], names[0]) if single else (out, names)
         return out[0] if single else out
 
-    def _gripper_frames(self, arm: str):
-        """Gripper shape indices, their poses relative to the TCP at jaw 0, and each one's slide direction."""
+    def gripper_frames(self, arm: str):
+        """The gripper's shape indices, their poses in the TCP frame at jaw 0, and each one's slide per metre of jaw."""
         key = ("gripper", arm)
         if key not in self._pair_cache:
             p = arm_prefix(arm).lower()
@@ -384,5 +384,5 @@ class CollisionModel:
             inv_tcp = np.linalg.inv(closed[tcp_link(arm)][0])
             rel = np.array([inv_tcp @ closed[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
             moved = np.array([inv_tcp @ opened[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
-            self._pair_cache[key] = (idx, rel, (moved[:, :3, 3] - rel[:, :3, 3]) / 0.01)
+            self._pair_cache[key] = (idx, rel, (moved[:, :3, 3] - rel[:, :3, 3]) / 0.02)
         return self._pair_cache[key]

@@ -94,9 +94,9 @@ def stable_placements(obj: ObjectModel, params: PlacementParams | None = None):
 
 def _placement_pose(n, basis, com, origin) -> np.ndarray:
     """Object frame to placement frame: facet down on z = 0, centre of mass over the origin."""
-    # The facet's first principal axis becomes x, its normal -z.
-    R = np.stack([basis[0], -np.cross(-n, basis[0]), -n])  # rows: new x, y, z in object coordinates
-    R[1] = np.cross(R[2], R[0])
+    # Rows: the new x, y, z axes in object coordinates. The facet's first principal axis
+    # becomes x and its outward normal -z.
+    R = np.stack([basis[0], np.cross(-n, basis[0]), -n])
     T = np.eye(4)
     T[:3, :3] = R
     p = R @ com
@@ -104,16 +104,13 @@ def _placement_pose(n, basis, com, origin) -> np.ndarray:
     return T
 
 
-def gripper_corners(poses: np.ndarray, jaw: np.ndarray, model=None) -> np.ndarray:
-    """World corners (N, 8 * S, 3) of the gripper's box shapes at TCP poses (N, 4, 4), jaw widths (N,)."""
-    from .collision import CollisionModel
-
-    model = model or CollisionModel(table=False)
-    idx, rel, slide = model._gripper_frames("right")
+def gripper_corners(poses: np.ndarray, jaw: np.ndarray, model) -> np.ndarray:
+    """Corners (N, 8 * S, 3) of the gripper's box shapes at TCP poses (N, 4, 4) with jaw widths (N,)."""
+    idx, rel, slide = model.gripper_frames("right")
     half = model.robot_shapes.half[idx]  # (S, 3)
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     local = rel[None].repeat(len(poses), 0)
-    local[:, :, :3, 3] += slide[None] * 0.5 * jaw[:, None, None]
+    local[:, :, :3, 3] += slide[None] * jaw[:, None, None]
     corners = np.einsum("sk,ck->sck", half, signs)  # (S, 8, 3) in each shape's frame
     shape_poses = poses[:, None] @ local  # (N, S, 4, 4)
     world = np.einsum("nsij,scj->nsci", shape_poses[..., :3, :3], corners) + shape_poses[:, :, None, :3, 3]
@@ -131,12 +128,15 @@ def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams 
     # Most stable first; ties in a fixed order (by normal) so that results are reproducible.
     order = np.lexsort((normals[:, 2], normals[:, 1], normals[:, 0], -np.round(scores, 9)))
     poses, scores, normals = poses[order], scores[order], normals[order]
+    from .collision import CollisionModel
+
+    model = CollisionModel(table=False)
     usable = []
     jaw = grasps.jaw + params.jaw_clearance
     for T in poses:
         if not len(grasps):
             usable.append(np.zeros(0, np.int64))
             continue
-        corners = gripper_corners(T @ grasps.poses, jaw)
+        corners = gripper_corners(T @ grasps.poses, jaw, model)
         usable.append(np.flatnonzero(corners[..., 2].min(1) >= params.table_clearance))
     return PlacementSet(poses, scores, normals, tuple(usable))
