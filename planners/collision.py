@@ -121,6 +121,18 @@ def _concat(sets: list[ShapeSet]) -> ShapeSet:
                     [g for s in sets for g in s.geometry])
 
 
+def _grown(S: ShapeSet, margin: float, count: int) -> ShapeSet:
+    """The shapes with the first ``count`` boxes grown by margin metres on every side."""
+    if margin < 0 or not np.isfinite(margin):
+        raise ValueError(f"margin must be a non-negative distance, got {margin}")
+    if margin == 0:
+        return S
+    grow = (np.arange(len(S.link)) < count) & (S.kind == "box")
+    half = S.half + margin * grow[:, None]
+    geometry = [fcl.Box(*(2 * h)) if g else geom for h, g, geom in zip(half, grow, S.geometry)]
+    return ShapeSet(S.link, S.kind, half, S.origin, geometry)
+
+
 def _urdf_entries(urdf, links=None) -> list:
     out = []
     for name, link in urdf.links.items():
@@ -189,6 +201,7 @@ class CollisionModel:
         keep = np.array([a != b and frozenset((a, b)) not in allowed for a, b in zip(la, lb)], bool)
         self._self_pairs = (ia[keep], ib[keep])
         self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
+        self._attached: dict[str, tuple[ShapeSet, str, np.ndarray]] = {}
         self._pair_cache: dict = {}
 
     @staticmethod
@@ -215,6 +228,31 @@ class CollisionModel:
         self._pair_cache.clear()
         self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
 
+    def attach(self, name: str, pieces, link: str, link_to_object) -> None:
+        """Attach an object (convex pieces in its frame) rigidly to a robot link at a pose (4, 4).
+
+        It then moves with the link in every check. It may touch the links of the gripper
+        that holds it (when attached to a TCP or hand), and nothing else.
+        """
+        if link not in self.robot.urdf.links:
+            raise ValueError(f"no robot link {link!r}")
+        if name in self._obstacles or name in self.robot.urdf.links or name == "table":
+            raise ValueError(f"name {name!r} is taken")
+        T = np.asarray(link_to_object, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError("link_to_object must be a finite 4x4 matrix")
+        self._attached[name] = (_mesh_shapes(name, pieces), link, T)
+        self._pair_cache.clear()
+
+    def detach(self, name: str) -> None:
+        """Let go of an attached object (no error if absent)."""
+        self._attached.pop(name, None)
+        self._pair_cache.clear()
+
+    @property
+    def attached(self) -> list[str]:
+        return list(self._attached)
+
     def set_obstacle_pose(self, name: str, pose) -> None:
         """Move an obstacle to a world pose (4, 4)."""
         pose = np.asarray(pose, dtype=float)
@@ -235,13 +273,18 @@ class CollisionModel:
     # -- queries -----------------------------------------------------------------------
     def shape_poses(self, q, jaw=None) -> np.ndarray:
         """World poses (N, S, 4, 4) of every robot collision shape."""
-        links = self.robot.link_poses(q, jaw)
+        return self._robot_shape_poses(self.robot.link_poses(q, jaw))
+
+    def _robot_shape_poses(self, links: dict) -> np.ndarray:
         L = np.stack([links[name] for name in self.robot_shapes.link], axis=1)
         return L @ self.robot_shapes.origin[None]
 
     def check(self, q, jaw=None, *, self_collision: bool = True, table: bool = True,
-              obstacles: bool | list[str] = True, return_pairs: bool = False) -> CollisionResult:
-        """Which configurations (N, 15) collide: self (incl. arm vs arm), table, obstacles."""
+              obstacles: bool | list[str] = True, return_pairs: bool = False, margin: float = 0.0) -> CollisionResult:
+        """Which configurations (N, 15) collide: self (incl. arm vs arm), table, obstacles.
+
+        ``margin`` (m) grows the robot's boxes on every side, to demand a clearance.
+        """
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q2 = q[None] if single else q
@@ -249,8 +292,17 @@ class CollisionModel:
         static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
         static += [self._obstacles[name] for name in names]
         shapes, ia, ib = self._pairs(self_collision, table, tuple(names))
-        poses = self.shape_poses(q2, jaw)
+        if margin:
+            key = ("grown", self_collision, table, tuple(names), margin)
+            if key not in self._pair_cache:
+                self._pair_cache[key] = _grown(shapes, margin, len(self.robot_shapes.link))
+            shapes = self._pair_cache[key]
+        links = self.robot.link_poses(q2, jaw)
+        poses = self._robot_shape_poses(links)
         n = len(q2)
+        if self._attached:
+            held = [links[link][:, None] @ (T @ s.origin)[None] for s, link, T in self._attached.values()]
+            poses = np.concatenate([poses, *held], axis=1)
         if static:
             # Static shapes have one pose for every configuration.
             fixed = np.concatenate([pose @ s.origin for s, pose in static])
@@ -272,19 +324,37 @@ class CollisionModel:
         """All shapes (robot, then table, then the named obstacles) and the pairs to test."""
         key = (self_collision, table, names)
         if key not in self._pair_cache:
-            sets = [self.robot_shapes] + ([self.table_shapes] if table else [])
-            sets += [self._obstacles[name][0] for name in names]
-            shapes = _concat(sets)
+            held = list(self._attached.values())
+            static = ([self.table_shapes] if table else []) + [self._obstacles[name][0] for name in names]
+            moving = [self.robot_shapes] + [s for s, _, _ in held]
+            shapes = _concat(moving + static)
             S = len(self.robot_shapes.link)
             ia, ib = (list(self._self_pairs[0]), list(self._self_pairs[1])) if self_collision else ([], [])
             start = S
-            for s in sets[1:]:  # the robot against every static shape
+            for s, link, _ in held:  # a held object against the robot, but the hand holding it
+                grip = self._holding_links(link)
+                mine = np.arange(start, start + len(s.link))
+                robot = np.flatnonzero(~np.isin(self.robot_shapes.link, list(grip)))
+                ia += list(np.repeat(robot, len(mine)))
+                ib += list(np.tile(mine, len(robot)))
+                start += len(s.link)
+            M = start  # robot and held objects, against every static shape
+            for s in static:
                 O = len(s.link)
-                ia += list(np.repeat(np.arange(S), O))
-                ib += list(start + np.tile(np.arange(O), S))
+                ia += list(np.repeat(np.arange(M), O))
+                ib += list(start + np.tile(np.arange(O), M))
                 start += O
             self._pair_cache[key] = (shapes, np.array(ia, dtype=int), np.array(ib, dtype=int))
         return self._pair_cache[key]
+
+    def _holding_links(self, link: str) -> set[str]:
+        """The links a held object may touch: the gripper of the arm it hangs from."""
+        for arm in ARMS:
+            p = arm_prefix(arm).lower()
+            grip = {f"{p}_hand", f"{p}_finger0", f"{p}_finger1", f"{p}_tcp"}
+            if link in grip:
+                return grip
+        return {link}
 
     def collides(self, q, jaw=None, **kw) -> np.ndarray:
         """Boolean (N,) verdicts of ``check``."""
@@ -354,12 +424,10 @@ class CollisionModel:
         local = np.broadcast_to(rel, (n,) + rel.shape).copy()
         local[:, :, :3, 3] += slide[None] * np.clip(width, *self.robot.jaw_limits)[:, None, None]
         grip = self.robot_shapes
-        if margin < 0 or not np.isfinite(margin):
-            raise ValueError(f"margin must be a non-negative distance, got {margin}")
-        half = grip.half[idx] + margin
-        geoms = [fcl.Box(*(2 * h)) for h in half] if margin else [grip.geometry[i] for i in idx]
+        hand = _grown(ShapeSet(grip.link[idx], grip.kind[idx], grip.half[idx], grip.origin[idx],
+                               [grip.geometry[i] for i in idx]), margin, len(idx))
         obs, pose = self._obstacles[obstacle]
-        shapes = _concat([ShapeSet(grip.link[idx], grip.kind[idx], half, grip.origin[idx], geoms), obs])
+        shapes = _concat([hand, obs])
         fixed = pose @ obs.origin
         poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
         G, O = len(idx), len(obs.link)

@@ -3,18 +3,18 @@
 <robot name="hironx">
   <link name="WAIST">
     <inertial>
-      <origin xyz="-0.12142811859791558 0 -0.5856689649289331" rpy="0 0 0"/>
+      <origin xyz="-0.1250456465877724 0 -0.6047243611687675" rpy="0 0 0"/>
       <mass value="30"/>
-      <inertia ixx="4.80898" ixy="0" ixz="0" iyy="4.96072" iyz="0" izz="1.0379"/>
+      <inertia ixx="4.74584" ixy="0" ixz="0" iyy="4.90296" iyz="0" izz="1.07677"/>
     </inertial>
     <visual>
       <origin xyz="-0.051 0 0.065" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.17 0.33"/></geometry>
+      <geometry><box size="0.272 0.15 0.33"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
       <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
-      <geometry><box size="0.25 0.17 0.75"/></geometry>
+      <geometry><box size="0.25 0.15 0.75"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
@@ -24,11 +24,11 @@
     </visual>
     <collision>
       <origin xyz="-0.051 0 0.065" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.17 0.33"/></geometry>
+      <geometry><box size="0.272 0.15 0.33"/></geometry>
     </collision>
     <collision>
       <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
-      <geometry><box size="0.25 0.17 0.75"/></geometry>
+      <geometry><box size="0.25 0.15 0.75"/></geometry>
     </collision>
     <collision>
       <origin xyz="-0.183 0 -0.9099999999999999" rpy="0 0 0"/>

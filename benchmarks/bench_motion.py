@@ -1,0 +1,151 @@
+"""Our RRT-connect against OMPL's RRTConnect: same scene, same collision checker, same queries.
+
+    pip install ompl && python benchmarks/bench_motion.py [--queries 100] [--time-limit 5]
+
+The scene: the HiroNX, its table and three boxes around the work spot. Queries join two
+collision-free right-arm configurations with the hand over the table (IK of random poses).
+Both planners see one validity checker: ArmChecker, which demands a 5 mm clearance and
+spaces the waypoints of an edge so that nothing moves more than 10 mm between two checked
+ones. "OMPL + our edge check" hands OMPL that checker as its motion validator (edges
+checked in one batch, as ours are); "OMPL, per state" lets OMPL's own discrete motion
+validator call the checker one state at a time at the same average spacing. Both planners
+extend 0.6 rad at most. Ours includes shortcut smoothing in its time; OMPL's path is
+taken as it comes, unsimplified.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import trimesh
+
+from planners.collision import CollisionModel
+from planners.kinematics import HOME, RobotModel
+from planners.motion import ArmChecker, MotionParams, path_length, rrt_connect
+from planners.transforms import axis_angle_matrix, make_pose
+
+BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
+         ((0.30, -0.40, 1.20), (0.05, 0.20, 0.05))]
+STEP = 0.6
+
+
+def scene():
+    robot = RobotModel()
+    model = CollisionModel(robot)
+    for k, (centre, size) in enumerate(BOXES):
+        model.add_obstacle(f"box{k}", [trimesh.creation.box(size)], make_pose(None, centre))
+    return robot, ArmChecker(model, "right", HOME)
+
+
+def queries(robot, checker, n: int, seed: int) -> np.ndarray:
+    """n (start, goal) pairs of free right-arm configurations with the hand over the table."""
+    rng = np.random.default_rng(seed)
+    kin = robot.arm("right")
+    out = []
+    while len(out) < 2 * n:
+        m = 200
+        T = np.tile(np.eye(4), (m, 1, 1))
+        down = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
+        axes = rng.normal(size=(m, 3))
+        T[:, :3, :3] = axis_angle_matrix(np.tile([0, 0, 1.0], (m, 1)), rng.uniform(-np.pi, np.pi, m)) @ down
+        T[:, :3, :3] = axis_angle_matrix(axes / np.linalg.norm(axes, axis=1, keepdims=True),
+                                         rng.uniform(0, 0.6, m)) @ T[:, :3, :3]
+        T[:, :3, 3] = rng.uniform([0.25, -0.45, 0.98], [0.55, 0.05, 1.25], (m, 3))
+        ik = kin.ik(T, rng)
+        q = ik.q[ik.success]
+        out += list(q[checker(q)])
+    return np.array(out[: 2 * n]).reshape(n, 2, 6)
+
+
+def ours(checker, kin, qs, time_limit):
+    rows = []
+    for i, (s, g) in enumerate(qs):
+        r = rrt_connect(s, g, checker, kin.lower, kin.upper, np.random.default_rng(i),
+                        MotionParams(step=STEP, time_limit=time_limit))
+        rows.append((r.success, r.seconds, path_length(r.path) if r.success else np.nan))
+    return rows
+
+
+def ompl_rows(checker, kin, qs, time_limit, batched: bool):
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    space = ob.RealVectorStateSpace(6)
+    bounds = ob.RealVectorBounds(6)
+    for k in range(6):
+        bounds.setLow(k, float(kin.lower[k]))
+        bounds.setHigh(k, float(kin.upper[k]))
+    space.setBounds(bounds)
+
+    def vec(s):
+        return np.array([s[k] for k in range(6)])
+
+    rows = []
+    for i, (s, g) in enumerate(qs):
+        ou.RNG.setSeed(i + 1)
+        ss = og.SimpleSetup(space)
+        si = ss.getSpaceInformation()
+        ss.setStateValidityChecker(lambda st: bool(checker(vec(st)[None])[0]))
+        if batched:
+            class Edge(ob.MotionValidator):
+                def checkMotion(self, a, b, *rest):
+                    pts = checker.waypoints(vec(a), vec(b))[1:]
+                    return bool(np.all(checker(pts)))
+
+            validator = Edge(si)
+            si.setMotionValidator(validator)
+        else:
+            # The same average waypoint spacing as the batched check, in OMPL's terms.
+            spacing = 2 * checker.margin / float(np.mean(checker.reach))
+            si.setStateValidityCheckingResolution(spacing / space.getMaximumExtent())
+        start, goal = space.allocState(), space.allocState()
+        for k in range(6):
+            start[k], goal[k] = float(s[k]), float(g[k])
+        ss.setStartAndGoalStates(start, goal)
+        planner = og.RRTConnect(si)
+        planner.setRange(STEP)
+        ss.setPlanner(planner)
+        t = time.perf_counter()
+        solved = ss.solve(time_limit)
+        dt = time.perf_counter() - t
+        ok = bool(solved) and ss.haveExactSolutionPath()
+        length = ss.getSolutionPath().length() if ok else np.nan
+        rows.append((ok, dt, length))
+    return rows
+
+
+def summary(name, rows):
+    ok = np.array([r[0] for r in rows])
+    t = np.array([r[1] for r in rows])
+    length = np.array([r[2] for r in rows])
+    return (name, ok.mean(), float(np.median(t)), float(np.percentile(t, 95)), float(np.nanmedian(length)), len(rows))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--queries", type=int, default=100)
+    ap.add_argument("--per-state-queries", type=int, default=20, help="OMPL per-state checking is slow")
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    args = ap.parse_args()
+    robot, checker = scene()
+    kin = robot.arm("right")
+    qs = queries(robot, checker, args.queries, seed=0)
+    results = [summary("regrasp-gym RRT-connect (+ shortcut)", ours(checker, kin, qs, args.time_limit)),
+               summary("OMPL RRTConnect + our edge check", ompl_rows(checker, kin, qs, args.time_limit, True)),
+               summary("OMPL RRTConnect, per state", ompl_rows(checker, kin, qs[: args.per_state_queries],
+                                                               args.time_limit, False))]
+    base = results[1]
+    print(f"{args.queries} queries, right arm, time limit {args.time_limit} s each\n")
+    print("| planner | queries | success | median time (s) | p95 time (s) | median path length (rad) "
+          "| median time vs OMPL + our check |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, ok, med, p95, length, n in results:
+        print(f"| {name} | {n} | {ok:.0%} | {med:.3f} | {p95:.3f} | {length:.2f} | {med / base[2]:.2f}x |")
+
+
+if __name__ == "__main__":
+    main()
