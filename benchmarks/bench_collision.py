@@ -5,8 +5,9 @@
 The scene: the HiroNX, its table and a 0.06 m x 0.08 m cylinder at the work spot. Each
 configuration sets both arms at random within their limits (waist within +-0.5 rad, jaws
 anywhere in the stroke). pybullet's time per configuration is setting the joints plus
-collision detection and reading the contacts; ours is one batched call, at several batch
-sizes (a motion planner checks an edge's 8-64 waypoints in one call).
+its contact queries (the robot's self-contacts after collision detection, closest points
+against the table and the object); ours is one batched call, at several batch sizes (a
+motion planner checks an edge's waypoints in one call).
 """
 
 from __future__ import annotations
@@ -50,11 +51,11 @@ def main() -> None:
             theirs[i] = bool(world.contacts("robot", max_distance=0.0))
         pb_time = time.perf_counter() - t
 
-    rows = [("pybullet: set joints + performCollisionDetection + getContactPoints", pb_time, theirs)]
+    rows = [("pybullet: set joints + contact queries (self, table, object)", pb_time, theirs)]
     for phase in ("auto", "fcl"):
         model = CollisionModel(robot, narrow_phase=phase)
         model.add_obstacle("object", [obj], pose)
-        label = "numpy box test + FCL" if phase == "auto" else "FCL for every pair"
+        label = "numpy box test + FCL" if phase == "auto" else "box prune, then FCL for every pair left"
         for batch in (len(q), 64, 8, 1):
             model.check(q[:batch], jaw[:batch])  # warm up
             verdict = np.zeros(len(q), bool)
