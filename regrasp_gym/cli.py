@@ -93,6 +93,51 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan(args: argparse.Namespace) -> int:
+    """Plan a regrasp task for an object between two placements, optionally played back in pybullet."""
+    from planners.objects import MeshError, load_object
+    from planners.prepare import prepare_object
+    from planners.regrasp import SingleArmPlanner
+    from planners.tasks import Task
+
+    try:
+        prepared = prepare_object(load_object(args.object, scale=args.scale))
+    except MeshError as e:
+        print(f"regrasp plan: {e}", file=sys.stderr)
+        return 2
+    n = len(prepared.placements)
+    for which, k in (("--init", args.init), ("--goal", args.goal)):
+        if not 0 <= k < n:
+            print(f"regrasp plan: {which} {k}: {args.object} has {n} placements (0..{n - 1}); "
+                  f"see 'regrasp info {args.object}'", file=sys.stderr)
+            return 2
+    task = Task(args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw), (args.arm,))
+    plan = SingleArmPlanner(prepared, arm=args.arm).plan(task, np.random.default_rng(args.seed))
+    out = plan.summary()
+    if args.validate and plan.success:
+        from .playback import validate
+
+        report = validate(prepared, task, plan, gui=args.gui)
+        out["validation"] = {"at_goal": bool(report.at_goal()), "position_error_m": round(report.position_error, 5),
+                             "rotation_error_deg": round(float(np.degrees(report.rotation_error)), 3),
+                             "unintended_contacts": len(report.contacts)}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        head = "plan found" if plan.success else f"no plan: {plan.failure}"
+        print(f"{args.object}, placement {args.init} -> {args.goal}: {head}")
+        for s in out["steps"]:
+            print(f"  {s}")
+        times = ", ".join(f"{k} {v:.3f} s" for k, v in out["planning_time_s"].items())
+        print(f"  planning: {times}; {plan.researches} re-searches; execution {plan.execution_time:.1f} s")
+        if "validation" in out:
+            v = out["validation"]
+            print(f"  pybullet: {'at the goal' if v['at_goal'] else 'NOT at the goal'} "
+                  f"({v['position_error_m'] * 1000:.1f} mm, {v['rotation_error_deg']:.2f} deg), "
+                  f"{v['unintended_contacts']} unintended contacts")
+    return 0 if plan.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -109,6 +154,20 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--scale", type=float, default=1.0, help="multiply the mesh (0.001 for millimetres)")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=_info)
+    plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
+    plan.add_argument("object", help="a built-in object or a mesh file")
+    plan.add_argument("--planner", choices=["single"], default="single")
+    plan.add_argument("--init", type=int, required=True, help="initial placement index")
+    plan.add_argument("--goal", type=int, required=True, help="goal placement index")
+    plan.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
+    plan.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
+    plan.add_argument("--arm", choices=["right", "left"], default="right")
+    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--scale", type=float, default=1.0)
+    plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
+    plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
+    plan.add_argument("--json", action="store_true", help="print JSON")
+    plan.set_defaults(func=_plan)
     return parser
 
 

@@ -81,3 +81,13 @@ def test_info_command(capsys, tmp_path, monkeypatch):
     assert main(["info", str(tmp_path / "mm.stl")]) == 2
     assert "scale=0.001" in capsys.readouterr().err
     assert main(["info", str(tmp_path / "mm.stl"), "--scale", "0.001"]) == 0
+
+
+def test_plan_command(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path / "cache"))
+    assert main(["plan", "l_block", "--init", "0", "--goal", "2", "--init-yaw", "20", "--validate", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["success"] and out["steps"][0].startswith("pick")
+    assert out["validation"]["at_goal"] and out["validation"]["unintended_contacts"] == 0
+    assert main(["plan", "l_block", "--init", "0", "--goal", "42"]) == 2
+    assert "has 6 placements" in capsys.readouterr().err

@@ -3,18 +3,18 @@
 <robot name="hironx">
   <link name="WAIST">
     <inertial>
-      <origin xyz="-0.1250456465877724 0 -0.6047243611687675" rpy="0 0 0"/>
+      <origin xyz="-0.1315978024785997 0 -0.6781103871215025" rpy="0 0 0"/>
       <mass value="30"/>
-      <inertia ixx="4.74584" ixy="0" ixz="0" iyy="4.90296" iyz="0" izz="1.07677"/>
+      <inertia ixx="4.25189" ixy="0" ixz="0" iyy="4.41279" iyz="0" izz="1.24488"/>
     </inertial>
     <visual>
-      <origin xyz="-0.051 0 0.065" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.15 0.33"/></geometry>
+      <origin xyz="-0.05 0 0.065" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.11 0.33"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
-      <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
-      <geometry><box size="0.25 0.15 0.75"/></geometry>
+      <origin xyz="-0.05 0 -0.475" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.11 0.75"/></geometry>
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <visual>
@@ -23,12 +23,12 @@
       <material name="WAIST_color"><color rgba="0.85 0.85 0.88 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.051 0 0.065" rpy="0 0 0"/>
-      <geometry><box size="0.272 0.15 0.33"/></geometry>
+      <origin xyz="-0.05 0 0.065" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.11 0.33"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.07500000000000001 0 -0.475" rpy="0 0 0"/>
-      <geometry><box size="0.25 0.15 0.75"/></geometry>
+      <origin xyz="-0.05 0 -0.475" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.11 0.75"/></geometry>
     </collision>
     <collision>
       <origin xyz="-0.183 0 -0.9099999999999999" rpy="0 0 0"/>

@@ -1,0 +1,92 @@
+"""Tasks and plans: what to do with an object, and the primitive steps that do it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .transforms import make_pose
+
+TABLE_TOP = 0.915  # world z of the table top, metres
+WORK_SPOT = (0.40, 0.00)  # world x, y of the initial and goal poses (the paper's comparison)
+
+FAILURES = ("unreachable_start", "unreachable_goal", "no_path", "timeout")
+
+
+def table_pose(placement_pose: np.ndarray, yaw: float, spot=WORK_SPOT) -> np.ndarray:
+    """World pose (4, 4) of an object in a placement (object to placement frame), turned by yaw (rad) at a spot."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    turn = make_pose(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]), (spot[0], spot[1], TABLE_TOP))
+    return turn @ placement_pose
+
+
+@dataclass(frozen=True)
+class Task:
+    """Move an object from its initial pose on the table to a goal pose, with one arm or both.
+
+    Poses are world poses (4, 4) of the object frame; ``init_placement``/``goal_placement``
+    index the object's placements (as ``regrasp info`` lists them) and the yaws are radians.
+    """
+
+    init_placement: int
+    goal_placement: int
+    init_yaw: float = 0.0
+    goal_yaw: float = 0.0
+    arms: tuple = ("right",)
+    spot: tuple = WORK_SPOT
+
+
+@dataclass(frozen=True)
+class Step:
+    """One primitive: 'pick', 'place', 'present' or 'receive', with its timed joint trajectory.
+
+    ``trajectory`` (K, 6) is the arm's joints (rad) at ``times`` (K,) (s). ``grasp`` indexes
+    the object's GraspSet; ``object_pose`` is the object's world pose where the step ends
+    (for a pick: where it was taken from).
+    """
+
+    kind: str
+    arm: str
+    grasp: int
+    trajectory: np.ndarray
+    times: np.ndarray
+    object_pose: np.ndarray
+    jaw: float  # the jaw width (m) while the step holds the object
+    placement: int = -1
+    yaw: float = 0.0
+    event: int = 0  # waypoint where the hand closes (pick) or opens (place)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+
+@dataclass
+class Plan:
+    """A plan's steps, or the reason there is none; costs in seconds."""
+
+    steps: list = field(default_factory=list)
+    failure: str | None = None
+    timing: dict = field(default_factory=dict)  # seconds per phase: ik, graph, search, motion
+    researches: int = 0
+
+    @property
+    def success(self) -> bool:
+        return self.failure is None
+
+    @property
+    def execution_time(self) -> float:
+        """Seconds to play the plan back at the joint speed limits."""
+        return float(sum(s.duration for s in self.steps))
+
+    @property
+    def planning_time(self) -> float:
+        return float(sum(self.timing.values()))
+
+    def summary(self) -> dict:
+        return {"success": self.success, "failure": self.failure,
+                "steps": [f"{s.kind}({s.arm}, grasp {s.grasp}" + (f", placement {s.placement}" if s.kind == "place" else "")
+                          + ")" for s in self.steps],
+                "planning_time_s": {k: round(v, 4) for k, v in self.timing.items()},
+                "researches": self.researches, "execution_time_s": round(self.execution_time, 3)}

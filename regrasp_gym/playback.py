@@ -1,0 +1,101 @@
+"""Playing a Plan back in pybullet, and reporting what happened.
+
+Kinematic playback: the arm follows each step's waypoints (densified so that no joint
+moves more than ``resolution`` between two); while the hand holds the object, the object
+is attached rigidly to the TCP; on each release physics runs until the object settles.
+Every waypoint is checked for contacts that should not happen: robot against table,
+robot against robot, and robot against object other than the holding fingers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planners.kinematics import HOME, JOINT_ORDER, arm_prefix, tcp_link
+from planners.motion import interpolate
+from planners.tasks import Plan
+from planners.transforms import invert_pose, rotation_angle
+
+from .world import Contact, World
+
+
+@dataclass
+class PlaybackReport:
+    """The object's final pose, its error from the goal (m, rad), and every unintended contact."""
+
+    final_pose: np.ndarray
+    position_error: float
+    rotation_error: float
+    contacts: list = field(default_factory=list)  # (step index, waypoint index, Contact)
+
+    def at_goal(self, position_tolerance: float = 0.01, rotation_tolerance: float = np.radians(3)) -> bool:
+        return self.position_error <= position_tolerance and self.rotation_error <= rotation_tolerance
+
+    @property
+    def clean(self) -> bool:
+        return not self.contacts
+
+
+def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarray,
+         resolution: float = 0.02, settle_steps: int = 240, jaw_clearance: float = 0.005) -> PlaybackReport:
+    """Execute a plan's steps on the world's robot and the object already placed in it.
+
+    The free hand opens ``jaw_clearance`` wider than the grasp it goes for, as planned.
+    """
+    q = HOME.copy()
+    world.set_joint_positions(q, jaw=[0.085, 0.085])
+    world.step(settle_steps)  # the object settles where it was put
+    found = []
+    for k, step in enumerate(plan.steps):
+        p = arm_prefix(step.arm)
+        cols = [JOINT_ORDER.index(f"{p}_JOINT{i}") for i in range(6)]
+        hand = {f"{p.lower()}_hand", f"{p.lower()}_finger0", f"{p.lower()}_finger1"}
+        tcp_to_object = invert_pose(grasps.poses[step.grasp])
+        held = step.kind == "place"  # a place starts holding, a pick starts free
+        if not held:
+            world.set_jaw(step.arm, step.jaw + jaw_clearance)
+        for i in range(len(step.trajectory) - 1):
+            if i == step.event:
+                if step.kind == "pick":
+                    world.set_jaw(step.arm, step.jaw)
+                    held = True
+                else:
+                    world.set_jaw(step.arm, step.jaw + jaw_clearance)
+                    held = False
+                    world.step(settle_steps)
+            for qa in interpolate(step.trajectory[i], step.trajectory[i + 1], resolution)[1:]:
+                q[cols] = qa
+                world.set_joint_positions(q)
+                if held:
+                    world.set_pose(object_name, world.link_pose(tcp_link(step.arm)) @ tcp_to_object)
+                found += [(k, i, c) for c in _unintended(world, object_name, hand if held else set())]
+    world.step(settle_steps)
+    final = world.pose(object_name)
+    return PlaybackReport(final, float(np.linalg.norm(final[:3, 3] - goal_pose[:3, 3])),
+                          float(rotation_angle(final[:3, :3], goal_pose[:3, :3])), found)
+
+
+def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -> PlaybackReport:
+    """Play a plan for a task in a fresh world: the object starts at the task's initial pose."""
+    from planners.tasks import table_pose
+
+    placements = prepared.placements
+    init = table_pose(placements.poses[task.init_placement], task.init_yaw, task.spot)
+    goal = table_pose(placements.poses[task.goal_placement], task.goal_yaw, task.spot)
+    with World(gui=gui) as world:
+        obj = prepared.object
+        world.load_object("object", obj.mesh, init, pieces=obj.pieces, mass=mass)
+        return play(world, plan, prepared.grasps, "object", goal)
+
+
+def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:
+    out = []
+    for c in world.contacts("robot"):
+        other = c.body_b
+        if other == "robot" or other == "table":
+            out.append(c)
+        elif other == object_name and c.link_a not in holding:
+            out.append(c)
+    return out
