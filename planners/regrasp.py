@@ -30,7 +30,7 @@ OBJECT = "object"
 class RegraspParams:
     """Planner parameters: metres, radians, seconds."""
 
-    yaw_bins: int = 8  # intermediate yaws per placement, relative to the goal yaw
+    yaw_bins: int = 8  # intermediate yaws per placement, every 2 pi / yaw_bins
     approach: float = 0.06  # pre-grasp offset back along the approach axis
     lift: float = 0.06  # lift along the table normal after a pick, before a place
     jaw_clearance: float = 0.005  # the jaw opens this much wider than the grasp
@@ -66,7 +66,7 @@ class SingleArmPlanner:
         self.model.add_obstacle(OBJECT, list(prepared.object.pieces))
         self.columns = np.array([JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)])
         self.home = HOME[self.columns]
-        self._intermediate: list[_Pose] | None = None
+        self._intermediate: dict[tuple, list[_Pose]] = {}
 
     # -- poses and IK --------------------------------------------------------------------
     def _jaw(self, width) -> np.ndarray:
@@ -139,15 +139,27 @@ class SingleArmPlanner:
 
     # -- planning --------------------------------------------------------------------------
     def task_poses(self, task: Task, rng: np.random.Generator) -> list[_Pose]:
-        """The task's poses: initial, goal, then every placement at every yaw bin (relative to the goal yaw)."""
+        """The task's poses: initial, goal, then every placement at every yaw bin at the task's spot.
+
+        The intermediate poses do not depend on the task, only on its spot, so they are
+        solved once and kept: a task then costs the IK of its own two poses.
+        """
         n = len(self.prepared.placements)
         for k in (task.init_placement, task.goal_placement):
             if not 0 <= k < n:
                 raise ValueError(f"placement {k} does not exist: the object has {n} (0..{n - 1})")
-        bins = task.goal_yaw + 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
-        wanted = [(task.init_placement, task.init_yaw), (task.goal_placement, task.goal_yaw)]
-        wanted += [(k, float(y)) for k in range(n) for y in bins]
-        return self._poses(wanted, rng, task.spot)
+        ends = self._poses([(task.init_placement, task.init_yaw), (task.goal_placement, task.goal_yaw)], rng,
+                           task.spot)
+        return ends + self.intermediate_poses(task.spot)
+
+    def intermediate_poses(self, spot) -> list[_Pose]:
+        """Every placement at every yaw bin at a spot, solved once per spot (with a fixed seed)."""
+        key = tuple(float(x) for x in spot)
+        if key not in self._intermediate:
+            bins = 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
+            wanted = [(k, float(y)) for k in range(len(self.prepared.placements)) for y in bins]
+            self._intermediate[key] = self._poses(wanted, np.random.default_rng(0), spot)
+        return self._intermediate[key]
 
     def plan(self, task: Task, rng: np.random.Generator) -> Plan:
         """A plan for a task (init and goal placements and yaws), or a failure reason."""

@@ -18,7 +18,7 @@ from planners.motion import interpolate
 from planners.tasks import Plan
 from planners.transforms import invert_pose, rotation_angle
 
-from .world import Contact, World
+from .world import MESH_MARGIN, Contact, World
 
 
 @dataclass
@@ -91,11 +91,16 @@ def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -
 
 
 def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:
+    """Contacts of the robot with itself, the table, or the object outside the holding hand.
+
+    pybullet reports object distances less the padding of its meshes (MESH_MARGIN); only
+    a distance below that padding is a real contact.
+    """
     out = []
     for c in world.contacts("robot"):
         other = c.body_b
         if other == "robot" or other == "table":
             out.append(c)
-        elif other == object_name and c.link_a not in holding:
+        elif other == object_name and c.link_a not in holding and c.distance < -MESH_MARGIN:
             out.append(c)
     return out

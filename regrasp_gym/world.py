@@ -82,6 +82,11 @@ def _pieces_obj(pieces) -> str:
     return "\n".join(lines) + "\n"
 
 
+# pybullet pads the convex meshes of objects by this collision margin (m), so a distance it
+# reports between a robot link and an object is this much below the true one.
+MESH_MARGIN = 0.001
+
+
 class World:
     """A pybullet simulation of the HiroNX at its table, with optional objects.
 

@@ -99,11 +99,13 @@ def test_free_gripper_matches_the_gripper_on_the_robot(robot, scene):
         np.testing.assert_array_equal(hits, expected)
         assert 0.1 < hits.mean() < 0.95
         assert all(set(ns) <= set(grip) for ns in names)
-        # And pybullet, as the independent judge, sees the same gripper contacts.
+        # And pybullet, as the independent judge, sees the same gripper contacts, but for
+        # grazing ones (within half a millimetre of touching).
         for i in range(0, len(q), 10):
             seen = {n for pair in _pybullet_pairs(world, q[i], jaw[i]) if "object" in pair
                     for n in pair if n in grip}
-            assert seen == set(names[i])
+            for link in seen ^ set(names[i]):
+                assert abs(world.closest_points("robot", link, "object", "object", 0.01)) < 5e-4, (i, link)
     # Known cases: a gripper around the object (jaw wide open, fingers either side) is
     # free; closed onto it, the fingers hit it.
     around = OBJECT_POSE @ make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0, 0, 0.02))
