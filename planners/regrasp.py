@@ -11,6 +11,7 @@ before searching again.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -274,20 +275,16 @@ class SingleArmPlanner:
             return None
         return np.concatenate([carry.path, lower[1:], retreat[1:]]), len(carry.path) + len(lower) - 2
 
+    @contextmanager
     def _holding(self, grasp: int):
-        """A context in which the object hangs from the hand at a grasp, not on the table."""
-        planner = self
-
-        class _Held:
-            def __enter__(self):
-                planner.model.set_obstacle_pose(OBJECT, make_pose(None, (0, 0, 100.0)))  # out of the scene
-                planner.model.attach("held", list(planner.prepared.object.pieces), tcp_link(planner.arm),
-                                     invert_pose(planner.prepared.grasps.poses[grasp]))
-
-            def __exit__(self, *exc):
-                planner.model.detach("held")
-
-        return _Held()
+        """While inside, the object hangs from the hand at a grasp instead of resting on the table."""
+        self.model.set_obstacle_pose(OBJECT, make_pose(None, (0, 0, 100.0)))  # out of the scene
+        self.model.attach("held", list(self.prepared.object.pieces), tcp_link(self.arm),
+                          invert_pose(self.prepared.grasps.poses[grasp]))
+        try:
+            yield
+        finally:
+            self.model.detach("held")
 
     def _straight(self, q_from, q_to, jaw, skip_start: bool = False, skip_end: bool = False):
         """A joint path from q_from to q_to whose TCP follows the straight line, collision-checked; or None.
