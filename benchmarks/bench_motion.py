@@ -22,9 +22,9 @@ import numpy as np
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel
+from planners.kinematics import HOME, RobotModel, downward_poses
 from planners.motion import ArmChecker, MotionParams, path_length, rrt_connect
-from planners.transforms import axis_angle_matrix, make_pose
+from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
          ((0.30, -0.40, 1.20), (0.05, 0.20, 0.05))]
@@ -45,14 +45,7 @@ def queries(robot, checker, n: int, seed: int) -> np.ndarray:
     kin = robot.arm("right")
     out = []
     while len(out) < 2 * n:
-        m = 200
-        T = np.tile(np.eye(4), (m, 1, 1))
-        down = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])
-        axes = rng.normal(size=(m, 3))
-        T[:, :3, :3] = axis_angle_matrix(np.tile([0, 0, 1.0], (m, 1)), rng.uniform(-np.pi, np.pi, m)) @ down
-        T[:, :3, :3] = axis_angle_matrix(axes / np.linalg.norm(axes, axis=1, keepdims=True),
-                                         rng.uniform(0, 0.6, m)) @ T[:, :3, :3]
-        T[:, :3, 3] = rng.uniform([0.25, -0.45, 0.98], [0.55, 0.05, 1.25], (m, 3))
+        T = downward_poses(rng, 200, [0.25, -0.45, 0.98], [0.55, 0.05, 1.25])
         ik = kin.ik(T, rng)
         q = ik.q[ik.success]
         out += list(q[checker(q)])

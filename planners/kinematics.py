@@ -575,6 +575,22 @@ def full_configuration(arm_q, arm: str = "right", other=None, waist=0.0) -> np.n
     return q
 
 
+def downward_poses(rng: np.random.Generator, n: int, low, high, max_tilt: float = 0.6) -> np.ndarray:
+    """n TCP poses (n, 4, 4) in a world box [low, high] (m), approaching about straight down.
+
+    The approach axis is -z tilted by up to ``max_tilt`` rad in a random direction, turned
+    by a random angle about the vertical: poses a hand takes over a table.
+    """
+    down = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])  # x (approach) along -z
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = axis_angle_matrix(np.tile([0, 0, 1.0], (n, 1)), rng.uniform(-np.pi, np.pi, n)) @ down
+    T[:, :3, :3] = axis_angle_matrix(axes, rng.uniform(0, max_tilt, n)) @ T[:, :3, :3]
+    T[:, :3, 3] = rng.uniform(low, high, (n, 3))
+    return T
+
+
 def mirror_configuration(q: np.ndarray) -> np.ndarray:
     """Joint values (..., 6) or (..., 7 with the waist first) of the other arm mirrored in y."""
     q = np.asarray(q, dtype=float)

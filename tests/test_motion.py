@@ -7,9 +7,9 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel, full_configuration
+from planners.kinematics import HOME, RobotModel, downward_poses, full_configuration
 from planners.motion import ArmChecker, MotionParams, interpolate, path_length, rrt_connect, time_path
-from planners.transforms import axis_angle_matrix, make_pose
+from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
          ((0.30, -0.40, 1.20), (0.05, 0.20, 0.05))]
@@ -30,20 +30,11 @@ def _queries(robot, checker, n: int, seed: int) -> np.ndarray:
     kin = robot.arm("right")
     out = []
     while len(out) < 2 * n:
-        m = 200
-        T = np.tile(np.eye(4), (m, 1, 1))
-        down = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])  # approach straight down
-        T[:, :3, :3] = axis_angle_matrix(np.tile([0, 0, 1.0], (m, 1)), rng.uniform(-np.pi, np.pi, m)) @ down
-        T[:, :3, :3] = axis_angle_matrix(_unit(rng.normal(size=(m, 3))), rng.uniform(0, 0.6, m)) @ T[:, :3, :3]
-        T[:, :3, 3] = rng.uniform([0.25, -0.45, 0.98], [0.55, 0.05, 1.25], (m, 3))
+        T = downward_poses(rng, 200, [0.25, -0.45, 0.98], [0.55, 0.05, 1.25])
         ik = kin.ik(T, rng)
         q = ik.q[ik.success]
         out += list(q[checker(q)])
     return np.array(out[: 2 * n]).reshape(n, 2, 6)
-
-
-def _unit(v):
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
 def test_paths_are_free_when_rechecked_four_times_finer(scene):
