@@ -225,9 +225,18 @@ class ArmKinematics:
     def _jacobian_rows(self, Rs, ps, p) -> np.ndarray:
         """Jacobians (6, dof, N), batch last, of the TCP at p (3, N) from joint-major frames."""
         first = 0 if self.waist_free else 1
-        z = np.einsum("jabn,jb->jan", Rs[first:], self._axes[first:])  # world joint axes (J, 3, N)
-        v = np.cross(z, p[None] - ps[first:], axis=1)
-        return np.concatenate([v, z], axis=1).transpose(1, 0, 2)
+        J = Rs.shape[0] - first
+        out = np.empty((J, 6, Rs.shape[-1]))
+        k = self._principal[first:]
+        if min(k) >= 0:  # principal axes: each joint's world axis is a column of its frame
+            out[:, 3:] = Rs[np.arange(first, Rs.shape[0]), :, k] * np.array(self._axis_sign[first:])[:, None, None]
+        else:
+            out[:, 3:] = np.einsum("jabn,jb->jan", Rs[first:], self._axes[first:])
+        z, d = out[:, 3:], p[None] - ps[first:]
+        out[:, 0] = z[:, 1] * d[:, 2] - z[:, 2] * d[:, 1]
+        out[:, 1] = z[:, 2] * d[:, 0] - z[:, 0] * d[:, 2]
+        out[:, 2] = z[:, 0] * d[:, 1] - z[:, 1] * d[:, 0]
+        return out.transpose(1, 0, 2)
 
     def _jacobian(self, Rs, ps):
         """Jacobians (N, 6, dof) plus the tip rotation (3, 3, N) and position (3, N)."""
@@ -282,6 +291,8 @@ class ArmKinematics:
 
     def _waist_zero_targets(self, targets: np.ndarray, waist: np.ndarray) -> np.ndarray:
         """The targets as seen with the waist turned back to zero (for table lookups)."""
+        if not np.any(waist):
+            return targets
         base = self.base_pose
         c, s = np.cos(-waist), np.sin(-waist)
         Rz = np.zeros((len(waist), 4, 4))
