@@ -9,7 +9,7 @@ spaces the waypoints of an edge so that nothing moves more than 10 mm between tw
 ones. "OMPL + our edge check" hands OMPL that checker as its motion validator (edges
 checked in one batch, as ours are); "OMPL, per state" lets OMPL's own discrete motion
 validator call the checker one state at a time at the same average spacing. Both planners
-extend 0.6 rad at most. Ours includes shortcut smoothing in its time; OMPL's path is
+extend 1 rad at most (our default). Ours includes shortcut smoothing in its time; OMPL's path is
 taken as it comes, unsimplified.
 """
 
@@ -28,7 +28,7 @@ from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
          ((0.30, -0.40, 1.20), (0.05, 0.20, 0.05))]
-STEP = 0.6
+STEP = MotionParams().step
 
 
 def scene():

@@ -23,7 +23,7 @@ class MotionParams:
     """RRT-connect parameters: radians, iterations and seconds."""
 
     resolution: float = 0.05  # largest joint step between collision-checked waypoints
-    step: float = 0.6  # longest extension of a tree towards a sample (Euclidean, rad)
+    step: float = 1.0  # longest extension of a tree towards a sample (Euclidean, rad)
     max_iterations: int = 20000
     time_limit: float = 5.0
     shortcut_iterations: int = 60
