@@ -22,8 +22,8 @@ import numpy as np
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel, downward_poses
-from planners.motion import ArmChecker, MotionParams, path_length, rrt_connect
+from planners.kinematics import HOME, RobotModel
+from planners.motion import ArmChecker, MotionParams, free_configurations, path_length, rrt_connect
 from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
@@ -41,15 +41,8 @@ def scene():
 
 def queries(robot, checker, n: int, seed: int) -> np.ndarray:
     """n (start, goal) pairs of free right-arm configurations with the hand over the table."""
-    rng = np.random.default_rng(seed)
-    kin = robot.arm("right")
-    out = []
-    while len(out) < 2 * n:
-        T = downward_poses(rng, 200, [0.25, -0.45, 0.98], [0.55, 0.05, 1.25])
-        ik = kin.ik(T, rng)
-        q = ik.q[ik.success]
-        out += list(q[checker(q)])
-    return np.array(out[: 2 * n]).reshape(n, 2, 6)
+    return free_configurations(robot.arm("right"), checker, 2 * n, np.random.default_rng(seed),
+                               [0.25, -0.45, 0.98], [0.55, 0.05, 1.25]).reshape(n, 2, 6)
 
 
 def ours(checker, kin, qs, time_limit):

@@ -205,6 +205,18 @@ def time_path(path: np.ndarray, velocity_limit) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(seg)])
 
 
+def free_configurations(kin, is_free, n: int, rng: np.random.Generator, low, high, batch: int = 200) -> np.ndarray:
+    """n free configurations (n, dof) of an arm, by IK of random downward hand poses in a world box (m)."""
+    from .kinematics import downward_poses
+
+    out = []
+    while len(out) < n:
+        ik = kin.ik(downward_poses(rng, batch, low, high), rng)
+        q = ik.q[ik.success]
+        out += list(q[is_free(q)])
+    return np.array(out[:n])
+
+
 class ArmChecker:
     """Validity of one arm's configurations (M, 6) in a scene, the rest of the robot held still.
 

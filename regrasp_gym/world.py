@@ -324,12 +324,9 @@ class World:
             raise KeyError(f"no link {link!r} on body {body!r}")
         i = b.links[link]
         if i < 0:
-            return self.pose(body) if body != "robot" else self._base_frame()
+            return self.pose(body)
         s = pb.getLinkState(b.uid, i, computeForwardKinematics=True, physicsClientId=self._client)
         return make_pose(quaternion_to_matrix(s[5]), s[4])
-
-    def _base_frame(self) -> np.ndarray:
-        return self.pose("robot")
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         """World pose (4, 4) of an arm's TCP (x: approach, y: closing direction)."""

@@ -7,8 +7,9 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel, downward_poses, full_configuration
-from planners.motion import ArmChecker, MotionParams, interpolate, path_length, rrt_connect, time_path
+from planners.kinematics import HOME, RobotModel, full_configuration
+from planners.motion import (ArmChecker, MotionParams, free_configurations, interpolate, path_length, rrt_connect,
+                             time_path)
 from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
@@ -26,15 +27,8 @@ def scene():
 
 def _queries(robot, checker, n: int, seed: int) -> np.ndarray:
     """n (start, goal) pairs of free right-arm configurations with the hand over the table."""
-    rng = np.random.default_rng(seed)
-    kin = robot.arm("right")
-    out = []
-    while len(out) < 2 * n:
-        T = downward_poses(rng, 200, [0.25, -0.45, 0.98], [0.55, 0.05, 1.25])
-        ik = kin.ik(T, rng)
-        q = ik.q[ik.success]
-        out += list(q[checker(q)])
-    return np.array(out[: 2 * n]).reshape(n, 2, 6)
+    return free_configurations(robot.arm("right"), checker, 2 * n, np.random.default_rng(seed),
+                               [0.25, -0.45, 0.98], [0.55, 0.05, 1.25]).reshape(n, 2, 6)
 
 
 def test_paths_are_free_when_rechecked_four_times_finer(scene):
