@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 from .cache import cached
 from .grasps import GraspParams, GraspSet, plan_grasps
-from .objects import ObjectModel
+from .objects import ObjectModel, load_object
 from .placements import PlacementParams, PlacementSet, plan_placements
 
 
@@ -20,9 +20,11 @@ class PreparedObject:
     loaded: bool  # whether both came from the disk cache
 
 
-def prepare_object(obj: ObjectModel, grasp_params: GraspParams | None = None,
+def prepare_object(obj: ObjectModel | str, grasp_params: GraspParams | None = None,
                    placement_params: PlacementParams | None = None) -> PreparedObject:
-    """Grasps and placements of an object, from the cache when a valid entry exists."""
+    """Grasps and placements of an object (a model, built-in name or mesh path), from the cache when valid."""
+    if not isinstance(obj, ObjectModel):
+        obj = load_object(obj)
     gp = grasp_params or GraspParams()
     pp = placement_params or PlacementParams(jaw_clearance=gp.clearance)
     g_arrays, g_loaded = cached("grasps", obj.digest, asdict(gp), lambda: plan_grasps(obj, gp).to_arrays())

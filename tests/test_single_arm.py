@@ -26,9 +26,10 @@ def test_every_placement_pair_plans_and_plays_back(planner):
             plan = planner.plan(task, np.random.default_rng(10 * i + j))
             if not plan.success:
                 assert plan.failure in FAILURES and not plan.steps
-                if plan.failure == "no_path" and plan.researches == 0:
-                    # No path was lost to trimming: the fully built graph of the same poses
-                    # (same seed) has none either.
+                if plan.failure == "no_path":
+                    # No path was lost to trimming: the graph of every IK- and collision-checked
+                    # node of the same poses (same seed) has none either.
+                    assert plan.researches == 0
                     poses = planner.task_poses(task, np.random.default_rng(10 * i + j))
                     assert not nx.has_path(planner.build_graph(poses), ("hub", 0), ("hub", 1))
                 continue
