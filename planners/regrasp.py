@@ -1,11 +1,17 @@
-"""The single-arm regrasp planner (paper V-A): a regrasp graph, searched, motion-planned, trimmed.
+"""Regrasp graphs (paper V), searched, motion-planned and trimmed; the single-arm planner (V-A).
 
-Nodes are (tabletop pose, grasp) for the initial pose, the goal pose and intermediate poses
-(every stable placement x yaw bins at the work spot); a hub per pose joins its grasps
-(transit: the hand lets go and takes another grasp), and the same grasp at two poses is
-a transfer (the hand carries the object). IK of every grasp at every pose is solved in
-batches, the shortest path is motion-planned edge by edge, and a failing edge is removed
-before searching again.
+A graph's *sites* are where the object can be: tabletop poses (a placement at a yaw on the
+table) and hand-over configurations (the object in the air between the hands). Nodes are
+(site, arm, grasp). A hub per tabletop site joins its grasps (transit: the hand lets go
+and takes another grasp, or the other hand takes it); the same arm's grasp at two sites is
+a transfer (the hand carries the object); at a hand-over site, a grasp of one hand and a
+grasp of the other whose grippers do not collide are joined by a bimanual transit (one
+hand receives, the other lets go). IK of every grasp at every site is solved in batches,
+the shortest path is motion-planned edge by edge, and a failing edge is removed before
+searching again.
+
+The single-arm planner's sites are the initial pose, the goal pose and intermediate poses
+(every stable placement x yaw bins at the work spot) for one arm.
 """
 
 from __future__ import annotations
@@ -18,13 +24,14 @@ import networkx as nx
 import numpy as np
 
 from .collision import CollisionModel
-from .kinematics import HOME, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
-from .motion import ArmChecker, MotionParams, interpolate, rrt_connect, time_path
+from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
+from .motion import ArmChecker, MotionParams, rrt_connect, time_path
 from .prepare import PreparedObject
 from .tasks import Plan, Step, Task, table_pose
 from .transforms import invert_pose, make_pose
 
 OBJECT = "object"
+OPEN = 0.085  # a free hand's jaw width, metres
 
 
 @dataclass(frozen=True)
@@ -43,47 +50,85 @@ class RegraspParams:
 
 
 @dataclass
-class _Pose:
-    placement: int
-    yaw: float
-    T: np.ndarray  # object world pose
-    grasps: np.ndarray  # grasp indices feasible here
-    q_grasp: np.ndarray  # (G, 6) arm joints at the grasp
-    q_pre: np.ndarray  # (G, 6) at the pre-grasp
-    q_lift: np.ndarray  # (G, 6) with the object lifted
+class Site:
+    """Where the object can be, and what each arm can do there.
+
+    ``grasps[arm]`` are the grasp indices the arm reaches, with its joints (G, 6) at the
+    grasp, at the pre-grasp (backed off along the approach axis) and, on the table, with
+    the object lifted (in the air the lift is the grasp itself).
+    """
+
+    T: np.ndarray  # object world pose (4, 4)
+    on_table: bool
+    index: int  # placement index on the table, hand-over configuration index in the air
+    yaw: float = 0.0
+    grasps: dict = field(default_factory=dict)
+    q_grasp: dict = field(default_factory=dict)
+    q_pre: dict = field(default_factory=dict)
+    q_lift: dict = field(default_factory=dict)
+
+    def add(self, arm: str, grasps, q_grasp, q_pre, q_lift) -> None:
+        self.grasps[arm], self.q_grasp[arm], self.q_pre[arm], self.q_lift[arm] = (
+            np.asarray(grasps, dtype=int), q_grasp, q_pre, q_lift)
+
+    def only(self, arms) -> Site:
+        """The same site with only some arms' grasps."""
+        out = Site(self.T, self.on_table, self.index, self.yaw)
+        for a in arms:
+            out.add(a, self.grasps[a], self.q_grasp[a], self.q_pre[a], self.q_lift[a])
+        return out
+
+    def slot(self, arm: str, grasp: int) -> int:
+        return int(np.flatnonzero(self.grasps[arm] == grasp)[0])
+
+    @property
+    def empty(self) -> bool:
+        return not any(len(g) for g in self.grasps.values())
 
 
-class SingleArmPlanner:
-    """Plans single-arm regrasp for one prepared object; tasks say where on the table."""
+@dataclass
+class _State:
+    """The robot during realisation: full joints (15,), jaw widths (2,), which arm holds the object."""
 
-    def __init__(self, prepared: PreparedObject, arm: str = "right", robot: RobotModel | None = None,
+    q: np.ndarray
+    jaw: np.ndarray
+    holder: str | None = None
+
+
+class RegraspPlanner:
+    """The machinery shared by the planners: sites, graphs, search-and-trim, and the motions of each primitive."""
+
+    def __init__(self, prepared: PreparedObject, arms=("right",), robot: RobotModel | None = None,
                  params: RegraspParams | None = None):
         self.prepared = prepared
-        self.arm = arm
+        self.arms = tuple(arms)
+        for a in self.arms:
+            arm_prefix(a)  # validates
         self.robot = robot or RobotModel()
-        self.kin = self.robot.arm(arm)
         self.params = params or RegraspParams()
         self.model = CollisionModel(self.robot)
         self.model.add_obstacle(OBJECT, list(prepared.object.pieces))
-        self.columns = np.array([JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)])
-        self.home = HOME[self.columns]
-        self._intermediate: dict[tuple, list[_Pose]] = {}
+        self.kin = {a: self.robot.arm(a) for a in ARMS}
+        self.columns = {a: np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for i in range(6)]) for a in ARMS}
+        self.home = {a: HOME[self.columns[a]] for a in ARMS}
+        self._intermediate: dict[tuple, list[Site]] = {}
 
-    # -- poses and IK --------------------------------------------------------------------
-    def _jaw(self, width) -> np.ndarray:
-        """Jaw widths (2,) or (N, 2): this arm's at width (m), the other's open."""
+    # -- sites and IK ----------------------------------------------------------------------
+    def _jaw(self, arm: str, width, other=OPEN) -> np.ndarray:
+        """Jaw widths (2,) or (N, 2): an arm's at width (m), the other's at ``other``."""
         w = np.asarray(width, dtype=float)
-        jaw = np.full(w.shape + (2,), 0.085)
-        jaw[..., 0 if self.arm == "right" else 1] = w
+        jaw = np.empty(w.shape + (2,))
+        jaw[..., ARMS.index(arm)] = w
+        jaw[..., 1 - ARMS.index(arm)] = other
         return jaw
 
-    def _full(self, q: np.ndarray) -> np.ndarray:
-        full = np.tile(HOME, (len(q), 1))
-        full[:, self.columns] = q
+    def _full(self, arm: str, q: np.ndarray, base=HOME) -> np.ndarray:
+        full = np.tile(base, (len(q), 1))
+        full[:, self.columns[arm]] = q
         return full
 
-    def _poses(self, wanted: list[tuple[int, float]], rng: np.random.Generator, spot) -> list[_Pose]:
-        """Tabletop poses (placement, yaw) with their feasible grasps, all solved in one batch.
+    def table_sites(self, arm: str, wanted: list[tuple[int, float]], rng: np.random.Generator, spot) -> list[Site]:
+        """Tabletop sites (placement, yaw) with an arm's feasible grasps, all solved in one batch.
 
         A grasp is feasible at a pose when IK reaches its grasp, pre-grasp and lift poses on
         one solution branch, and those configurations are free of self and table collisions
@@ -92,221 +137,342 @@ class SingleArmPlanner:
         """
         p, g = self.prepared.placements, self.prepared.grasps
         Ts = [table_pose(p.poses[k], y, spot) for k, y in wanted]
+        sites = [Site(T, True, k, y) for (k, y), T in zip(wanted, Ts)]
         idx = [np.asarray(p.grasps[k], dtype=int) for k, _ in wanted]
         owner = np.concatenate([np.full(len(i), n) for n, i in enumerate(idx)]) if idx else np.zeros(0, int)
         flat = np.concatenate(idx) if idx else np.zeros(0, int)
         if not len(flat):
-            return [_Pose(k, y, T, i, np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6)))
-                    for (k, y), T, i in zip(wanted, Ts, idx)]
+            for site in sites:
+                site.add(arm, [], np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6)))
+            return sites
         tcp = np.stack(Ts)[owner] @ g.poses[flat]
         pre = tcp @ make_pose(None, (-self.params.approach, 0, 0))
         lift = make_pose(None, (0, 0, self.params.lift)) @ tcp
+        kin = self.kin[arm]
         # Unreachable grasps are the common case here, so IK gets few seeds; the pre-grasp
         # and lift start from the grasp's solution, to stay on its branch.
-        ik = self.kin.ik(tcp, rng, q0=self.home, seeds_per_round=self.params.ik_seeds)
-        ik_pre = self.kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
-        ik_lift = self.kin.ik(lift, rng, q0=ik.q, seeds_per_round=(1,))
+        ik = kin.ik(tcp, rng, q0=self.home[arm], seeds_per_round=self.params.ik_seeds)
+        ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
+        ik_lift = kin.ik(lift, rng, q0=ik.q, seeds_per_round=(1,))
         ok = ik.success & ik_pre.success & ik_lift.success
         ok &= np.max(np.abs(ik_pre.q - ik.q), axis=1) <= self.params.max_branch_jump
         ok &= np.max(np.abs(ik_lift.q - ik.q), axis=1) <= self.params.max_branch_jump
-        jaw = self._jaw(g.jaw[flat] + self.params.jaw_clearance)
-        margin = ArmChecker(self.model, self.arm, HOME).margin
+        jaw = self._jaw(arm, g.jaw[flat] + self.params.jaw_clearance)
+        margin = ArmChecker(self.model, arm, HOME).margin
         for q, m in ((ik.q, 0.0), (ik_pre.q, margin), (ik_lift.q, margin)):
             sel = np.flatnonzero(ok)
             if len(sel):
-                ok[sel[self.model.collides(self._full(q[sel]), jaw[sel], obstacles=False, margin=m)]] = False
-        out = []
-        for n, ((k, y), T) in enumerate(zip(wanted, Ts)):
+                ok[sel[self.model.collides(self._full(arm, q[sel]), jaw[sel], obstacles=False, margin=m)]] = False
+        for n, site in enumerate(sites):
             m = ok & (owner == n)
-            out.append(_Pose(k, y, T, flat[m], ik.q[m], ik_pre.q[m], ik_lift.q[m]))
-        return out
+            site.add(arm, flat[m], ik.q[m], ik_pre.q[m], ik_lift.q[m])
+        return sites
 
-    # -- graph -----------------------------------------------------------------------------
-    @staticmethod
-    def build_graph(poses: list[_Pose]) -> nx.Graph:
-        """The regrasp graph over poses: hubs per pose (transit) and same-grasp cliques (transfer)."""
-        G = nx.Graph()
-        by_grasp: dict[int, list] = {}
-        for i, pose in enumerate(poses):
-            G.add_node(("hub", i))
-            for g in pose.grasps:
-                G.add_edge(("hub", i), ("grasp", i, int(g)), weight=0.5, kind="transit")
-                by_grasp.setdefault(int(g), []).append(i)
-        for g, where in by_grasp.items():
-            for a in range(len(where)):
-                for b in range(a + 1, len(where)):
-                    G.add_edge(("grasp", where[a], g), ("grasp", where[b], g), weight=1.0, kind="transfer")
-        return G
-
-    # -- planning --------------------------------------------------------------------------
-    def task_poses(self, task: Task, rng: np.random.Generator) -> list[_Pose]:
-        """The task's poses: initial, goal, then every placement at every yaw bin at the task's spot.
-
-        The intermediate poses do not depend on the task, only on its spot, so they are
-        solved once and kept: a task then costs the IK of its own two poses.
-        """
+    def end_sites(self, task: Task, rng: np.random.Generator, arms=None) -> tuple[Site, Site]:
+        """The task's initial and goal sites, with the grasps of the given arms (default: the planner's)."""
         n = len(self.prepared.placements)
         for k in (task.init_placement, task.goal_placement):
             if not 0 <= k < n:
                 raise ValueError(f"placement {k} does not exist: the object has {n} (0..{n - 1})")
-        ends = self._poses([(task.init_placement, task.init_yaw), (task.goal_placement, task.goal_yaw)], rng,
-                           task.spot)
-        return ends + self.intermediate_poses(task.spot)
+        wanted = [(task.init_placement, task.init_yaw), (task.goal_placement, task.goal_yaw)]
+        start, goal = self._sites_for(wanted, rng, task.spot, arms or self.arms)
+        return start, goal
 
-    def intermediate_poses(self, spot) -> list[_Pose]:
-        """Every placement at every yaw bin at a spot, solved once per spot (with a fixed seed)."""
-        key = tuple(float(x) for x in spot)
+    def _sites_for(self, wanted, rng, spot, arms) -> list[Site]:
+        """Tabletop sites with the grasps of each of the arms."""
+        sites = None
+        for arm in arms:
+            more = self.table_sites(arm, wanted, rng, spot)
+            if sites is None:
+                sites = more
+                continue
+            for s, m in zip(sites, more):
+                s.add(arm, m.grasps[arm], m.q_grasp[arm], m.q_pre[arm], m.q_lift[arm])
+        return sites
+
+    def intermediate_sites(self, spot, arms=None) -> list[Site]:
+        """Every placement at every yaw bin at a spot for the planner's arms, solved once per spot (fixed seed).
+
+        They do not depend on the task, only on its spot, so they are kept: a task then
+        costs the IK of its own two poses.
+        """
+        arms = tuple(arms or self.arms)
+        key = tuple(float(x) for x in spot) + arms
         if key not in self._intermediate:
             bins = 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
             wanted = [(k, float(y)) for k in range(len(self.prepared.placements)) for y in bins]
-            self._intermediate[key] = self._poses(wanted, np.random.default_rng(0), spot)
+            self._intermediate[key] = self._sites_for(wanted, np.random.default_rng(0), spot, arms)
         return self._intermediate[key]
 
-    def plan(self, task: Task, rng: np.random.Generator) -> Plan:
-        """A plan for a task (init and goal placements and yaws), or a failure reason."""
-        t_start = time.perf_counter()
-        plan = Plan(timing={"ik": 0.0, "graph": 0.0, "search": 0.0, "motion": 0.0})
-        t = time.perf_counter()
-        start, goal, *mids = self.task_poses(task, rng)
-        plan.timing["ik"] += time.perf_counter() - t
-        if not len(start.grasps):
-            plan.failure = "unreachable_start"
-            return plan
-        if not len(goal.grasps):
-            plan.failure = "unreachable_goal"
-            return plan
-        poses = [start, goal] + mids
-        t = time.perf_counter()
-        G = self.build_graph(poses)
-        plan.timing["graph"] += time.perf_counter() - t
+    # -- graph -------------------------------------------------------------------------------
+    @staticmethod
+    def build_graph(sites: list[Site], hand_hand=None) -> nx.Graph:
+        """The regrasp graph over sites: hubs per tabletop site, same-grasp transfer cliques per arm,
+        and bimanual transits at hand-over sites between grasp pairs that ``hand_hand`` allows.
+
+        ``hand_hand(site, grasps_right, grasps_left)`` gives (R, L) booleans of colliding pairs.
+        """
+        G = nx.Graph()
+        where: dict[tuple, list] = {}
+        for i, site in enumerate(sites):
+            if site.on_table:
+                G.add_node(("hub", i))
+            for arm, grasps in site.grasps.items():
+                for g in grasps:
+                    node = ("grasp", i, arm, int(g))
+                    G.add_node(node)
+                    if site.on_table:
+                        G.add_edge(("hub", i), node, weight=0.5, kind="transit")
+                    where.setdefault((arm, int(g)), []).append(i)
+            if not site.on_table and len(site.grasps) == 2 and hand_hand is not None:
+                r, l = site.grasps["right"], site.grasps["left"]
+                a, b = np.nonzero(~hand_hand(site, r, l))
+                G.add_edges_from(((("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y]))) for x, y in zip(a, b)),
+                                 weight=1.0, kind="handover")
+        for (arm, g), at in where.items():
+            for a in range(len(at)):
+                for b in range(a + 1, len(at)):
+                    G.add_edge(("grasp", at[a], arm, g), ("grasp", at[b], arm, g), weight=1.0, kind="transfer")
+        return G
+
+    def search(self, G: nx.Graph, sites: list[Site], rng, plan: Plan, t_start: float, removed: set | None = None):
+        """Shortest path from hub 0 to hub 1, realised; a failing edge is removed and the search repeated.
+
+        Returns the steps, or None with ``plan.failure`` set. Removed edges go into ``removed``.
+        """
         while True:
             if time.perf_counter() - t_start > self.params.time_limit:
                 plan.failure = "timeout"
-                return plan
+                return None
             t = time.perf_counter()
             try:
                 path = nx.shortest_path(G, ("hub", 0), ("hub", 1), weight="weight")
             except (nx.NetworkXNoPath, nx.NodeNotFound):
                 plan.timing["search"] += time.perf_counter() - t
                 plan.failure = "no_path"
-                return plan
+                return None
             plan.timing["search"] += time.perf_counter() - t
             t = time.perf_counter()
-            steps, bad = self._realise(path, poses, rng)
+            steps, bad = self._realise(path, sites, rng)
             plan.timing["motion"] += time.perf_counter() - t
             if bad is None:
-                plan.steps = steps
-                return plan
+                plan.failure = None
+                return steps
             G.remove_edge(*bad)
+            if removed is not None:
+                removed.add(bad)
             plan.researches += 1
 
-    def _realise(self, path: list, poses: list[_Pose], rng):
+    @staticmethod
+    def new_plan() -> Plan:
+        return Plan(timing={"ik": 0.0, "graph": 0.0, "search": 0.0, "motion": 0.0})
+
+    # -- realisation -------------------------------------------------------------------------
+    def _realise(self, path: list, sites: list[Site], rng):
         """Motion-plan a graph path; the steps, or the first edge that cannot be realised.
 
-        A hub-to-grasp edge is a pick (free motion to the pre-grasp, straight approach,
-        close, straight lift); a grasp-to-grasp edge is a place at the other pose (carry,
-        straight down, open, straight back), and if the path carries on with the same grasp
-        the hand picks the object up again there.
+        hub -> grasp is a pick; grasp -> grasp of the same arm is a place on the table or a
+        present in the air (a hand that does not hold the object yet picks it first);
+        grasp -> grasp of the other arm is a receive; grasp -> hub was the place before it.
         """
-        q = self.home.copy()
+        state = _State(HOME.copy(), np.array([OPEN, OPEN]))
         steps = []
-        holding = False
         for u, v in zip(path[:-1], path[1:]):
             if v[0] == "hub":
-                continue  # the place before it has already let go
-            _, pv, grasp = v
-            if u[0] == "hub" or not holding:
-                picked = self._pick(q, poses[pv], grasp, rng)
-                if picked is None:
-                    return steps, (u, v)
-                traj, event = picked
-                steps.append(self._step("pick", grasp, traj, poses[pv], event))
-                holding = True
-                q = traj[-1]
-            if u[0] == "grasp":
-                placed = self._place(q, poses[pv], grasp, rng)
-                if placed is None:
-                    return steps, (u, v)
-                traj, event = placed
-                steps.append(self._step("place", grasp, traj, poses[pv], event))
-                holding = False
-                q = traj[-1]
+                continue
+            _, sv, arm, grasp = v
+            site = sites[sv]
+            if u[0] == "hub" or state.holder is None:
+                step = self._pick(state, arm, site, grasp, rng)
+            elif u[2] != arm:
+                step = self._receive(state, arm, u[3], site, grasp, rng)
+            elif site.on_table:
+                step = self._place(state, arm, site, grasp, rng)
+            else:
+                step = self._present(state, arm, site, grasp, rng)
+            if step is None:
+                return steps, (u, v)
+            steps.append(step)
         return steps, None
 
-    def _index(self, pose: _Pose, grasp: int) -> int:
-        return int(np.flatnonzero(pose.grasps == grasp)[0])
+    def _rrt(self, state: _State, arm: str, goal, jaw, rng) -> np.ndarray | None:
+        """A free joint path of one arm from where it is to goal (the rest of the robot still), or None."""
+        checker = ArmChecker(self.model, arm, state.q, jaw)
+        res = rrt_connect(state.q[self.columns[arm]], goal, checker, self.kin[arm].lower, self.kin[arm].upper,
+                          rng, self.params.motion)
+        return res.path if res.success else None
 
-    def _pick(self, q, pose: _Pose, grasp: int, rng):
-        """Joints from q to the pre-grasp, down the approach, and up the lift with the object, and
-        the waypoint where the hand closes; or None."""
-        i = self._index(pose, grasp)
-        width = float(self.prepared.grasps.jaw[grasp])
-        open_jaw = self._jaw(width + self.params.jaw_clearance)
-        self.model.set_obstacle_pose(OBJECT, pose.T)
-        transit = rrt_connect(q, pose.q_pre[i], ArmChecker(self.model, self.arm, HOME, open_jaw),
-                              self.kin.lower, self.kin.upper, rng, self.params.motion)
-        if not transit.success:
+    def _width(self, grasp: int) -> float:
+        return float(self.prepared.grasps.jaw[grasp])
+
+    def _pick(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
+        """From the arm's joints to the pre-grasp, down the approach, close, and up the lift with the object."""
+        i = site.slot(arm, grasp)
+        width = self._width(grasp)
+        open_jaw = self._with_jaw(state, arm, width + self.params.jaw_clearance)
+        self.model.set_obstacle_pose(OBJECT, site.T)
+        transit = self._rrt(state, arm, site.q_pre[arm][i], open_jaw, rng)
+        if transit is None:
             return None
-        approach = self._straight(pose.q_pre[i], pose.q_grasp[i], open_jaw)
+        approach = self._straight(state, arm, site.q_pre[arm][i], site.q_grasp[arm][i], open_jaw)
         if approach is None:
             return None
-        with self._holding(grasp):
-            lift = self._straight(pose.q_grasp[i], pose.q_lift[i], self._jaw(width), skip_start=True)
+        with self._holding(arm, grasp):
+            lift = self._straight(state, arm, site.q_grasp[arm][i], site.q_lift[arm][i],
+                                  self._with_jaw(state, arm, width), skip_start=True)
         if lift is None:
             return None
-        return np.concatenate([transit.path, approach[1:], lift[1:]]), len(transit.path) + len(approach) - 2
+        traj = np.concatenate([transit, approach[1:], lift[1:]])
+        self._commit(state, arm, traj[-1], width, holder=arm)
+        return self._step("pick", arm, grasp, traj, site, len(transit) + len(approach) - 2)
 
-    def _place(self, q, pose: _Pose, grasp: int, rng):
-        """Joints carrying the object from q to the lift pose over a tabletop pose, down, and back, and
-        the waypoint where the hand opens; or None."""
-        i = self._index(pose, grasp)
-        width = float(self.prepared.grasps.jaw[grasp])
-        with self._holding(grasp):
-            held = ArmChecker(self.model, self.arm, HOME, self._jaw(width))
-            carry = rrt_connect(q, pose.q_lift[i], held, self.kin.lower, self.kin.upper, rng, self.params.motion)
-            if not carry.success:
+    def _place(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
+        """Carry the object from the arm's joints to the lift pose over a tabletop site, down, open, and back."""
+        i = site.slot(arm, grasp)
+        width = self._width(grasp)
+        held = self._with_jaw(state, arm, width)
+        with self._holding(arm, grasp):
+            carry = self._rrt(state, arm, site.q_lift[arm][i], held, rng)
+            if carry is None:
                 return None
-            lower = self._straight(pose.q_lift[i], pose.q_grasp[i], self._jaw(width), skip_end=True)
+            lower = self._straight(state, arm, site.q_lift[arm][i], site.q_grasp[arm][i], held, skip_end=True)
         if lower is None:
             return None
-        self.model.set_obstacle_pose(OBJECT, pose.T)
-        retreat = self._straight(pose.q_grasp[i], pose.q_pre[i], self._jaw(width + self.params.jaw_clearance))
+        self.model.set_obstacle_pose(OBJECT, site.T)
+        retreat = self._straight(state, arm, site.q_grasp[arm][i], site.q_pre[arm][i],
+                                 self._with_jaw(state, arm, width + self.params.jaw_clearance))
         if retreat is None:
             return None
-        return np.concatenate([carry.path, lower[1:], retreat[1:]]), len(carry.path) + len(lower) - 2
+        traj = np.concatenate([carry, lower[1:], retreat[1:]])
+        self._commit(state, arm, traj[-1], OPEN, holder=None)
+        return self._step("place", arm, grasp, traj, site, len(carry) + len(lower) - 2)
+
+    def _present(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
+        """Carry the object from the arm's joints to a hand-over configuration."""
+        i = site.slot(arm, grasp)
+        width = self._width(grasp)
+        with self._holding(arm, grasp):
+            carry = self._rrt(state, arm, site.q_grasp[arm][i], self._with_jaw(state, arm, width), rng)
+        if carry is None:
+            return None
+        self._commit(state, arm, carry[-1], width, holder=arm)
+        return self._step("present", arm, grasp, carry, site, len(carry) - 1)
+
+    def _receive(self, state: _State, arm: str, given: int, site: Site, grasp: int, rng) -> Step | None:
+        """The free arm takes the object at a hand-over; the other opens, backs off and goes home.
+
+        The free hand moves to its pre-grasp and straight in while the other holds still;
+        then the giving hand opens, backs off along its approach axis and goes home.
+        """
+        giver = state.holder
+        i, j = site.slot(arm, grasp), site.slot(giver, given)
+        width, given_width = self._width(grasp), self._width(given)
+        with self._holding(giver, given):
+            open_jaw = self._with_jaw(state, arm, width + self.params.jaw_clearance)
+            transit = self._rrt(state, arm, site.q_pre[arm][i], open_jaw, rng)
+            if transit is None:
+                return None
+            approach = self._straight(state, arm, site.q_pre[arm][i], site.q_grasp[arm][i], open_jaw)
+        if approach is None:
+            return None
+        traj = np.concatenate([transit, approach[1:]])
+        after = _State(state.q.copy(), state.jaw.copy(), arm)
+        self._commit(after, arm, traj[-1], width, holder=arm)
+        after.jaw[ARMS.index(giver)] = given_width + self.params.jaw_clearance
+        with self._holding(arm, grasp):
+            back = self._straight(after, giver, site.q_grasp[giver][j], site.q_pre[giver][j], after.jaw)
+            if back is None:
+                return None
+            after.q[self.columns[giver]] = back[-1]
+            home = self._rrt(after, giver, self.home[giver], after.jaw, rng)
+        if home is None:
+            return None
+        retreat = np.concatenate([back, home[1:]])
+        self._commit(after, giver, retreat[-1], OPEN, holder=arm)
+        state.q, state.jaw, state.holder = after.q, after.jaw, after.holder
+        step = self._step("receive", arm, grasp, traj, site, len(traj) - 1)
+        return Step(**{**step.__dict__, "retreat": retreat,
+                       "retreat_times": time_path(retreat, self.kin[giver].velocity_limit)})
+
+    def _with_jaw(self, state: _State, arm: str, width: float) -> np.ndarray:
+        jaw = state.jaw.copy()
+        jaw[ARMS.index(arm)] = width
+        return jaw
+
+    def _commit(self, state: _State, arm: str, q, width: float, holder) -> None:
+        state.q = state.q.copy()
+        state.q[self.columns[arm]] = q
+        state.jaw = self._with_jaw(state, arm, width)
+        state.holder = holder
 
     @contextmanager
-    def _holding(self, grasp: int):
-        """While inside, the object hangs from the hand at a grasp instead of resting on the table."""
+    def _holding(self, arm: str, grasp: int):
+        """While inside, the object hangs from an arm's hand at a grasp instead of resting on the table."""
         self.model.set_obstacle_pose(OBJECT, make_pose(None, (0, 0, 100.0)))  # out of the scene
-        self.model.attach("held", list(self.prepared.object.pieces), tcp_link(self.arm),
+        self.model.attach("held", list(self.prepared.object.pieces), tcp_link(arm),
                           invert_pose(self.prepared.grasps.poses[grasp]))
         try:
             yield
         finally:
             self.model.detach("held")
 
-    def _straight(self, q_from, q_to, jaw, skip_start: bool = False, skip_end: bool = False):
-        """A joint path from q_from to q_to whose TCP follows the straight line, collision-checked; or None.
+    def _straight(self, state: _State, arm: str, q_from, q_to, jaw, skip_start: bool = False,
+                  skip_end: bool = False):
+        """An arm's joint path from q_from to q_to whose TCP follows the straight line, collision-checked; or None.
 
         IK at points a centimetre apart on the line, each seeded on the joint-space line,
-        keeps the TCP on it; the skipped end is where the held object still rests on the
-        table. Free-hand segments keep ``free_margin`` from everything.
+        keeps the TCP on it; the rest of the robot stays at ``state.q``. The skipped end is
+        where the held object still rests on the table. Free-hand segments keep
+        ``free_margin`` from everything.
         """
-        a, b = self.kin.fk(q_from), self.kin.fk(q_to)
+        kin = self.kin[arm]
+        a, b = kin.fk(q_from), kin.fk(q_to)
         n = max(2, int(np.ceil(np.linalg.norm(b[:3, 3] - a[:3, 3]) / 0.01)) + 1)
         t = np.linspace(0.0, 1.0, n)
         targets = np.repeat(b[None], n, axis=0)
         targets[:, :3, 3] = a[:3, 3] + t[:, None] * (b[:3, 3] - a[:3, 3])
         seeds = q_from + t[:, None] * (q_to - q_from)
-        ik = self.kin.ik(targets, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))
+        ik = kin.ik(targets, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))
         if not ik.success[1:-1].all() or np.abs(np.diff(ik.q, axis=0)).max() > 0.2:
             return None
         path = np.concatenate([[q_from], ik.q[1:-1], [q_to]])
         check = path[int(skip_start): len(path) - int(skip_end)]
         margin = 0.0 if (skip_start or skip_end) else self.params.free_margin
-        return path if not self.model.collides(self._full(check), jaw, margin=margin).any() else None
+        full = self._full(arm, check, state.q)
+        return path if not self.model.collides(full, jaw, margin=margin).any() else None
 
-    def _step(self, kind: str, grasp: int, traj: np.ndarray, pose: _Pose, event: int) -> Step:
-        return Step(kind, self.arm, int(grasp), traj, time_path(traj, self.kin.velocity_limit), pose.T,
-                    float(self.prepared.grasps.jaw[grasp]), pose.placement, pose.yaw, event)
+    def _step(self, kind: str, arm: str, grasp: int, traj: np.ndarray, site: Site, event: int) -> Step:
+        return Step(kind, arm, int(grasp), traj, time_path(traj, self.kin[arm].velocity_limit), site.T,
+                    self._width(grasp), site.index, site.yaw, event)
+
+
+class SingleArmPlanner(RegraspPlanner):
+    """Plans single-arm regrasp (paper V-A) for one prepared object; tasks say where on the table."""
+
+    def __init__(self, prepared: PreparedObject, arm: str = "right", robot: RobotModel | None = None,
+                 params: RegraspParams | None = None):
+        super().__init__(prepared, (arm,), robot, params)
+        self.arm = arm
+
+    def task_sites(self, task: Task, rng: np.random.Generator) -> list[Site]:
+        """The task's sites: initial, goal, then every placement at every yaw bin at the task's spot."""
+        return list(self.end_sites(task, rng)) + self.intermediate_sites(task.spot)
+
+    def plan(self, task: Task, rng: np.random.Generator) -> Plan:
+        """A plan for a task (init and goal placements and yaws), or a failure reason."""
+        t_start = time.perf_counter()
+        plan = self.new_plan()
+        t = time.perf_counter()
+        sites = self.task_sites(task, rng)
+        plan.timing["ik"] += time.perf_counter() - t
+        if sites[0].empty:
+            plan.failure = "unreachable_start"
+            return plan
+        if sites[1].empty:
+            plan.failure = "unreachable_goal"
+            return plan
+        t = time.perf_counter()
+        G = self.build_graph(sites)
+        plan.timing["graph"] += time.perf_counter() - t
+        plan.steps = self.search(G, sites, rng, plan, t_start) or []
+        return plan

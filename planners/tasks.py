@@ -43,7 +43,8 @@ class Step:
 
     ``trajectory`` (K, 6) is the arm's joints (rad) at ``times`` (K,) (s). ``grasp`` indexes
     the object's GraspSet; ``object_pose`` is the object's world pose where the step ends
-    (for a pick: where it was taken from).
+    (for a pick: where it was taken from). ``placement`` is the placement index of a place,
+    or the hand-over configuration index of a present and a receive.
     """
 
     kind: str
@@ -55,11 +56,20 @@ class Step:
     jaw: float  # the jaw width (m) while the step holds the object
     placement: int = -1
     yaw: float = 0.0
-    event: int = 0  # waypoint where the hand closes (pick) or opens (place)
+    event: int = 0  # waypoint where the hand closes (pick, receive: the last) or opens (place)
+    # A receive's other arm: after the hand closes it opens, retreats and goes home on these joints.
+    retreat: np.ndarray | None = None
+    retreat_times: np.ndarray | None = None
+
+    def describe(self) -> str:
+        """The primitive as text, e.g. 'place(right, grasp 3, placement 1)'."""
+        where = {"place": f", placement {self.placement}", "present": f", hand-over {self.placement}"}
+        return f"{self.kind}({self.arm}, grasp {self.grasp}{where.get(self.kind, '')})"
 
     @property
     def duration(self) -> float:
-        return float(self.times[-1]) if len(self.times) else 0.0
+        own = float(self.times[-1]) if len(self.times) else 0.0
+        return own + (float(self.retreat_times[-1]) if self.retreat_times is not None and len(self.retreat_times) else 0.0)
 
 
 @dataclass
@@ -86,7 +96,6 @@ class Plan:
 
     def summary(self) -> dict:
         return {"success": self.success, "failure": self.failure,
-                "steps": [f"{s.kind}({s.arm}, grasp {s.grasp}" + (f", placement {s.placement}" if s.kind == "place" else "")
-                          + ")" for s in self.steps],
+                "steps": [s.describe() for s in self.steps],
                 "planning_time_s": {k: round(v, 4) for k, v in self.timing.items()},
                 "researches": self.researches, "execution_time_s": round(self.execution_time, 3)}

@@ -1,6 +1,6 @@
 """Playing a Plan back in pybullet, and reporting what happened.
 
-Kinematic playback: the arm follows each step's waypoints (densified so that no joint
+Kinematic playback: the arms follow each step's waypoints (densified so that no joint
 moves more than ``resolution`` between two); while the hand holds the object, the object
 is attached rigidly to the TCP; on each release physics runs until the object settles.
 Every waypoint is checked for contacts that should not happen: robot against table,
@@ -42,39 +42,56 @@ def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarr
          resolution: float = 0.02, settle_steps: int = 240, jaw_clearance: float = 0.005) -> PlaybackReport:
     """Execute a plan's steps on the world's robot and the object already placed in it.
 
-    The free hand opens ``jaw_clearance`` wider than the grasp it goes for, as planned.
+    A pick closes the hand at its event waypoint and a place opens it there; a present
+    carries the held object; a receive closes the free hand at its last waypoint, then the
+    giving hand opens and follows the step's retreat. A free hand opens ``jaw_clearance``
+    wider than the grasp it goes for, as planned.
     """
     q = HOME.copy()
     world.set_joint_positions(q, jaw=[0.085, 0.085])
     world.step(settle_steps)  # the object settles where it was put
-    found = []
+    found: list = []
+    holder, held_grasp = None, -1
+
+    def move(k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> None:
+        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{j}") for j in range(6)]
+        for qa in interpolate(a, b, resolution)[1:]:
+            q[cols] = qa
+            world.set_joint_positions(q)
+            hand = set()
+            if holder is not None:
+                world.set_pose(object_name, world.link_pose(tcp_link(holder)) @ invert_pose(grasps.poses[held_grasp]))
+                hand = _hand(holder)
+            found.extend((k, i, c) for c in _unintended(world, object_name, hand))
+
     for k, step in enumerate(plan.steps):
-        p = arm_prefix(step.arm)
-        cols = [JOINT_ORDER.index(f"{p}_JOINT{i}") for i in range(6)]
-        hand = {f"{p.lower()}_hand", f"{p.lower()}_finger0", f"{p.lower()}_finger1"}
-        tcp_to_object = invert_pose(grasps.poses[step.grasp])
-        held = step.kind == "place"  # a place starts holding, a pick starts free
-        if not held:
+        if step.kind in ("pick", "receive"):
             world.set_jaw(step.arm, step.jaw + jaw_clearance)
         for i in range(len(step.trajectory) - 1):
-            if i == step.event:
-                if step.kind == "pick":
-                    world.set_jaw(step.arm, step.jaw)
-                    held = True
-                else:
-                    world.set_jaw(step.arm, step.jaw + jaw_clearance)
-                    held = False
-                    world.step(settle_steps)
-            for qa in interpolate(step.trajectory[i], step.trajectory[i + 1], resolution)[1:]:
-                q[cols] = qa
-                world.set_joint_positions(q)
-                if held:
-                    world.set_pose(object_name, world.link_pose(tcp_link(step.arm)) @ tcp_to_object)
-                found += [(k, i, c) for c in _unintended(world, object_name, hand if held else set())]
+            if i == step.event and step.kind == "pick":
+                world.set_jaw(step.arm, step.jaw)
+                holder, held_grasp = step.arm, step.grasp
+            elif i == step.event and step.kind == "place":
+                world.set_jaw(step.arm, step.jaw + jaw_clearance)
+                holder = None
+                world.step(settle_steps)
+            move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
+        if step.kind == "receive":
+            giver, given = holder, held_grasp
+            world.set_jaw(step.arm, step.jaw)
+            holder, held_grasp = step.arm, step.grasp
+            world.set_jaw(giver, float(grasps.jaw[given]) + jaw_clearance)
+            for i in range(len(step.retreat) - 1):
+                move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
     world.step(settle_steps)
     final = world.pose(object_name)
     return PlaybackReport(final, float(np.linalg.norm(final[:3, 3] - goal_pose[:3, 3])),
                           float(rotation_angle(final[:3, :3], goal_pose[:3, :3])), found)
+
+
+def _hand(arm: str) -> set:
+    p = arm_prefix(arm).lower()
+    return {f"{p}_hand", f"{p}_finger0", f"{p}_finger1"}
 
 
 def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -> PlaybackReport:

@@ -30,8 +30,8 @@ def test_every_placement_pair_plans_and_plays_back(planner):
                     # No path was lost to trimming: the graph of every IK- and collision-checked
                     # node of the same poses (same seed) has none either.
                     assert plan.researches == 0
-                    poses = planner.task_poses(task, np.random.default_rng(10 * i + j))
-                    assert not nx.has_path(planner.build_graph(poses), ("hub", 0), ("hub", 1))
+                    sites = planner.task_sites(task, np.random.default_rng(10 * i + j))
+                    assert not nx.has_path(planner.build_graph(sites), ("hub", 0), ("hub", 1))
                 continue
             solved += 1
             assert [s.kind for s in plan.steps] == ["pick", "place"] * (len(plan.steps) // 2)

@@ -1,0 +1,319 @@
+"""Hand-over configurations (paper IV-B2): where the hands meet, and how the object is held there.
+
+1. **Position.** A grid on the vertical plane midway between the arms (world y = 0) in
+   front of the robot; at each grid point, approach directions pointing at it and
+   rotations of the hand about each. An arm *approaches* a rotation when IK reaches it
+   with manipulability sqrt(det(J J^T)) above a threshold; a point's approachability is
+   how many (arm, rotation) pairs approach it. The hand-over position is the grid point
+   of highest approachability (the published code hard-coded one instead).
+2. **Rotations.** The object's orientations at the hand-over are evenly spread over SO(3):
+   the directions of an icosphere for the object's z axis, times spins about it.
+3. **Per object** (cached on disk, they do not depend on the task): at each rotation, the
+   grasps each arm reaches (IK of the grasp and its retreat on one branch, no crossing
+   arms, free of self and table collisions); and the hand-hand matrix: which pairs of a
+   right-hand grasp and a left-hand grasp put the two grippers into each other.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+
+import numpy as np
+import trimesh
+
+from .cache import cached
+from .collision import CollisionModel, obb_overlap
+from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix
+from .resources import HIRONX_URDF, asset_path
+from .transforms import make_pose, rotation_angle
+
+# The hand's approach axis (TCP x) along a rotation's z axis: the hand frame is R @ HAND_AXES.
+HAND_AXES = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+@lru_cache(maxsize=8)
+def sphere_directions(subdivisions: int = 1) -> np.ndarray:
+    """Unit vectors (D, 3) at the vertices of an icosphere (12, 42, 162, ... of them)."""
+    v = np.asarray(trimesh.creation.icosphere(subdivisions=subdivisions).vertices, dtype=float)
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def spun_frames(directions: np.ndarray, spins: int) -> np.ndarray:
+    """Rotations (D * spins, 3, 3) whose z axis is each direction, turned by 2 pi k / spins about it."""
+    d = np.asarray(directions, dtype=float)
+    helper = np.where(np.abs(d[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    y = np.cross(d, helper)
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    x = np.cross(y, d)
+    base = np.stack([x, y, d], axis=2)  # (D, 3, 3), columns x, y, z
+    a = 2 * np.pi * np.arange(spins) / spins
+    c, s = np.cos(a), np.sin(a)
+    spin = np.zeros((spins, 3, 3))
+    spin[:, 0, 0], spin[:, 0, 1], spin[:, 1, 0], spin[:, 1, 1], spin[:, 2, 2] = c, -s, s, c, 1.0
+    return (base[:, None] @ spin[None]).reshape(-1, 3, 3)
+
+
+def handover_rotations(subdivisions: int = 1, spins: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Object rotations (N, 3, 3) evenly over SO(3), and the direction group (N,) of each.
+
+    42 directions x 8 spins = 336 by default, as the published code (the paper reports 352).
+    """
+    d = sphere_directions(subdivisions)
+    return spun_frames(d, spins), np.repeat(np.arange(len(d)), spins)
+
+
+@dataclass(frozen=True)
+class HandoverParams:
+    """Hand-over search parameters: metres (world frame), radians."""
+
+    x_range: tuple = (0.25, 0.55)  # grid along x on the plane y = 0
+    z_range: tuple = (1.05, 1.45)  # grid along z (the table top is at 0.915)
+    grid_step: float = 0.05
+    map_subdivisions: int = 1  # approach directions at each grid point: icosphere vertices
+    map_spins: int = 8  # hand rotations about each approach direction
+    min_manipulability: float = 0.01  # an IK solution approaches only above this
+    subdivisions: int = 1  # the object's rotations at the hand-over: icosphere directions ...
+    spins: int = 8  # ... times spins about each
+    approach: float = 0.06  # retreat of the hands along their approach axes, metres
+    max_branch_jump: float = 0.8  # largest joint change between a grasp and its retreat IK
+    jaw_clearance: float = 0.005  # the free hand opens this much wider than its grasp
+    hand_margin: float = 0.005  # the two grippers must stay this far apart
+    position: tuple | None = None  # a fixed hand-over position instead of the grid's best
+
+
+@dataclass(frozen=True)
+class HandoverMap:
+    """Manipulability and approachability over the grid (world frame, metres)."""
+
+    points: np.ndarray  # (P, 3) grid points
+    shape: tuple  # (nx, nz): points are x-major
+    manipulability: np.ndarray  # (P, 2, R): per arm (right, left) and hand rotation; 0 where IK fails
+    threshold: float
+
+    @property
+    def approachable(self) -> np.ndarray:
+        """(P, 2, R) whether each arm approaches each hand rotation at each point."""
+        return self.manipulability > self.threshold
+
+    @property
+    def approachability(self) -> np.ndarray:
+        """(P,) the number of (arm, rotation) pairs that approach each grid point."""
+        return self.approachable.sum(axis=(1, 2))
+
+    @property
+    def best(self) -> int:
+        return int(np.argmax(self.approachability))
+
+    @property
+    def position(self) -> np.ndarray:
+        """The hand-over position: the grid point of highest approachability."""
+        return self.points[self.best]
+
+
+def _robot_digest() -> str:
+    return hashlib.sha256(asset_path(*HIRONX_URDF).read_bytes()).hexdigest()
+
+
+def grid_points(params: HandoverParams) -> tuple[np.ndarray, tuple]:
+    """The grid (P, 3) on the plane y = 0, x-major, and its shape (nx, nz)."""
+    xs = np.arange(params.x_range[0], params.x_range[1] + 1e-9, params.grid_step)
+    zs = np.arange(params.z_range[0], params.z_range[1] + 1e-9, params.grid_step)
+    X, Z = np.meshgrid(xs, zs, indexing="ij")
+    return np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], axis=1), (len(xs), len(zs))
+
+
+def hand_rotations(params: HandoverParams) -> np.ndarray:
+    """Hand rotations (R, 3, 3) of the map: approach axes along the directions, spun about them."""
+    return spun_frames(sphere_directions(params.map_subdivisions), params.map_spins) @ HAND_AXES
+
+
+def point_manipulability(robot: RobotModel, points: np.ndarray, params: HandoverParams) -> np.ndarray:
+    """(P, 2, R) manipulability of each arm with the TCP at each point in each hand rotation; 0 where IK fails.
+
+    The IK uses only the seed table (no random seeds), so each target's answer does not
+    depend on what else is in the batch.
+    """
+    rot = hand_rotations(params)
+    T = np.tile(np.eye(4), (len(points), len(rot), 1, 1))
+    T[:, :, :3, :3] = rot[None]
+    T[:, :, :3, 3] = points[:, None]
+    T = T.reshape(-1, 4, 4)
+    out = np.zeros((len(points), 2, len(rot)))
+    for a, arm in enumerate(ARMS):
+        kin = robot.arm(arm)
+        ik = kin.ik(T, seeds_per_round=(1, 6))
+        m = np.where(ik.success, kin.manipulability(ik.q), 0.0)
+        out[:, a] = m.reshape(len(points), len(rot))
+    return out
+
+
+def handover_map(robot: RobotModel | None = None, params: HandoverParams | None = None) -> HandoverMap:
+    """The manipulability/approachability map over the grid, cached on disk."""
+    robot = robot or RobotModel()
+    params = params or HandoverParams()
+    points, shape = grid_points(params)
+    keep = ("x_range", "z_range", "grid_step", "map_subdivisions", "map_spins")
+    arrays, _ = cached("handover_map", _robot_digest(), {k: asdict(params)[k] for k in keep},
+                       lambda: {"manipulability": point_manipulability(robot, points, params)})
+    return HandoverMap(points, shape, arrays["manipulability"], params.min_manipulability)
+
+
+def handover_position(robot: RobotModel | None = None, params: HandoverParams | None = None) -> np.ndarray:
+    """The hand-over position (3,), world frame: the fixed one if given, else the map's best."""
+    params = params or HandoverParams()
+    if params.position is not None:
+        return np.asarray(params.position, dtype=float)
+    return handover_map(robot, params).position
+
+
+# -- hand-hand ------------------------------------------------------------------------------
+def gripper_boxes(model: CollisionModel, arm: str, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
+    """The gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes."""
+    idx, rel, slide = model.gripper_frames(arm)
+    local = np.broadcast_to(rel, (len(tcp_poses),) + rel.shape).copy()
+    local[:, :, :3, 3] += slide[None] * np.clip(jaw, *model.robot.jaw_limits)[:, None, None]
+    P = tcp_poses[:, None] @ local
+    return P[..., :3, 3], P[..., :3, :3], model.robot_shapes.half[idx] + margin
+
+
+def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.ndarray,
+                     margin: float = 0.005) -> np.ndarray:
+    """(G, G) booleans, object frame: [i, j] when the right hand at grasp i and the left at grasp j collide.
+
+    Both jaws open at ``jaw`` (G,) (m); the boxes grow by ``margin``. A bounding-sphere
+    test prunes the pairs first, and the rest go through the exact box test in one batch.
+    """
+    G = len(grasp_poses)
+    out = np.zeros((G, G), bool)
+    if not G:
+        return out
+    boxes = [gripper_boxes(model, arm, grasp_poses, jaw, margin) for arm in ARMS]
+    K = boxes[0][0].shape[1]
+    radius = [np.linalg.norm(h, axis=1) for _, _, h in boxes]  # (K,) per arm
+    ci, Ri, hi = boxes[0]
+    cj, Rj, hj = boxes[1]
+    for a in range(K):
+        for b in range(K):
+            d = np.linalg.norm(ci[:, None, a] - cj[None, :, b], axis=-1)
+            i, j = np.nonzero(d <= radius[0][a] + radius[1][b])
+            todo = ~out[i, j]
+            i, j = i[todo], j[todo]
+            if len(i):
+                hit = obb_overlap(ci[i, a], Ri[i, a], np.broadcast_to(hi[a], (len(i), 3)),
+                                  cj[j, b], Rj[j, b], np.broadcast_to(hj[b], (len(j), 3)))
+                out[i[hit], j[hit]] = True
+    return out
+
+
+# -- per object -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HandoverSet:
+    """An object's hand-over configurations: its rotations at one position and what each arm reaches.
+
+    The reachable (rotation, arm, grasp) triples are flat arrays, with the arm's joints
+    (rad) at the grasp and at its retreat (``approach`` back along the approach axis).
+    """
+
+    position: np.ndarray  # (3,) world
+    rotations: np.ndarray  # (N, 3, 3) the object's world rotation at each configuration
+    direction: np.ndarray  # (N,) direction group of each rotation, for the round-robin
+    rotation: np.ndarray  # (M,) which configuration
+    arm: np.ndarray  # (M,) 0 right, 1 left
+    grasp: np.ndarray  # (M,) grasp index
+    q: np.ndarray  # (M, 6)
+    q_pre: np.ndarray  # (M, 6)
+    hand_hand: np.ndarray  # (G, G) right grasp i vs left grasp j collide
+    loaded: bool = False
+
+    def pose(self, k: int) -> np.ndarray:
+        """World pose (4, 4) of the object at configuration k."""
+        return make_pose(self.rotations[k], self.position)
+
+    def reachable(self, k: int, arm: str) -> np.ndarray:
+        """Indices into the flat arrays of configuration k's grasps for an arm."""
+        return np.flatnonzero((self.rotation == k) & (self.arm == ARMS.index(arm)))
+
+    def collide(self, grasps_a: np.ndarray, arm_a: str, grasps_b: np.ndarray) -> np.ndarray:
+        """(A, B) whether arm_a's hand at grasps_a and the other hand at grasps_b collide."""
+        M = self.hand_hand if arm_a == "right" else self.hand_hand.T
+        return M[np.ix_(grasps_a, grasps_b)]
+
+    def order(self, goal_rotation: np.ndarray) -> np.ndarray:
+        """Configurations by angular distance to a goal rotation, visited round-robin over directions.
+
+        Each direction group is sorted by distance; the groups take turns, the group with the
+        nearest configuration first (the paper's loop over the second discretization level).
+        """
+        dist = rotation_angle(self.rotations, np.broadcast_to(goal_rotation, self.rotations.shape))
+        groups = [np.flatnonzero(self.direction == g) for g in np.unique(self.direction)]
+        groups = [g[np.argsort(dist[g], kind="stable")] for g in groups]
+        groups.sort(key=lambda g: dist[g[0]])
+        width = max(len(g) for g in groups)
+        return np.array([g[r] for r in range(width) for g in groups if r < len(g)], dtype=int)
+
+
+def handover_set(prepared, robot: RobotModel | None = None, params: HandoverParams | None = None,
+                 model: CollisionModel | None = None, seed: int = 0) -> HandoverSet:
+    """An object's hand-over configurations and hand-hand matrix, cached on disk per object."""
+    robot = robot or RobotModel()
+    params = params or HandoverParams()
+    model = model or CollisionModel(robot)
+    position = handover_position(robot, params)
+    rotations, direction = handover_rotations(params.subdivisions, params.spins)
+    keep = {k: v for k, v in asdict(params).items() if not k.startswith("map_") and k != "min_manipulability"}
+    keep["position"] = position.tolist()
+    keep["robot"] = _robot_digest()
+    digest = prepared.object.digest + hashlib.sha256(prepared.grasps.poses.tobytes()).hexdigest()[:16]
+
+    def compute() -> dict:
+        arrays = _reach(prepared.grasps, robot, model, position, rotations, params, np.random.default_rng(seed))
+        g = prepared.grasps
+        arrays["hand_hand"] = hand_hand_matrix(model, g.poses, g.jaw + params.jaw_clearance, params.hand_margin)
+        return arrays
+
+    a, loaded = cached("handover", digest, keep, compute)
+    return HandoverSet(position, rotations, direction, a["rotation"], a["arm"], a["grasp"], a["q"], a["q_pre"],
+                       a["hand_hand"], loaded)
+
+
+def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,
+           rng: np.random.Generator) -> dict:
+    """The reachable (rotation, arm, grasp) triples with their joints, batched over all of them."""
+    N, G = len(rotations), len(grasps.poses)
+    obj = np.tile(np.eye(4), (N, 1, 1))
+    obj[:, :3, :3] = rotations
+    obj[:, :3, 3] = position
+    tcp = (obj[:, None] @ grasps.poses[None]).reshape(-1, 4, 4)  # (N * G, 4, 4)
+    rot_i = np.repeat(np.arange(N), G)
+    grasp_i = np.tile(np.arange(G), N)
+    out = {k: [] for k in ("rotation", "arm", "grasp", "q", "q_pre")}
+    for a, arm in enumerate(ARMS):
+        # No crossing arms: the right hand comes from the right (its approach axis points
+        # to +y, towards the plane between the arms), the left hand from the left.
+        side = 1.0 if arm == "right" else -1.0
+        cand = np.flatnonzero(side * tcp[:, 1, 0] >= 0.0)
+        kin = robot.arm(arm)
+        home = HOME[[JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]]
+        ik = kin.ik(tcp[cand], rng, q0=home, seeds_per_round=(2, 4))
+        ok = ik.success
+        pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
+        ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
+        ok &= ik_pre.success & (np.max(np.abs(ik_pre.q - ik.q), axis=1) <= params.max_branch_jump)
+        width = grasps.jaw[grasp_i[cand]] + params.jaw_clearance
+        for q in (ik.q, ik_pre.q):
+            sel = np.flatnonzero(ok)
+            if len(sel):
+                full = np.tile(HOME, (len(sel), 1))
+                full[:, [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]] = q[sel]
+                jaw = np.full((len(sel), 2), 0.085)
+                jaw[:, a] = width[sel]
+                ok[sel[model.collides(full, jaw, obstacles=False)]] = False
+        keep = cand[ok]
+        out["rotation"].append(rot_i[keep])
+        out["arm"].append(np.full(len(keep), a))
+        out["grasp"].append(grasp_i[keep])
+        out["q"].append(ik.q[ok])
+        out["q_pre"].append(ik_pre.q[ok])
+    return {k: np.concatenate(v) if v else np.zeros(0) for k, v in out.items()}
