@@ -232,7 +232,8 @@ class CollisionModel:
         """Attach an object (convex pieces in its frame) rigidly to a robot link at a pose (4, 4).
 
         It then moves with the link in every check. It may touch the links of the gripper
-        that holds it (when attached to a TCP or hand), and nothing else.
+        that holds it (when attached to a TCP or hand), and nothing else. ``pieces`` may be
+        the name of an obstacle, whose shapes are then reused (they take a while to build).
         """
         if link not in self.robot.urdf.links:
             raise ValueError(f"no robot link {link!r}")
@@ -241,7 +242,8 @@ class CollisionModel:
         T = np.asarray(link_to_object, dtype=float)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise ValueError("link_to_object must be a finite 4x4 matrix")
-        self._attached[name] = (_mesh_shapes(name, pieces), link, T)
+        shapes = self._obstacles[pieces][0] if isinstance(pieces, str) else _mesh_shapes(name, pieces)
+        self._attached[name] = (shapes, link, T)
         self._pair_cache.clear()
 
     def detach(self, name: str) -> None:

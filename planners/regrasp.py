@@ -45,7 +45,8 @@ class RegraspParams:
     max_branch_jump: float = 0.8  # largest joint change between a grasp and its pre-grasp/lift IK
     ik_seeds: tuple = (2, 4)  # IK seeds per round for the grasps (see ArmKinematics.ik)
     free_margin: float = 0.0015  # clearance of the open hand on straight approach and retreat
-    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=2.0))
+    # Successful queries here take under 40 iterations; a budget in iterations keeps runs deterministic.
+    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=2.0, max_iterations=400))
     time_limit: float = 30.0
 
 
@@ -71,11 +72,12 @@ class Site:
         self.grasps[arm], self.q_grasp[arm], self.q_pre[arm], self.q_lift[arm] = (
             np.asarray(grasps, dtype=int), q_grasp, q_pre, q_lift)
 
-    def only(self, arms) -> Site:
-        """The same site with only some arms' grasps."""
+    def restrict(self, keep: dict) -> Site:
+        """The same site with, per arm, only the grasps in ``keep[arm]``."""
         out = Site(self.T, self.on_table, self.index, self.yaw)
-        for a in arms:
-            out.add(a, self.grasps[a], self.q_grasp[a], self.q_pre[a], self.q_lift[a])
+        for a, g in keep.items():
+            m = np.isin(self.grasps[a], g)
+            out.add(a, self.grasps[a][m], self.q_grasp[a][m], self.q_pre[a][m], self.q_lift[a][m])
         return out
 
     def slot(self, arm: str, grasp: int) -> int:
@@ -123,7 +125,9 @@ class RegraspPlanner:
         return jaw
 
     def _full(self, arm: str, q: np.ndarray, base=HOME) -> np.ndarray:
-        full = np.tile(base, (len(q), 1))
+        """Full configurations (N, 15): an arm's joints q (N, 6), the rest from base (15,) or (N, 15)."""
+        base = np.asarray(base, dtype=float)
+        full = base.copy() if base.ndim == 2 else np.tile(base, (len(q), 1))
         full[:, self.columns[arm]] = q
         return full
 
@@ -210,36 +214,42 @@ class RegraspPlanner:
         """The regrasp graph over sites: hubs per tabletop site, same-grasp transfer cliques per arm,
         and bimanual transits at hand-over sites between grasp pairs that ``hand_hand`` allows.
 
-        ``hand_hand(site, grasps_right, grasps_left)`` gives (R, L) booleans of colliding pairs.
+        ``hand_hand(right_grasps, left_grasps)`` gives (R, L) booleans of colliding pairs.
         """
         G = nx.Graph()
         where: dict[tuple, list] = {}
         for i, site in enumerate(sites):
-            if site.on_table:
-                G.add_node(("hub", i))
-            for arm, grasps in site.grasps.items():
-                for g in grasps:
-                    node = ("grasp", i, arm, int(g))
-                    G.add_node(node)
-                    if site.on_table:
-                        G.add_edge(("hub", i), node, weight=0.5, kind="transit")
-                    where.setdefault((arm, int(g)), []).append(i)
-            if not site.on_table and len(site.grasps) == 2 and hand_hand is not None:
-                r, l = site.grasps["right"], site.grasps["left"]
-                a, b = np.nonzero(~hand_hand(site, r, l))
-                G.add_edges_from(((("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y]))) for x, y in zip(a, b)),
-                                 weight=1.0, kind="handover")
-        for (arm, g), at in where.items():
-            for a in range(len(at)):
-                for b in range(a + 1, len(at)):
-                    G.add_edge(("grasp", at[a], arm, g), ("grasp", at[b], arm, g), weight=1.0, kind="transfer")
+            RegraspPlanner.add_site(G, i, site, where, hand_hand)
         return G
+
+    @staticmethod
+    def add_site(G: nx.Graph, i: int, site: Site, where: dict, hand_hand=None) -> None:
+        """Add site i to a graph: its nodes, its hub or bimanual transits, and transfers to the sites
+        already in ``where`` ((arm, grasp) -> site indices, updated)."""
+        if site.on_table:
+            G.add_node(("hub", i))
+        for arm, grasps in site.grasps.items():
+            for g in grasps:
+                g = int(g)
+                node = ("grasp", i, arm, g)
+                G.add_node(node)
+                if site.on_table:
+                    G.add_edge(("hub", i), node, weight=0.5, kind="transit")
+                at = where.setdefault((arm, g), [])
+                G.add_edges_from(((("grasp", j, arm, g), node) for j in at), weight=1.0, kind="transfer")
+                at.append(i)
+        if not site.on_table and len(site.grasps) == 2 and hand_hand is not None:
+            r, l = site.grasps["right"], site.grasps["left"]
+            a, b = np.nonzero(~hand_hand(r, l))
+            G.add_edges_from(((("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y])))
+                              for x, y in zip(a, b)), weight=1.0, kind="handover")
 
     def search(self, G: nx.Graph, sites: list[Site], rng, plan: Plan, t_start: float, removed: set | None = None):
         """Shortest path from hub 0 to hub 1, realised; a failing edge is removed and the search repeated.
 
         Returns the steps, or None with ``plan.failure`` set. Removed edges go into ``removed``.
         """
+        memo: dict = {}
         while True:
             if time.perf_counter() - t_start > self.params.time_limit:
                 plan.failure = "timeout"
@@ -253,7 +263,7 @@ class RegraspPlanner:
                 return None
             plan.timing["search"] += time.perf_counter() - t
             t = time.perf_counter()
-            steps, bad = self._realise(path, sites, rng)
+            steps, bad = self._realise(path, sites, rng, memo)
             plan.timing["motion"] += time.perf_counter() - t
             if bad is None:
                 plan.failure = None
@@ -268,31 +278,48 @@ class RegraspPlanner:
         return Plan(timing={"ik": 0.0, "graph": 0.0, "search": 0.0, "motion": 0.0})
 
     # -- realisation -------------------------------------------------------------------------
-    def _realise(self, path: list, sites: list[Site], rng):
+    def _realise(self, path: list, sites: list[Site], rng, memo: dict | None = None):
         """Motion-plan a graph path; the steps, or the first edge that cannot be realised.
 
         hub -> grasp is a pick; grasp -> grasp of the same arm is a place on the table or a
-        present in the air (a hand that does not hold the object yet picks it first);
-        grasp -> grasp of the other arm is a receive; grasp -> hub was the place before it.
+        present in the air (a hand that put the object down at the first site picks it up
+        again first); grasp -> grasp of the other arm is a receive; grasp -> hub was the
+        place before it. A hand that puts the object down for the other hand to pick goes
+        home out of its way. ``memo`` keeps the realised prefixes of earlier paths: after a
+        failure the search mostly replans the path's end.
         """
         state = _State(HOME.copy(), np.array([OPEN, OPEN]))
         steps = []
-        for u, v in zip(path[:-1], path[1:]):
+        for k, (u, v) in enumerate(zip(path[:-1], path[1:])):
             if v[0] == "hub":
+                continue
+            done = memo.get(tuple(path[:k + 2])) if memo is not None else None
+            if done is not None:  # this prefix was realised for an earlier path of the search
+                steps, state = list(done[0]), _State(done[1].q.copy(), done[1].jaw.copy(), done[1].holder)
                 continue
             _, sv, arm, grasp = v
             site = sites[sv]
-            if u[0] == "hub" or state.holder is None:
+            if u[0] == "hub":
                 step = self._pick(state, arm, site, grasp, rng)
-            elif u[2] != arm:
-                step = self._receive(state, arm, u[3], site, grasp, rng)
-            elif site.on_table:
-                step = self._place(state, arm, site, grasp, rng)
             else:
-                step = self._present(state, arm, site, grasp, rng)
+                if state.holder is None:  # carried on with the grasp it put the object down with
+                    again = self._pick(state, arm, sites[u[1]], grasp, rng)
+                    if again is None:
+                        return steps, (u, v)
+                    steps.append(again)
+                if u[2] != arm:
+                    step = self._receive(state, arm, u[3], site, grasp, rng)
+                elif site.on_table:
+                    after = path[k + 3] if k + 3 < len(path) else None
+                    home = after is not None and path[k + 2][0] == "hub" and after[2] != arm
+                    step = self._place(state, arm, site, grasp, rng, home=home)
+                else:
+                    step = self._present(state, arm, site, grasp, rng)
             if step is None:
                 return steps, (u, v)
             steps.append(step)
+            if memo is not None:
+                memo[tuple(path[:k + 2])] = (list(steps), _State(state.q.copy(), state.jaw.copy(), state.holder))
         return steps, None
 
     def _rrt(self, state: _State, arm: str, goal, jaw, rng) -> np.ndarray | None:
@@ -326,8 +353,9 @@ class RegraspPlanner:
         self._commit(state, arm, traj[-1], width, holder=arm)
         return self._step("pick", arm, grasp, traj, site, len(transit) + len(approach) - 2)
 
-    def _place(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
-        """Carry the object from the arm's joints to the lift pose over a tabletop site, down, open, and back."""
+    def _place(self, state: _State, arm: str, site: Site, grasp: int, rng, home: bool = False) -> Step | None:
+        """Carry the object from the arm's joints to the lift pose over a tabletop site, down, open, and back
+        (and on home, if asked)."""
         i = site.slot(arm, grasp)
         width = self._width(grasp)
         held = self._with_jaw(state, arm, width)
@@ -344,7 +372,13 @@ class RegraspPlanner:
         if retreat is None:
             return None
         traj = np.concatenate([carry, lower[1:], retreat[1:]])
-        self._commit(state, arm, traj[-1], OPEN, holder=None)
+        self._commit(state, arm, traj[-1], width + self.params.jaw_clearance, holder=None)
+        if home:
+            away = self._rrt(state, arm, self.home[arm], state.jaw, rng)
+            if away is None:
+                return None
+            state.q[self.columns[arm]] = away[-1]
+            traj = np.concatenate([traj, away[1:]])
         return self._step("place", arm, grasp, traj, site, len(carry) + len(lower) - 2)
 
     def _present(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
@@ -388,7 +422,7 @@ class RegraspPlanner:
         if home is None:
             return None
         retreat = np.concatenate([back, home[1:]])
-        self._commit(after, giver, retreat[-1], OPEN, holder=arm)
+        after.q[self.columns[giver]] = retreat[-1]
         state.q, state.jaw, state.holder = after.q, after.jaw, after.holder
         step = self._step("receive", arm, grasp, traj, site, len(traj) - 1)
         return Step(**{**step.__dict__, "retreat": retreat,
@@ -409,7 +443,7 @@ class RegraspPlanner:
     def _holding(self, arm: str, grasp: int):
         """While inside, the object hangs from an arm's hand at a grasp instead of resting on the table."""
         self.model.set_obstacle_pose(OBJECT, make_pose(None, (0, 0, 100.0)))  # out of the scene
-        self.model.attach("held", list(self.prepared.object.pieces), tcp_link(arm),
+        self.model.attach("held", OBJECT, tcp_link(arm),
                           invert_pose(self.prepared.grasps.poses[grasp]))
         try:
             yield

@@ -80,6 +80,7 @@ class Plan:
     failure: str | None = None
     timing: dict = field(default_factory=dict)  # seconds per phase: ik, graph, search, motion
     researches: int = 0
+    handovers_tried: int = 0  # hand-over configurations whose graph was searched
 
     @property
     def success(self) -> bool:
@@ -98,4 +99,4 @@ class Plan:
         return {"success": self.success, "failure": self.failure,
                 "steps": [s.describe() for s in self.steps],
                 "planning_time_s": {k: round(v, 4) for k, v in self.timing.items()},
-                "researches": self.researches, "execution_time_s": round(self.execution_time, 3)}
+                "researches": self.researches, "handovers_tried": self.handovers_tried, "execution_time_s": round(self.execution_time, 3)}

@@ -112,7 +112,14 @@ def _plan(args: argparse.Namespace) -> int:
                   f"see 'regrasp info {args.object}'", file=sys.stderr)
             return 2
     task = Task(args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw), (args.arm,))
-    plan = SingleArmPlanner(prepared, arm=args.arm).plan(task, np.random.default_rng(args.seed))
+    if args.planner == "single":
+        planner = SingleArmPlanner(prepared, arm=args.arm)
+    else:
+        from planners.dual import DualArmPlanner, MixedPlanner
+
+        planner = (DualArmPlanner if args.planner == "dual" else MixedPlanner)(prepared)
+        task = Task(task.init_placement, task.goal_placement, task.init_yaw, task.goal_yaw, ("right", "left"))
+    plan = planner.plan(task, np.random.default_rng(args.seed))
     out = plan.summary()
     if args.validate and plan.success:
         from .playback import validate
@@ -138,6 +145,68 @@ def _plan(args: argparse.Namespace) -> int:
     return 0 if plan.success else 1
 
 
+def _handover_map(args: argparse.Namespace) -> int:
+    """Compute (or load) the hand-over position map, print the chosen position, optionally draw it."""
+    from planners.handover import HandoverParams, handover_map
+
+    params = HandoverParams(min_manipulability=args.threshold)
+    t = time.perf_counter()
+    hmap = handover_map(params=params)
+    seconds = time.perf_counter() - t
+    nx, nz = hmap.shape
+    count = hmap.approachability.reshape(nx, nz)
+    report = {"position_m": hmap.position.round(4).tolist(), "approachability": int(count.max()),
+              "rotations_per_point": int(hmap.manipulability.shape[1] * hmap.manipulability.shape[2]),
+              "grid_points": int(nx * nz), "threshold": params.min_manipulability, "seconds": round(seconds, 3)}
+    if args.out:
+        try:
+            _draw_handover_map(hmap, args.out)
+        except ImportError:
+            print("regrasp handover-map: --out needs matplotlib (pip install 'regrasp-gym[train]')", file=sys.stderr)
+            return 2
+        report["figure"] = args.out
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    x, y, z = report["position_m"]
+    print(f"hand-over position: ({x:.3f}, {y:.3f}, {z:.3f}) m, world frame; approachability "
+          f"{report['approachability']} of {report['rotations_per_point']} (arm, rotation) pairs "
+          f"over {report['grid_points']} grid points ({seconds:.2f} s)")
+    if args.out:
+        print(f"map written to {args.out}")
+    return 0
+
+
+def _draw_handover_map(hmap, out: str) -> None:
+    """Two panels over the grid (x, z): mean manipulability of the approaching rotations, and approachability."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nx, nz = hmap.shape
+    xs, zs = hmap.points[:, 0].reshape(nx, nz)[:, 0], hmap.points[:, 2].reshape(nx, nz)[0]
+    good = hmap.approachable
+    mean = np.where(good.any(axis=(1, 2)), (hmap.manipulability * good).sum(axis=(1, 2)) / np.maximum(good.sum(axis=(1, 2)), 1), 0)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), constrained_layout=True)
+    step = xs[1] - xs[0] if nx > 1 else 0.05
+    extent = [xs[0] - step / 2, xs[-1] + step / 2, zs[0] - step / 2, zs[-1] + step / 2]
+    for ax, values, title in ((axes[0], mean.reshape(nx, nz), "mean manipulability of approaching rotations"),
+                              (axes[1], hmap.approachability.reshape(nx, nz), "approachability (arm, rotation) pairs")):
+        im = ax.imshow(values.T, origin="lower", extent=extent, cmap="viridis", aspect="equal")
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        bx, _, bz = hmap.position
+        ax.plot([bx], [bz], marker="*", color="red", markersize=16, markeredgecolor="white")
+        ax.set_xlabel("x (m, world)")
+        ax.set_ylabel("z (m, world)")
+        ax.set_title(title, fontsize=10)
+    for (i, j), v in np.ndenumerate(hmap.approachability.reshape(nx, nz)):
+        axes[1].text(xs[i], zs[j], str(v), ha="center", va="center", fontsize=6, color="white")
+    fig.suptitle(f"Hand-over position on the plane y = 0: ({hmap.position[0]:.2f}, 0, {hmap.position[2]:.2f}) m")
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -156,18 +225,24 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_info)
     plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
     plan.add_argument("object", help="a built-in object or a mesh file")
-    plan.add_argument("--planner", choices=["single"], default="single")
+    plan.add_argument("--planner", choices=["single", "dual", "mixed"], default="single",
+                      help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
     plan.add_argument("--init", type=int, required=True, help="initial placement index")
     plan.add_argument("--goal", type=int, required=True, help="goal placement index")
     plan.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
     plan.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
-    plan.add_argument("--arm", choices=["right", "left"], default="right")
+    plan.add_argument("--arm", choices=["right", "left"], default="right", help="the single-arm planner's arm")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--scale", type=float, default=1.0)
     plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
     plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
     plan.add_argument("--json", action="store_true", help="print JSON")
     plan.set_defaults(func=_plan)
+    hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
+    hmap.add_argument("--out", help="draw the map into this image file (PNG, SVG, PDF)")
+    hmap.add_argument("--threshold", type=float, default=0.01, help="least manipulability that counts as approaching")
+    hmap.add_argument("--json", action="store_true", help="print JSON")
+    hmap.set_defaults(func=_handover_map)
     return parser
 
 

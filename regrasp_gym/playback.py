@@ -18,7 +18,7 @@ from planners.motion import interpolate
 from planners.tasks import Plan
 from planners.transforms import invert_pose, rotation_angle
 
-from .world import MESH_MARGIN, Contact, World
+from .world import CONTACT_TOLERANCE, Contact, World
 
 
 @dataclass
@@ -74,6 +74,7 @@ def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarr
             elif i == step.event and step.kind == "place":
                 world.set_jaw(step.arm, step.jaw + jaw_clearance)
                 holder = None
+                world.forget_contacts(object_name)
                 world.step(settle_steps)
             move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
         if step.kind == "receive":
@@ -110,14 +111,13 @@ def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -
 def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:
     """Contacts of the robot with itself, the table, or the object outside the holding hand.
 
-    pybullet reports object distances less the padding of its meshes (MESH_MARGIN); only
-    a distance below that padding is a real contact.
+    A penetration within CONTACT_TOLERANCE is numerical noise.
     """
     out = []
     for c in world.contacts("robot"):
         other = c.body_b
         if other == "robot" or other == "table":
             out.append(c)
-        elif other == object_name and c.link_a not in holding and c.distance < -MESH_MARGIN:
+        elif other == object_name and c.link_a not in holding and c.distance < -CONTACT_TOLERANCE:
             out.append(c)
     return out

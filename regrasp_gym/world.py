@@ -82,9 +82,10 @@ def _pieces_obj(pieces) -> str:
     return "\n".join(lines) + "\n"
 
 
-# pybullet pads the convex meshes of objects by this collision margin (m), so a distance it
-# reports between a robot link and an object is this much below the true one.
-MESH_MARGIN = 0.001
+# Penetration (m) below which a reported contact is numerical noise. Objects collide with no
+# collision margin: pybullet's default pads convex meshes by 1 mm, so that an object put down
+# exactly on the table started inside it, was pushed up and slid by millimetres.
+CONTACT_TOLERANCE = 2e-4
 
 
 class World:
@@ -210,6 +211,7 @@ class World:
                                  baseInertialFramePosition=com.tolist(),
                                  baseInertialFrameOrientation=matrix_to_quaternion(axes).tolist(),
                                  physicsClientId=self._client)
+        pb.changeDynamics(uid, -1, collisionMargin=0.0, physicsClientId=self._client)
         if mass > 0:
             pb.changeDynamics(uid, -1, localInertiaDiagonal=moments.tolist(), physicsClientId=self._client)
         self._bodies[name] = _Body(uid, {name: -1})
@@ -276,6 +278,18 @@ class World:
                                            physicsClientId=self._client)
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
         pb.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
+
+    def forget_contacts(self, name: str) -> None:
+        """Drop the contacts pybullet keeps for a body from before it was teleported.
+
+        Bullet keeps each touching pair's contact points between steps. After a body has
+        been moved by hand (an object carried kinematically), the old points reappear at
+        the next step in the wrong places and kick the body; clear them before physics resumes.
+        """
+        pose = self.pose(name)
+        self.set_pose(name, make_pose(None, (0.0, 0.0, -100.0)))
+        pb.performCollisionDetection(physicsClientId=self._client)
+        self.set_pose(name, pose)
 
     def pose(self, name: str) -> np.ndarray:
         """World pose (4, 4) of a body's frame."""

@@ -1,4 +1,4 @@
-"""Shared fixtures: the robot model and a pybullet world."""
+"""Shared fixtures: the robot model, a pybullet world, and the built-in objects' precomputation."""
 
 from __future__ import annotations
 
@@ -14,14 +14,28 @@ def robot() -> RobotModel:
 
 
 @pytest.fixture(scope="session")
-def prepared(tmp_path_factory):
-    """The built-in objects with their grasps and placements, planned once into a fresh cache."""
+def cache(tmp_path_factory):
+    """A fresh disk cache for the whole session, so that nothing is read from the user's."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("REGRASP_GYM_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
+
+
+@pytest.fixture(scope="session")
+def prepared(cache):
+    """The built-in objects with their grasps and placements, planned once into the fresh cache."""
     from planners.objects import BUILTIN_OBJECTS, load_object
     from planners.prepare import prepare_object
 
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("REGRASP_GYM_CACHE", str(tmp_path_factory.mktemp("cache")))
-        return {name: prepare_object(load_object(name)) for name in BUILTIN_OBJECTS}
+    return {name: prepare_object(load_object(name)) for name in BUILTIN_OBJECTS}
+
+
+@pytest.fixture(scope="session")
+def handovers(robot, prepared):
+    """The built-in objects' hand-over configurations, computed once into the fresh cache."""
+    from planners.handover import handover_set
+
+    return {name: handover_set(p, robot) for name, p in prepared.items()}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,123 @@
+"""Hand-over configurations: the position map, the rotations, what each arm reaches, the hand-hand matrix."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.collision import CollisionModel
+from planners.handover import (HandoverParams, handover_map, handover_rotations, handover_set,
+                               point_manipulability)
+from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
+from planners.transforms import rotation_angle
+from regrasp_gym.world import World
+
+
+@pytest.fixture(scope="module")
+def hmap(robot, cache):
+    return handover_map(robot)
+
+
+@pytest.fixture(scope="module")
+def l_block_handovers(handovers):
+    return handovers["l_block"]
+
+
+def test_rotations_are_evenly_spread_proper_rotations():
+    R, group = handover_rotations()
+    assert R.shape == (336, 3, 3) and len(np.unique(group)) == 42
+    np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.tile(np.eye(3), (336, 1, 1)), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+    angles = rotation_angle(R[:, None], R[None])
+    np.fill_diagonal(angles, np.inf)
+    nearest = angles.min(axis=1)
+    assert nearest.max() <= 2 * nearest.min()
+    assert nearest.min() > 0.3  # no two alike
+
+
+def test_handover_position_has_the_highest_approachability_by_brute_force(robot, hmap):
+    params = HandoverParams()
+    # Recount point by point, each point's IK solved on its own.
+    counts = []
+    for p in hmap.points:
+        m = point_manipulability(robot, p[None], params)[0]
+        counts.append(sum(int(m[a, r] > params.min_manipulability) for a in range(2) for r in range(m.shape[1])))
+    counts = np.array(counts)
+    np.testing.assert_array_equal(counts, hmap.approachability)
+    assert counts[hmap.best] == counts.max() > 0
+    x, y, z = hmap.position
+    assert y == 0.0 and params.x_range[0] <= x <= params.x_range[1] and params.z_range[0] <= z <= params.z_range[1]
+    # Both arms approach it, about equally often (they are mirror images).
+    per_arm = hmap.approachable[hmap.best].sum(axis=1)
+    assert per_arm.min() > 0.8 * per_arm.max()
+
+
+def test_handover_map_command_draws_the_map(tmp_path, cache):
+    pytest.importorskip("matplotlib")
+    from regrasp_gym.cli import main
+
+    out = tmp_path / "map.png"
+    assert main(["handover-map", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_reachable_grasps_reach_without_crossing_or_collision(robot, prepared, l_block_handovers):
+    hs = l_block_handovers
+    grasps = prepared["l_block"].grasps
+    model = CollisionModel(robot)
+    assert len(hs.rotation) > 1000
+    for a, arm in enumerate(ARMS):
+        sel = np.flatnonzero(hs.arm == a)
+        target = np.stack([hs.pose(k) for k in hs.rotation[sel]]) @ grasps.poses[hs.grasp[sel]]
+        reached = robot.arm(arm).fk(hs.q[sel])
+        np.testing.assert_allclose(reached[:, :3, 3], target[:, :3, 3], atol=1e-4)
+        assert rotation_angle(reached[:, :3, :3], target[:, :3, :3]).max() < 1e-3
+        # No crossing arms: each hand comes from its own side.
+        assert np.all((1.0 if arm == "right" else -1.0) * target[:, 1, 0] >= 0)
+        full = np.tile(HOME, (len(sel), 1))
+        full[:, [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]] = hs.q[sel]
+        jaw = np.full((len(sel), 2), 0.085)
+        jaw[:, a] = grasps.jaw[hs.grasp[sel]] + 0.005
+        assert not model.collides(full, jaw).any()
+    # Every configuration has grasps for both hands.
+    for k in range(len(hs.rotations)):
+        assert len(hs.reachable(k, "right")) and len(hs.reachable(k, "left"))
+
+
+def test_handover_set_is_cached(robot, prepared, l_block_handovers):
+    again = handover_set(prepared["l_block"], robot)
+    assert again.loaded and not l_block_handovers.loaded
+    np.testing.assert_array_equal(again.q, l_block_handovers.q)
+
+
+def test_order_is_nearest_first_round_robin_over_directions(l_block_handovers):
+    hs = l_block_handovers
+    goal = hs.rotations[17] @ np.array([[1, 0, 0], [0, 0.6, -0.8], [0, 0.8, 0.6]])
+    order = hs.order(goal)
+    assert sorted(order) == list(range(len(hs.rotations)))
+    dist = rotation_angle(hs.rotations, np.broadcast_to(goal, hs.rotations.shape))
+    assert order[0] == np.argmin(dist)
+    groups = len(np.unique(hs.direction))
+    assert len(set(hs.direction[order[:groups]])) == groups  # one of each direction first
+
+
+def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handovers):
+    grasps = prepared["l_block"].grasps
+    M = l_block_handovers.hand_hand  # margin 5 mm, jaw open 5 mm wider than the grasp
+    rng = np.random.default_rng(0)
+    pairs = np.concatenate([np.argwhere(M)[rng.choice(M.sum(), 150, replace=False)],
+                            np.argwhere(~M)[rng.choice((~M).sum(), 150, replace=False)]])
+    with World(robot=False, table=False) as world:
+        world.load_gripper("right")
+        world.load_gripper("left")
+        for i, j in pairs:
+            world.set_gripper("right", grasps.poses[i], grasps.jaw[i] + 0.005)
+            world.set_gripper("left", grasps.poses[j], grasps.jaw[j] + 0.005)
+            near = world.contacts("right", "left", max_distance=0.02)
+            # Boxes grown by 5 mm per side overlap when the true gap is under 10 mm face to
+            # face, and up to 10 sqrt(3) mm corner to corner; untouched ones never touch.
+            gap = min((c.distance for c in near), default=np.inf)
+            if M[i, j]:
+                assert gap <= 2 * 0.005 * np.sqrt(3) + 1e-4, (i, j, gap)
+            else:
+                assert gap > 0.0, (i, j, gap)
