@@ -4,9 +4,14 @@ Pure numpy/scipy/python-fcl; it never imports a simulator.
 """
 
 from .collision import CollisionModel
+from .dual import DualArmPlanner, MixedPlanner
 from .kinematics import ArmKinematics, IKResult, RobotModel, mirror_configuration
+from .prepare import prepare_object
+from .regrasp import RegraspParams, SingleArmPlanner
 from .resources import asset_path, assets_dir
+from .tasks import Plan, Step, Task
 
-__all__ = ["ArmKinematics", "CollisionModel", "IKResult", "RobotModel", "asset_path", "assets_dir",
-           "mirror_configuration"]
+__all__ = ["ArmKinematics", "CollisionModel", "DualArmPlanner", "IKResult", "MixedPlanner", "Plan", "RegraspParams",
+           "RobotModel", "SingleArmPlanner", "Step", "Task", "asset_path", "assets_dir", "mirror_configuration",
+           "prepare_object"]
 __version__ = "0.1.0"

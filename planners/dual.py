@@ -47,8 +47,8 @@ class HandoverPlanner(RegraspPlanner):
             site.add(arm, hs.grasp[i], hs.q[i], hs.q_pre[i], hs.q[i])
         return site
 
-    def _pair_blocked(self, site: Site):
-        """A pair test (R, L) for a hand-over site: True where the hands collide, or the arms do.
+    def _with_pairs(self, site: Site) -> Site:
+        """The hand-over site with its pairs marked ``blocked`` where the hands collide, or the arms do.
 
         Besides the two hands, the arms must be free of each other at the grasp, at the
         receiving hand's pre-grasp and at the giving hand's retreat (the ends of their free
@@ -58,21 +58,18 @@ class HandoverPlanner(RegraspPlanner):
         r, l = site.grasps["right"], site.grasps["left"]
         blocked = self.handovers.collide(r, "right", l)
         i, j = np.nonzero(~blocked)
-        if not len(i):
-            return lambda right, left: blocked
-        qr, ql = site.q_grasp["right"], site.q_grasp["left"]
-        pr, pl = site.q_pre["right"], site.q_pre["left"]
-        margin = ArmChecker(self.model, "right", HOME).margin
-        jaw = np.stack([self.prepared.grasps.jaw[r[i]], self.prepared.grasps.jaw[l[j]]], axis=1) + self.params.jaw_clearance
-        bad = np.zeros(len(i), bool)
-        for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], margin), (qr[i], pl[j], margin)):
-            full = self._full("left", b, self._full("right", a))
-            bad |= self.model.collides(full, jaw, obstacles=False, margin=m)
-        blocked = blocked.copy()
-        blocked[i[bad], j[bad]] = True
-        index_r = {int(g): n for n, g in enumerate(r)}
-        index_l = {int(g): n for n, g in enumerate(l)}
-        return lambda right, left: blocked[np.ix_([index_r[int(g)] for g in right], [index_l[int(g)] for g in left])]
+        if len(i):
+            qr, ql = site.q_grasp["right"], site.q_grasp["left"]
+            pr, pl = site.q_pre["right"], site.q_pre["left"]
+            margin = ArmChecker(self.model, "right", HOME).margin
+            jaw = np.stack([self.prepared.grasps.jaw[r[i]], self.prepared.grasps.jaw[l[j]]], axis=1)
+            jaw += self.params.jaw_clearance
+            bad = np.zeros(len(i), bool)
+            for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], margin), (qr[i], pl[j], margin)):
+                bad |= self.model.collides(self._full("left", b, self._full("right", a)), jaw, obstacles=False, margin=m)
+            blocked[i[bad], j[bad]] = True
+        site.blocked = blocked
+        return site
 
     def _ends(self, task: Task, rng, plan: Plan):
         """The task's end sites for both arms, or None with the failure set."""
@@ -87,7 +84,6 @@ class HandoverPlanner(RegraspPlanner):
             return None
         return start, goal
 
-
     def _handovers(self, start: Site, goal: Site, rng, plan: Plan, t_start: float):
         """The dual-arm search: each rated hand-over configuration, either arm as master; steps or None."""
         for k in self.handovers.order(goal.T[:3, :3]):
@@ -101,12 +97,12 @@ class HandoverPlanner(RegraspPlanner):
                 if not len(a) or not len(b) or self.handovers.collide(a, master, b).all():
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
-                sites = [start.restrict({master: a}), goal.restrict({slave: b}), site.restrict({master: a, slave: b})]
-                blocked = self._pair_blocked(sites[2])
-                if blocked(sites[2].grasps["right"], sites[2].grasps["left"]).all():
+                air = self._with_pairs(site.restrict({master: a, slave: b}))
+                if air.blocked.all():
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
-                G = self.build_graph(sites, blocked)
+                sites = [start.restrict({master: a}), goal.restrict({slave: b}), air]
+                G = self.build_graph(sites)
                 plan.timing["graph"] += time.perf_counter() - t
                 plan.handovers_tried += 1
                 steps = self.search(G, sites, rng, plan, t_start)
@@ -171,7 +167,7 @@ class MixedPlanner(HandoverPlanner):
                 plan.timing["graph"] += time.perf_counter() - t
                 continue
             # Transfers to the hand-over from every tabletop site, without recording it in where.
-            self.add_site(G, h, site, {key: list(at) for key, at in where.items()}, self._pair_blocked(site))
+            self.add_site(G, h, self._with_pairs(site), {key: list(at) for key, at in where.items()})
             plan.timing["graph"] += time.perf_counter() - t
             plan.handovers_tried += 1
             steps = self.search(G, sites + [site], rng, plan, t_start)

@@ -46,7 +46,7 @@ class RegraspParams:
     ik_seeds: tuple = (2, 4)  # IK seeds per round for the grasps (see ArmKinematics.ik)
     free_margin: float = 0.0015  # clearance of the open hand on straight approach and retreat
     # Successful queries here take under 40 iterations; a budget in iterations keeps runs deterministic.
-    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=2.0, max_iterations=400))
+    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=10.0, max_iterations=400))
     time_limit: float = 30.0
 
 
@@ -67,6 +67,8 @@ class Site:
     q_grasp: dict = field(default_factory=dict)
     q_pre: dict = field(default_factory=dict)
     q_lift: dict = field(default_factory=dict)
+    # In the air: (R, L) True where the right hand's grasp R and the left's L cannot hand over.
+    blocked: np.ndarray | None = None
 
     def add(self, arm: str, grasps, q_grasp, q_pre, q_lift) -> None:
         self.grasps[arm], self.q_grasp[arm], self.q_pre[arm], self.q_lift[arm] = (
@@ -210,20 +212,17 @@ class RegraspPlanner:
 
     # -- graph -------------------------------------------------------------------------------
     @staticmethod
-    def build_graph(sites: list[Site], hand_hand=None) -> nx.Graph:
+    def build_graph(sites: list[Site]) -> nx.Graph:
         """The regrasp graph over sites: hubs per tabletop site, same-grasp transfer cliques per arm,
-        and bimanual transits at hand-over sites between grasp pairs that ``hand_hand`` allows.
-
-        ``hand_hand(right_grasps, left_grasps)`` gives (R, L) booleans of colliding pairs.
-        """
+        and bimanual transits at hand-over sites between the grasp pairs not ``blocked``."""
         G = nx.Graph()
         where: dict[tuple, list] = {}
         for i, site in enumerate(sites):
-            RegraspPlanner.add_site(G, i, site, where, hand_hand)
+            RegraspPlanner.add_site(G, i, site, where)
         return G
 
     @staticmethod
-    def add_site(G: nx.Graph, i: int, site: Site, where: dict, hand_hand=None) -> None:
+    def add_site(G: nx.Graph, i: int, site: Site, where: dict) -> None:
         """Add site i to a graph: its nodes, its hub or bimanual transits, and transfers to the sites
         already in ``where`` ((arm, grasp) -> site indices, updated)."""
         if site.on_table:
@@ -238,9 +237,9 @@ class RegraspPlanner:
                 at = where.setdefault((arm, g), [])
                 G.add_edges_from(((("grasp", j, arm, g), node) for j in at), weight=1.0, kind="transfer")
                 at.append(i)
-        if not site.on_table and len(site.grasps) == 2 and hand_hand is not None:
+        if site.blocked is not None:
             r, l = site.grasps["right"], site.grasps["left"]
-            a, b = np.nonzero(~hand_hand(r, l))
+            a, b = np.nonzero(~site.blocked)
             G.add_edges_from(((("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y])))
                               for x, y in zip(a, b)), weight=1.0, kind="handover")
 

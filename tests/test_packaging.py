@@ -91,3 +91,14 @@ def test_plan_command(capsys, tmp_path, monkeypatch):
     assert out["validation"]["at_goal"] and out["validation"]["unintended_contacts"] == 0
     assert main(["plan", "l_block", "--init", "0", "--goal", "42"]) == 2
     assert "has 6 placements" in capsys.readouterr().err
+
+
+def test_plan_command_hands_over(capsys, handovers):
+    # The session cache already holds the hand-over configurations (the handovers fixture).
+    assert main(["plan", "l_block", "--planner", "dual", "--init", "0", "--goal", "1", "--validate", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [s.split("(")[0] for s in out["steps"]] == ["pick", "present", "receive", "place"]
+    assert out["handovers_tried"] >= 1
+    assert out["validation"]["at_goal"] and out["validation"]["unintended_contacts"] == 0
+    assert main(["plan", "t_tube", "--planner", "mixed", "--init", "0", "--goal", "0"]) in (0, 1)
+    assert "placement 0 -> 0" in capsys.readouterr().out
