@@ -145,7 +145,7 @@ class MixedPlanner(HandoverPlanner):
         if ends is None:
             return plan
         start, goal = ends
-        sites = [start, goal] + self.intermediate_sites(task.spot)
+        sites = [start, goal] + self.intermediate_sites(task.spot, yaw_origin=task.yaw_origin)
         t = time.perf_counter()
         G, where = nx.Graph(), {}
         for i, site in enumerate(sites):

@@ -91,7 +91,7 @@ class Site:
 
 
 @dataclass
-class _State:
+class RobotState:
     """The robot during realisation: full joints (15,), jaw widths (2,), which arm holds the object."""
 
     q: np.ndarray
@@ -116,6 +116,7 @@ class RegraspPlanner:
         self.columns = {a: np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for i in range(6)]) for a in ARMS}
         self.home = {a: HOME[self.columns[a]] for a in ARMS}
         self._intermediate: dict[tuple, list[Site]] = {}
+        self.failure = ""  # why the last primitive could not be planned: 'ik', 'collision' or 'motion'
 
     # -- sites and IK ----------------------------------------------------------------------
     def _jaw(self, arm: str, width, other=OPEN) -> np.ndarray:
@@ -196,16 +197,18 @@ class RegraspPlanner:
                 s.add(arm, m.grasps[arm], m.q_grasp[arm], m.q_pre[arm], m.q_lift[arm])
         return sites
 
-    def intermediate_sites(self, spot, arms=None) -> list[Site]:
-        """Every placement at every yaw bin at a spot for the planner's arms, solved once per spot (fixed seed).
+    def intermediate_sites(self, spot, arms=None, yaw_origin: float = 0.0) -> list[Site]:
+        """Every placement at every yaw bin (from ``yaw_origin``, rad) at a spot for the planner's arms.
 
-        They do not depend on the task, only on its spot, so they are kept: a task then
-        costs the IK of its own two poses.
+        They do not depend on the task, only on its spot and yaw origin, so they are solved
+        once (with a fixed seed) and kept: a task then costs the IK of its own two poses.
         """
         arms = tuple(arms or self.arms)
-        key = tuple(float(x) for x in spot) + arms
+        key = tuple(float(x) for x in spot) + arms + (float(yaw_origin),)
         if key not in self._intermediate:
-            bins = 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
+            if len(self._intermediate) > 64:  # yaw origins from many episodes
+                self._intermediate.clear()
+            bins = yaw_origin + 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
             wanted = [(k, float(y)) for k in range(len(self.prepared.placements)) for y in bins]
             self._intermediate[key] = self._sites_for(wanted, np.random.default_rng(0), spot, arms)
         return self._intermediate[key]
@@ -287,51 +290,53 @@ class RegraspPlanner:
         home out of its way. ``memo`` keeps the realised prefixes of earlier paths: after a
         failure the search mostly replans the path's end.
         """
-        state = _State(HOME.copy(), np.array([OPEN, OPEN]))
+        state = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
         steps = []
         for k, (u, v) in enumerate(zip(path[:-1], path[1:])):
             if v[0] == "hub":
                 continue
             done = memo.get(tuple(path[:k + 2])) if memo is not None else None
             if done is not None:  # this prefix was realised for an earlier path of the search
-                steps, state = list(done[0]), _State(done[1].q.copy(), done[1].jaw.copy(), done[1].holder)
+                steps, state = list(done[0]), RobotState(done[1].q.copy(), done[1].jaw.copy(), done[1].holder)
                 continue
             _, sv, arm, grasp = v
             site = sites[sv]
             if u[0] == "hub":
-                step = self._pick(state, arm, site, grasp, rng)
+                step = self.pick(state, arm, site, grasp, rng)
             else:
                 if state.holder is None:  # carried on with the grasp it put the object down with
-                    again = self._pick(state, arm, sites[u[1]], grasp, rng)
+                    again = self.pick(state, arm, sites[u[1]], grasp, rng)
                     if again is None:
                         return steps, (u, v)
                     steps.append(again)
                 if u[2] != arm:
-                    step = self._receive(state, arm, u[3], site, grasp, rng)
+                    step = self.receive(state, arm, u[3], site, grasp, rng)
                 elif site.on_table:
                     after = path[k + 3] if k + 3 < len(path) else None
                     home = after is not None and path[k + 2][0] == "hub" and after[2] != arm
-                    step = self._place(state, arm, site, grasp, rng, home=home)
+                    step = self.place(state, arm, site, grasp, rng, home=home)
                 else:
-                    step = self._present(state, arm, site, grasp, rng)
+                    step = self.present(state, arm, site, grasp, rng)
             if step is None:
                 return steps, (u, v)
             steps.append(step)
             if memo is not None:
-                memo[tuple(path[:k + 2])] = (list(steps), _State(state.q.copy(), state.jaw.copy(), state.holder))
+                memo[tuple(path[:k + 2])] = (list(steps), RobotState(state.q.copy(), state.jaw.copy(), state.holder))
         return steps, None
 
-    def _rrt(self, state: _State, arm: str, goal, jaw, rng) -> np.ndarray | None:
+    def _rrt(self, state: RobotState, arm: str, goal, jaw, rng) -> np.ndarray | None:
         """A free joint path of one arm from where it is to goal (the rest of the robot still), or None."""
         checker = ArmChecker(self.model, arm, state.q, jaw)
         res = rrt_connect(state.q[self.columns[arm]], goal, checker, self.kin[arm].lower, self.kin[arm].upper,
                           rng, self.params.motion)
+        if not res.success:
+            self.failure = "collision" if res.reason.endswith("in_collision") else "motion"
         return res.path if res.success else None
 
     def _width(self, grasp: int) -> float:
         return float(self.prepared.grasps.jaw[grasp])
 
-    def _pick(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
+    def pick(self, state: RobotState, arm: str, site: Site, grasp: int, rng) -> Step | None:
         """From the arm's joints to the pre-grasp, down the approach, close, and up the lift with the object."""
         i = site.slot(arm, grasp)
         width = self._width(grasp)
@@ -352,7 +357,7 @@ class RegraspPlanner:
         self._commit(state, arm, traj[-1], width, holder=arm)
         return self._step("pick", arm, grasp, traj, site, len(transit) + len(approach) - 2)
 
-    def _place(self, state: _State, arm: str, site: Site, grasp: int, rng, home: bool = False) -> Step | None:
+    def place(self, state: RobotState, arm: str, site: Site, grasp: int, rng, home: bool = False) -> Step | None:
         """Carry the object from the arm's joints to the lift pose over a tabletop site, down, open, and back
         (and on home, if asked)."""
         i = site.slot(arm, grasp)
@@ -380,7 +385,7 @@ class RegraspPlanner:
             traj = np.concatenate([traj, away[1:]])
         return self._step("place", arm, grasp, traj, site, len(carry) + len(lower) - 2)
 
-    def _present(self, state: _State, arm: str, site: Site, grasp: int, rng) -> Step | None:
+    def present(self, state: RobotState, arm: str, site: Site, grasp: int, rng) -> Step | None:
         """Carry the object from the arm's joints to a hand-over configuration."""
         i = site.slot(arm, grasp)
         width = self._width(grasp)
@@ -391,7 +396,7 @@ class RegraspPlanner:
         self._commit(state, arm, carry[-1], width, holder=arm)
         return self._step("present", arm, grasp, carry, site, len(carry) - 1)
 
-    def _receive(self, state: _State, arm: str, given: int, site: Site, grasp: int, rng) -> Step | None:
+    def receive(self, state: RobotState, arm: str, given: int, site: Site, grasp: int, rng) -> Step | None:
         """The free arm takes the object at a hand-over; the other opens, backs off and goes home.
 
         The free hand moves to its pre-grasp and straight in while the other holds still;
@@ -409,7 +414,7 @@ class RegraspPlanner:
         if approach is None:
             return None
         traj = np.concatenate([transit, approach[1:]])
-        after = _State(state.q.copy(), state.jaw.copy(), arm)
+        after = RobotState(state.q.copy(), state.jaw.copy(), arm)
         self._commit(after, arm, traj[-1], width, holder=arm)
         after.jaw[ARMS.index(giver)] = given_width + self.params.jaw_clearance
         with self._holding(arm, grasp):
@@ -427,12 +432,12 @@ class RegraspPlanner:
         return Step(**{**step.__dict__, "retreat": retreat,
                        "retreat_times": time_path(retreat, self.kin[giver].velocity_limit)})
 
-    def _with_jaw(self, state: _State, arm: str, width: float) -> np.ndarray:
+    def _with_jaw(self, state: RobotState, arm: str, width: float) -> np.ndarray:
         jaw = state.jaw.copy()
         jaw[ARMS.index(arm)] = width
         return jaw
 
-    def _commit(self, state: _State, arm: str, q, width: float, holder) -> None:
+    def _commit(self, state: RobotState, arm: str, q, width: float, holder) -> None:
         state.q = state.q.copy()
         state.q[self.columns[arm]] = q
         state.jaw = self._with_jaw(state, arm, width)
@@ -449,7 +454,7 @@ class RegraspPlanner:
         finally:
             self.model.detach("held")
 
-    def _straight(self, state: _State, arm: str, q_from, q_to, jaw, skip_start: bool = False,
+    def _straight(self, state: RobotState, arm: str, q_from, q_to, jaw, skip_start: bool = False,
                   skip_end: bool = False):
         """An arm's joint path from q_from to q_to whose TCP follows the straight line, collision-checked; or None.
 
@@ -467,12 +472,15 @@ class RegraspPlanner:
         seeds = q_from + t[:, None] * (q_to - q_from)
         ik = kin.ik(targets, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))
         if not ik.success[1:-1].all() or np.abs(np.diff(ik.q, axis=0)).max() > 0.2:
+            self.failure = "ik"
             return None
         path = np.concatenate([[q_from], ik.q[1:-1], [q_to]])
         check = path[int(skip_start): len(path) - int(skip_end)]
         margin = 0.0 if (skip_start or skip_end) else self.params.free_margin
-        full = self._full(arm, check, state.q)
-        return path if not self.model.collides(full, jaw, margin=margin).any() else None
+        if self.model.collides(self._full(arm, check, state.q), jaw, margin=margin).any():
+            self.failure = "collision"
+            return None
+        return path
 
     def _step(self, kind: str, arm: str, grasp: int, traj: np.ndarray, site: Site, event: int) -> Step:
         return Step(kind, arm, int(grasp), traj, time_path(traj, self.kin[arm].velocity_limit), site.T,
@@ -489,7 +497,7 @@ class SingleArmPlanner(RegraspPlanner):
 
     def task_sites(self, task: Task, rng: np.random.Generator) -> list[Site]:
         """The task's sites: initial, goal, then every placement at every yaw bin at the task's spot."""
-        return list(self.end_sites(task, rng)) + self.intermediate_sites(task.spot)
+        return list(self.end_sites(task, rng)) + self.intermediate_sites(task.spot, yaw_origin=task.yaw_origin)
 
     def plan(self, task: Task, rng: np.random.Generator) -> Plan:
         """A plan for a task (init and goal placements and yaws), or a failure reason."""

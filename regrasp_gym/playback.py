@@ -38,53 +38,80 @@ class PlaybackReport:
         return not self.contacts
 
 
-def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarray,
-         resolution: float = 0.02, settle_steps: int = 240, jaw_clearance: float = 0.005) -> PlaybackReport:
-    """Execute a plan's steps on the world's robot and the object already placed in it.
+class Player:
+    """Plays steps on a world's robot one at a time, keeping the joints and which hand holds the object.
 
     A pick closes the hand at its event waypoint and a place opens it there; a present
     carries the held object; a receive closes the free hand at its last waypoint, then the
     giving hand opens and follows the step's retreat. A free hand opens ``jaw_clearance``
-    wider than the grasp it goes for, as planned.
+    wider than the grasp it goes for, as planned. Waypoints are densified so that no joint
+    moves more than ``resolution`` (rad) between two; every one is checked for contacts
+    that should not happen.
     """
-    q = HOME.copy()
-    world.set_joint_positions(q, jaw=[0.085, 0.085])
-    world.step(settle_steps)  # the object settles where it was put
-    found: list = []
-    holder, held_grasp = None, -1
 
-    def move(k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> None:
-        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{j}") for j in range(6)]
-        for qa in interpolate(a, b, resolution)[1:]:
-            q[cols] = qa
-            world.set_joint_positions(q)
-            hand = set()
-            if holder is not None:
-                world.set_pose(object_name, world.link_pose(tcp_link(holder)) @ invert_pose(grasps.poses[held_grasp]))
-                hand = _hand(holder)
-            found.extend((k, i, c) for c in _unintended(world, object_name, hand))
+    def __init__(self, world: World, grasps, object_name: str, resolution: float = 0.02, settle_steps: int = 240,
+                 jaw_clearance: float = 0.005):
+        self.world, self.grasps, self.object_name = world, grasps, object_name
+        self.resolution, self.settle_steps, self.jaw_clearance = resolution, settle_steps, jaw_clearance
+        self.reset()
 
-    for k, step in enumerate(plan.steps):
+    def reset(self) -> None:
+        """Both arms home with open hands, nothing held; the object settles where it is."""
+        self.q = HOME.copy()
+        self.holder, self.held_grasp = None, -1
+        self.world.set_joint_positions(self.q, jaw=[0.085, 0.085])
+        self.settle()
+
+    def settle(self) -> None:
+        """Physics until the released object has settled."""
+        self.world.forget_contacts(self.object_name)
+        self.world.step(self.settle_steps)
+
+    def execute(self, step, k: int = 0) -> list:
+        """Play one step; the unintended contacts as (k, waypoint index, Contact)."""
+        world, found = self.world, []
         if step.kind in ("pick", "receive"):
-            world.set_jaw(step.arm, step.jaw + jaw_clearance)
+            world.set_jaw(step.arm, step.jaw + self.jaw_clearance)
         for i in range(len(step.trajectory) - 1):
             if i == step.event and step.kind == "pick":
                 world.set_jaw(step.arm, step.jaw)
-                holder, held_grasp = step.arm, step.grasp
+                self.holder, self.held_grasp = step.arm, step.grasp
             elif i == step.event and step.kind == "place":
-                world.set_jaw(step.arm, step.jaw + jaw_clearance)
-                holder = None
-                world.forget_contacts(object_name)
-                world.step(settle_steps)
-            move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
+                world.set_jaw(step.arm, step.jaw + self.jaw_clearance)
+                self.holder = None
+                self.settle()
+            found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
         if step.kind == "receive":
-            giver, given = holder, held_grasp
+            giver, given = self.holder, self.held_grasp
             world.set_jaw(step.arm, step.jaw)
-            holder, held_grasp = step.arm, step.grasp
-            world.set_jaw(giver, float(grasps.jaw[given]) + jaw_clearance)
+            self.holder, self.held_grasp = step.arm, step.grasp
+            world.set_jaw(giver, float(self.grasps.jaw[given]) + self.jaw_clearance)
             for i in range(len(step.retreat) - 1):
-                move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
-    world.step(settle_steps)
+                found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
+        return found
+
+    def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> list:
+        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{j}") for j in range(6)]
+        found = []
+        for qa in interpolate(a, b, self.resolution)[1:]:
+            self.q[cols] = qa
+            self.world.set_joint_positions(self.q)
+            hand = set()
+            if self.holder is not None:
+                self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
+                                    @ invert_pose(self.grasps.poses[self.held_grasp]))
+                hand = _hand(self.holder)
+            found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
+        return found
+
+
+def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarray, **kw) -> PlaybackReport:
+    """Execute a plan's steps on the world's robot and the object already placed in it (see Player)."""
+    player = Player(world, grasps, object_name, **kw)
+    found = []
+    for k, step in enumerate(plan.steps):
+        found += player.execute(step, k)
+    player.settle()
     final = world.pose(object_name)
     return PlaybackReport(final, float(np.linalg.norm(final[:3, 3] - goal_pose[:3, 3])),
                           float(rotation_angle(final[:3, :3], goal_pose[:3, :3])), found)
