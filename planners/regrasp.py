@@ -134,8 +134,12 @@ class RegraspPlanner:
         full[:, self.columns[arm]] = q
         return full
 
-    def table_sites(self, arm: str, wanted: list[tuple[int, float]], rng: np.random.Generator, spot) -> list[Site]:
+    def table_sites(self, arm: str, wanted: list[tuple[int, float]], rng: np.random.Generator, spot,
+                    poses=None, only=None) -> list[Site]:
         """Tabletop sites (placement, yaw) with an arm's feasible grasps, all solved in one batch.
+
+        ``poses`` gives the object's world poses instead (as it lies, say), and ``only``
+        limits the candidate grasps to those indices.
 
         A grasp is feasible at a pose when IK reaches its grasp, pre-grasp and lift poses on
         one solution branch, and those configurations are free of self and table collisions
@@ -143,9 +147,11 @@ class RegraspPlanner:
         object are left to the approach check, where they are rare.
         """
         p, g = self.prepared.placements, self.prepared.grasps
-        Ts = [table_pose(p.poses[k], y, spot) for k, y in wanted]
+        Ts = [table_pose(p.poses[k], y, spot) for k, y in wanted] if poses is None else list(poses)
         sites = [Site(T, True, k, y) for (k, y), T in zip(wanted, Ts)]
         idx = [np.asarray(p.grasps[k], dtype=int) for k, _ in wanted]
+        if only is not None:
+            idx = [i[np.isin(i, only)] for i in idx]
         owner = np.concatenate([np.full(len(i), n) for n, i in enumerate(idx)]) if idx else np.zeros(0, int)
         flat = np.concatenate(idx) if idx else np.zeros(0, int)
         if not len(flat):

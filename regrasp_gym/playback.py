@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.kinematics import HOME, JOINT_ORDER, arm_prefix, tcp_link
+from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix, tcp_link
 from planners.motion import interpolate
 from planners.tasks import Plan
 from planners.transforms import invert_pose, rotation_angle
@@ -50,17 +50,38 @@ class Player:
     """
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = 0.02, settle_steps: int = 240,
-                 jaw_clearance: float = 0.005):
+                 jaw_clearance: float = 0.005, physics: bool = False, speed: float = 0.5):
         self.world, self.grasps, self.object_name = world, grasps, object_name
         self.resolution, self.settle_steps, self.jaw_clearance = resolution, settle_steps, jaw_clearance
+        # Physics: position-controlled joints stepping the simulation at ``speed`` rad/s, the held
+        # object on a fixed constraint; otherwise joints and the held object are set directly.
+        self.physics, self.speed = physics, speed
         self.reset()
 
     def reset(self) -> None:
         """Both arms home with open hands, nothing held; the object settles where it is."""
         self.q = HOME.copy()
-        self.holder, self.held_grasp = None, -1
-        self.world.set_joint_positions(self.q, jaw=[0.085, 0.085])
+        self.jaw = np.array([0.085, 0.085])
+        self._hold(None, -1)
+        self.world.set_joint_positions(self.q, jaw=self.jaw)
+        if self.physics:
+            self.world.drive(self.q, self.jaw, steps=0)
         self.settle()
+
+    def _jaw(self, arm: str, width: float) -> None:
+        self.jaw[ARMS.index(arm)] = width
+        if not self.physics:
+            self.world.set_jaw(arm, width)
+        else:
+            self.world.drive(self.q, self.jaw, steps=24)
+
+    def _hold(self, arm: str | None, grasp: int) -> None:
+        self.holder, self.held_grasp = arm, grasp
+        if self.physics:
+            if arm is None:
+                self.world.detach(self.object_name)
+            else:
+                self.world.attach(self.object_name, tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
 
     def settle(self) -> None:
         """Physics until the released object has settled."""
@@ -69,23 +90,23 @@ class Player:
 
     def execute(self, step, k: int = 0) -> list:
         """Play one step; the unintended contacts as (k, waypoint index, Contact)."""
-        world, found = self.world, []
+        found = []
         if step.kind in ("pick", "receive"):
-            world.set_jaw(step.arm, step.jaw + self.jaw_clearance)
+            self._jaw(step.arm, step.jaw + self.jaw_clearance)
         for i in range(len(step.trajectory) - 1):
             if i == step.event and step.kind == "pick":
-                world.set_jaw(step.arm, step.jaw)
-                self.holder, self.held_grasp = step.arm, step.grasp
+                self._jaw(step.arm, step.jaw)
+                self._hold(step.arm, step.grasp)
             elif i == step.event and step.kind == "place":
-                world.set_jaw(step.arm, step.jaw + self.jaw_clearance)
-                self.holder = None
+                self._hold(None, -1)
+                self._jaw(step.arm, step.jaw + self.jaw_clearance)
                 self.settle()
             found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
         if step.kind == "receive":
             giver, given = self.holder, self.held_grasp
-            world.set_jaw(step.arm, step.jaw)
-            self.holder, self.held_grasp = step.arm, step.grasp
-            world.set_jaw(giver, float(self.grasps.jaw[given]) + self.jaw_clearance)
+            self._jaw(step.arm, step.jaw)
+            self._hold(step.arm, step.grasp)
+            self._jaw(giver, float(self.grasps.jaw[given]) + self.jaw_clearance)
             for i in range(len(step.retreat) - 1):
                 found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
         return found
@@ -93,14 +114,17 @@ class Player:
     def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> list:
         cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{j}") for j in range(6)]
         found = []
+        steps = max(1, int(round(self.resolution / self.speed * 240)))
         for qa in interpolate(a, b, self.resolution)[1:]:
             self.q[cols] = qa
-            self.world.set_joint_positions(self.q)
-            hand = set()
-            if self.holder is not None:
-                self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
-                                    @ invert_pose(self.grasps.poses[self.held_grasp]))
-                hand = _hand(self.holder)
+            hand = set() if self.holder is None else _hand(self.holder)
+            if self.physics:
+                self.world.drive(self.q, self.jaw, steps=steps)
+            else:
+                self.world.set_joint_positions(self.q)
+                if self.holder is not None:
+                    self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
+                                        @ invert_pose(self.grasps.poses[self.held_grasp]))
             found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
         return found
 

@@ -105,6 +105,7 @@ class World:
         self._bodies: dict[str, _Body] = {}
         self._gripper_fingers: dict[str, list[int]] = {}
         self._gripper_tcp: dict[str, np.ndarray] = {}
+        self._constraints: dict[str, int] = {}
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
         self._joint_index: dict[str, int] = {}
@@ -324,6 +325,43 @@ class World:
             info = pb.getJointInfo(uid, self._joint_index[j], physicsClientId=self._client)
             v = float(np.clip(width / 2, info[8], info[9]))
             pb.resetJointState(uid, self._joint_index[j], v, 0.0, physicsClientId=self._client)
+
+    def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
+        """Drive the joints towards q (15,) (and jaws (2,), m) by position control for some physics steps."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(JOINT_ORDER),) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be a finite array of {len(JOINT_ORDER)} joint values")
+        uid = self.body_id("robot")
+        names, targets = list(JOINT_ORDER), list(q)
+        if jaw is not None:
+            for arm, w in zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))):
+                names += list(gripper_joints(arm))
+                targets += [float(w) / 2] * 2
+        idx = [self._joint_index[n] for n in names]
+        pb.setJointMotorControlArray(uid, idx, pb.POSITION_CONTROL, targetPositions=targets,
+                                     forces=[force] * len(idx), physicsClientId=self._client)
+        self.step(steps)
+
+    def attach(self, name: str, link: str, link_to_body) -> None:
+        """Hold a body rigidly at a pose (4, 4) in a robot link's frame by a fixed constraint (physics)."""
+        self.detach(name)
+        robot, uid = self.body_id("robot"), self.body_id(name)
+        li = self._bodies["robot"].links[link]
+        d = pb.getDynamicsInfo(robot, li, physicsClientId=self._client)
+        link_com = make_pose(quaternion_to_matrix(d[4]), d[3])  # the link's inertial frame in its own frame
+        # pybullet joins the two inertial frames: link_com @ parent = body_com @ child, child = identity.
+        parent = np.linalg.inv(link_com) @ np.asarray(link_to_body, dtype=float) @ self._inertial_frame(uid)
+        cid = pb.createConstraint(robot, li, uid, -1, pb.JOINT_FIXED, [0, 0, 0], parent[:3, 3].tolist(), [0, 0, 0],
+                                  matrix_to_quaternion(parent[:3, :3]).tolist(), [0, 0, 0, 1],
+                                  physicsClientId=self._client)
+        pb.changeConstraint(cid, maxForce=1e4, physicsClientId=self._client)
+        self._constraints[name] = cid
+
+    def detach(self, name: str) -> None:
+        """Let go of a body held by ``attach`` (no error if it is not held)."""
+        cid = self._constraints.pop(name, None)
+        if cid is not None:
+            pb.removeConstraint(cid, physicsClientId=self._client)
 
     def joint_positions(self) -> np.ndarray:
         """The robot's 15 joint values in JOINT_ORDER, radians."""

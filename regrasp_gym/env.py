@@ -1,0 +1,346 @@
+"""SingleArmRegrasp-v0 and DualArmRegrasp-v0: reorient an object on the table with primitive actions.
+
+Each action is one primitive (see ``regrasp_gym.actions``). A feasible one is planned by the
+planners' motion primitives (IK, straight approach and retreat, RRT-connect) from the
+robot's current joints and executed in pybullet; an infeasible or masked-out one leaves the
+state as it was, costs ``failure_penalty`` and says why in ``info["failure"]``. The mask
+(``action_masks()``, ``info["action_mask"]``) holds the actions whose preconditions hold
+and whose IK is solved; motion planning can still fail on them.
+
+Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
+whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
+(object position, m, and the first two columns of its rotation matrix).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
+from planners.objects import load_object
+from planners.prepare import prepare_object
+from planners.regrasp import OPEN, RegraspParams, RegraspPlanner, RobotState
+from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
+from planners.transforms import rotation_angle
+
+from .actions import ActionSet, Primitive
+from .playback import Player
+from .world import Camera, World
+
+POSITION_TOLERANCE = 0.01  # m
+ROTATION_TOLERANCE = np.radians(3.0)
+ARM_COLUMNS = np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for a in ARMS for i in range(6)])
+
+
+def pose_goal(T: np.ndarray) -> np.ndarray:
+    """(..., 9) goal vector of poses (..., 4, 4): position (m), then the rotation's first two columns."""
+    T = np.asarray(T, dtype=float)
+    return np.concatenate([T[..., :3, 3], T[..., :3, 0], T[..., :3, 1]], axis=-1)
+
+
+def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position (m) and rotation (rad) distances between goal vectors (..., 9), batched."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    pos = np.linalg.norm(a[..., :3] - b[..., :3], axis=-1)
+
+    def frame(v):
+        x, y = v[..., 3:6], v[..., 6:9]
+        return np.stack([x, y, np.cross(x, y)], axis=-1)
+
+    # trace(Ra^T Rb) = 1 + 2 cos(angle), summed elementwise so that batches stay (N,).
+    c = (np.sum(frame(a) * frame(b), axis=(-2, -1)) - 1.0) / 2.0
+    return pos, np.arccos(np.clip(c, -1.0, 1.0))
+
+
+@dataclass
+class _ObjectState:
+    """Where the object is: on the table (placement, yaw, pose) or in a hand at a hand-over."""
+
+    T: np.ndarray
+    on_table: bool = True
+    placement: int = -1
+    yaw: float = 0.0
+    handover: int = -1
+
+
+class RegraspEnv(gym.Env):
+    """Regrasp an object from an initial to a goal pose on the table (see the module docstring).
+
+    ``arms`` ('right',), ('left',) or both; with both, hand-overs are actions too.
+    ``placements`` 'stable' draws tasks among the ``max_placements`` most stable placements
+    (the paper's comparison grid), 'all' among every one.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(self, object: str = "t_tube", arms=("right",), execution: str = "kinematic",
+                 reward_type: str = "sparse", render_mode: str | None = None, camera_width: int = 320,
+                 camera_height: int = 240, yaw_bins: int = 8, handover_subdivisions: int = 1,
+                 handover_spins: int = 8, placements: str = "stable", max_placements: int = 4,
+                 failure_penalty: float = 1.0, mass: float = 0.1):
+        if execution not in ("kinematic", "physics"):
+            raise ValueError("execution must be 'kinematic' or 'physics'")
+        if reward_type not in ("sparse", "dense"):
+            raise ValueError("reward_type must be 'sparse' or 'dense'")
+        if render_mode not in (None, "human", "rgb_array"):
+            raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        if placements not in ("stable", "all"):
+            raise ValueError("placements must be 'stable' or 'all'")
+        self.arms = tuple(arms)
+        for a in self.arms:
+            arm_prefix(a)
+        self.execution, self.reward_type, self.render_mode = execution, reward_type, render_mode
+        self.failure_penalty = float(failure_penalty)
+        self.prepared = prepare_object(load_object(object))
+        params = RegraspParams(yaw_bins=yaw_bins)
+        self.dual = len(self.arms) == 2
+        if self.dual:
+            from planners.dual import HandoverPlanner
+            from planners.handover import HandoverParams
+
+            self.engine = HandoverPlanner(self.prepared, params=params,
+                                          handover_params=HandoverParams(subdivisions=handover_subdivisions,
+                                                                         spins=handover_spins))
+            self.handovers = self.engine.handovers
+            n_handovers = len(self.handovers.rotations)
+        else:
+            self.engine = RegraspPlanner(self.prepared, self.arms, params=params)
+            self.handovers = None
+            n_handovers = 0
+        G, P = len(self.prepared.grasps), len(self.prepared.placements)
+        self.actions = ActionSet(self.arms, G, P, yaw_bins, n_handovers)
+        self.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))
+        self.action_space = spaces.Discrete(self.actions.n)
+        box = lambda n, lim: spaces.Box(-lim, lim, (n,), np.float64)  # noqa: E731
+        self.observation_space = spaces.Dict({"observation": box(34, 10.0), "achieved_goal": box(9, 10.0),
+                                              "desired_goal": box(9, 10.0)})
+        self.world = World(gui=render_mode == "human", camera=Camera(width=camera_width, height=camera_height))
+        self.world.load_object("object", self.prepared.object.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
+                               pieces=self.prepared.object.pieces, mass=mass)
+        self.player = Player(self.world, self.prepared.grasps, "object", physics=execution == "physics")
+        self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
+        self._object = _ObjectState(np.eye(4))
+        self._held = -1
+        self._goal = (0, 0.0, np.eye(4))
+        self._mask = np.zeros(self.actions.n, bool)
+        self._sites: dict = {}
+        self._plan_rng = np.random.default_rng(0)
+
+    # -- gymnasium API ----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        rng = self.np_random
+        for _ in range(100):  # tasks whose start offers some action (the T tube lying flat has none)
+            init = int(options.get("init_placement", rng.choice(self.task_placements)))
+            goal = int(options.get("goal_placement", rng.choice(self.task_placements)))
+            init_yaw = float(options.get("init_yaw", rng.uniform(-np.pi, np.pi)))
+            goal_yaw = float(options.get("goal_yaw", rng.uniform(-np.pi, np.pi)))
+            for k in (init, goal):
+                if not 0 <= k < len(self.prepared.placements):
+                    raise ValueError(f"placement {k} does not exist: the object has {len(self.prepared.placements)}")
+            self._plan_rng = np.random.default_rng(rng.integers(2**63))
+            self._start(init, init_yaw, goal, goal_yaw)
+            if self._mask.any() or any(k in options for k in ("init_placement", "init_yaw")):
+                break
+        return self._observation(), self._info()
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        failure, planning, execution, contacts = "", 0.0, 0.0, []
+        try:
+            p = self.actions.decode(int(action))
+        except (ValueError, TypeError, OverflowError):
+            p, failure = None, "invalid"
+        if p is not None and not self._mask[int(action)]:
+            failure = "ik" if self._precondition(p) else "invalid"
+        if not failure:
+            step, failure = self._plan(p)
+            planning = time.perf_counter() - t0
+            if step is not None:
+                t1 = time.perf_counter()
+                contacts = self._execute(p, step)
+                execution = time.perf_counter() - t1
+        obs = self._observation()
+        pos, rot = goal_distances(obs["achieved_goal"], obs["desired_goal"])
+        success = bool(self._robot.holder is None and pos <= POSITION_TOLERANCE and rot <= ROTATION_TOLERANCE)
+        dropped = self._dropped()
+        if dropped:
+            failure = "dropped"
+        info = self._info(failure=failure, planning_time=planning, execution_time=execution, contacts=contacts,
+                          is_success=success)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        if failure and failure != "dropped":
+            reward -= self.failure_penalty
+        terminated = success or dropped or not self._mask.any()
+        if terminated and not success and not dropped and not self._mask.any():
+            info["failure"] = info["failure"] or "stuck"
+        return obs, reward, terminated, False, info
+
+    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
+        """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi), batched."""
+        pos, rot = goal_distances(achieved_goal, desired_goal)
+        if self.reward_type == "sparse":
+            return -((pos > POSITION_TOLERANCE) | (rot > ROTATION_TOLERANCE)).astype(np.float64)
+        return -(pos + rot / np.pi)
+
+    def action_masks(self) -> np.ndarray:
+        """Feasible actions (n,) booleans: preconditions hold and IK is solved (sb3-contrib's convention)."""
+        return self._mask.copy()
+
+    def describe_action(self, a: int) -> str:
+        """The primitive of an action index, as text."""
+        return str(self.actions.decode(a))
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.world.render()
+        return None
+
+    def close(self) -> None:
+        world = getattr(self, "world", None)
+        if world is not None:
+            world.close()
+
+    # -- task and state ---------------------------------------------------------------------
+    @property
+    def task(self) -> dict:
+        """The episode's task: initial and goal placement and yaw (rad), and the goal pose."""
+        return dict(self._task)
+
+    def _start(self, init: int, init_yaw: float, goal: int, goal_yaw: float) -> None:
+        T = table_pose(self.prepared.placements.poses[init], init_yaw, WORK_SPOT)
+        self._task = {"init_placement": init, "init_yaw": init_yaw, "goal_placement": goal, "goal_yaw": goal_yaw}
+        self._goal = (goal, goal_yaw, table_pose(self.prepared.placements.poses[goal], goal_yaw, WORK_SPOT))
+        self.world.set_pose("object", T)
+        self.player.reset()
+        self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
+        self._held = -1
+        self._object = self._classify(self.world.pose("object"), fallback=(init, init_yaw))
+        self._update_mask()
+
+    def _classify(self, T: np.ndarray, fallback) -> _ObjectState:
+        """The placement and yaw of an object pose lying on the table: the placement whose
+        standing direction matches, turned about the vertical."""
+        P = self.prepared.placements.poses  # (P, 4, 4) object frame to placement frame
+        up = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # the world's up in the object frame
+        k = int(np.argmax(np.einsum("pj,j->p", P[:, 2, :3], up)))
+        R = T[:3, :3] @ P[k, :3, :3].T
+        return _ObjectState(T, True, k, float(np.arctan2(R[1, 0], R[0, 0])))
+
+    def _yaw(self, b: int) -> float:
+        return self._goal[1] + 2 * np.pi * b / self.actions.yaw_bins
+
+    def _precondition(self, p: Primitive) -> bool:
+        """Whether the state allows the primitive at all (before IK)."""
+        o, holder = self._object, self._robot.holder
+        if p.kind == "pick":
+            return holder is None and o.on_table
+        if p.kind in ("place", "present"):
+            return holder is not None
+        return holder is not None and not o.on_table and o.handover >= 0  # receive
+
+    def _update_mask(self) -> None:
+        """Recompute the feasible actions of the current state (IK in batches, no motion planning)."""
+        A, m = self.actions, np.zeros(self.actions.n, bool)
+        o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
+        self._sites = {}
+        if holder is None and o.on_table:
+            for arm in self.arms:
+                site = self.engine.table_sites(arm, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
+                self._sites[("pick", arm)] = site
+                m[A.start("pick") + self.arms.index(arm) * A.n_grasps + site.grasps[arm]] = True
+        elif holder is not None:
+            wanted = [(k, self._yaw(b)) for k in range(A.n_placements) for b in range(A.yaw_bins)]
+            sites = self.engine.table_sites(holder, wanted, rng, WORK_SPOT, only=[self._held])
+            self._sites["place"] = sites
+            m[A.start("place"):A.start("present")] = [len(s.grasps[holder]) > 0 for s in sites]
+            if self.dual:
+                hs = self.handovers
+                ks = hs.rotation[(hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)]
+                m[A.start("present") + ks] = True
+                if not o.on_table and o.handover >= 0:
+                    other = ARMS[1 - ARMS.index(holder)]
+                    site = self.engine._with_pairs(self.engine.handover_site(o.handover).restrict(
+                        {holder: [self._held], other: self.engine.handover_site(o.handover).grasps[other]}))
+                    self._sites["receive"] = site
+                    free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
+                    m[A.start("receive") + site.grasps[other][free]] = True
+        self._mask = m
+
+    def _plan(self, p: Primitive):
+        """The planned Step of a feasible primitive, or None and why not."""
+        state = RobotState(self._robot.q.copy(), self._robot.jaw.copy(), self._robot.holder)
+        e, rng = self.engine, self._plan_rng
+        if p.kind == "pick":
+            step = e.pick(state, p.arm, self._sites[("pick", p.arm)], p.grasp, rng)
+        elif p.kind == "place":
+            site = self._sites["place"][p.placement * self.actions.yaw_bins + p.yaw_bin]
+            step = e.place(state, state.holder, site, self._held, rng, home=self.dual)
+        elif p.kind == "present":
+            step = e.present(state, state.holder, e.handover_site(p.handover), self._held, rng)
+        else:
+            step = e.receive(state, ARMS[1 - ARMS.index(state.holder)], self._held, self._sites["receive"], p.grasp, rng)
+        if step is None:
+            return None, e.failure or "motion"
+        self._next_robot = state
+        return step, ""
+
+    def _execute(self, p: Primitive, step) -> list:
+        """Play a planned step in pybullet and take the new state from the world."""
+        contacts = self.player.execute(step)
+        self._robot = self._next_robot
+        self._robot.q = self.player.q.copy()
+        if p.kind == "place":
+            self._held = -1
+            self._object = self._classify(self.world.pose("object"), fallback=(p.placement, self._yaw(p.yaw_bin)))
+        else:
+            self._held = step.grasp
+            on_table = p.kind == "pick"
+            self._object = _ObjectState(self.world.pose("object"), False, -1, 0.0,
+                                        -1 if on_table else step.placement)
+        self._update_mask()
+        return contacts
+
+    def _dropped(self) -> bool:
+        """Whether the object has left the table top (fallen off, or below it)."""
+        if self._robot.holder is not None:
+            return False
+        x, y, z = self.world.pose("object")[:3, 3]
+        return bool(z < TABLE_TOP - 0.05 or not (0.20 <= x <= 0.80 and -0.60 <= y <= 0.60))
+
+    def _observation(self) -> dict:
+        T = self.world.pose("object")
+        holder = np.zeros(3)
+        holder[0 if self._robot.holder is None else 1 + ARMS.index(self._robot.holder)] = 1.0
+        grasp = pose_goal(self.prepared.grasps.poses[self._held]) if self._held >= 0 else np.zeros(9)
+        at_handover = float(not self._object.on_table and self._object.handover >= 0)
+        q = self._robot.q[ARM_COLUMNS] / np.pi
+        obs = np.concatenate([pose_goal(T), holder, grasp, [at_handover], q])
+        return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(pose_goal(T), -10, 10),
+                "desired_goal": pose_goal(self._goal[2])}
+
+    def _info(self, **kw) -> dict:
+        info = {"action_mask": self._mask.copy(), "is_success": False, "failure": "", "planning_time": 0.0,
+                "execution_time": 0.0}
+        info.update(kw)
+        return info
+
+
+class SingleArmRegrasp(RegraspEnv):
+    """Single-arm regrasp: pick and place with one arm (``arm`` 'right' or 'left')."""
+
+    def __init__(self, arm: str = "right", **kw):
+        super().__init__(arms=(arm,), **kw)
+
+
+class DualArmRegrasp(RegraspEnv):
+    """Dual-arm regrasp: picks and places with either arm, and hand-overs between them."""
+
+    def __init__(self, **kw):
+        super().__init__(arms=ARMS, **kw)
