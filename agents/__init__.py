@@ -1,7 +1,6 @@
-"""Expert policies over the regrasp environments and the learned arm-count predictor.
+"""Policies over the regrasp environments: the paper's planners as experts, and baselines."""
 
-The planners become expert policies here in a later release; the package is importable now
-so that the distribution's layout is stable.
-"""
+from .experts import DualArmExpert, MixedExpert, PlannerExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 
+__all__ = ["DualArmExpert", "MixedExpert", "PlannerExpert", "RandomMaskedPolicy", "SingleArmExpert", "rollout"]
 __version__ = "0.1.0"

@@ -8,7 +8,7 @@ code with a different chain.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -569,6 +569,16 @@ class RobotModel:
         """Smallest and largest jaw width in metres (twice the finger joint range)."""
         j = self.urdf.joints[gripper_joints("right")[0]]
         return 2 * j.lower, 2 * j.upper
+
+
+@lru_cache(maxsize=1)
+def shared_robot() -> RobotModel:
+    """One RobotModel of the default HiroNX for the whole process.
+
+    The model is read-only once built, and its arms' IK seed tables take a while, so the
+    planners and environments that are not given a model share this one.
+    """
+    return RobotModel()
 
 
 def full_configuration(arm_q, arm: str = "right", other=None, waist=0.0) -> np.ndarray:

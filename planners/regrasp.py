@@ -24,7 +24,7 @@ import networkx as nx
 import numpy as np
 
 from .collision import CollisionModel
-from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
+from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot, tcp_link
 from .motion import ArmChecker, MotionParams, rrt_connect, time_path
 from .prepare import PreparedObject
 from .tasks import Plan, Step, Task, table_pose
@@ -108,7 +108,7 @@ class RegraspPlanner:
         self.arms = tuple(arms)
         for a in self.arms:
             arm_prefix(a)  # validates
-        self.robot = robot or RobotModel()
+        self.robot = robot or shared_robot()
         self.params = params or RegraspParams()
         self.model = CollisionModel(self.robot)
         self.model.add_obstacle(OBJECT, list(prepared.object.pieces))

@@ -130,10 +130,14 @@ class RegraspEnv(gym.Env):
         self._mask = np.zeros(self.actions.n, bool)
         self._sites: dict = {}
         self._plan_rng = np.random.default_rng(0)
+        self.episode = 0  # resets so far, so that policies see a new episode
+        self.last_failure = ""
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self.episode += 1
+        self.last_failure = ""
         options = dict(options or {})
         rng = self.np_random
         for _ in range(100):  # tasks whose start offers some action (the T tube lying flat has none)
@@ -152,7 +156,7 @@ class RegraspEnv(gym.Env):
 
     def step(self, action):
         t0 = time.perf_counter()
-        failure, planning, execution, contacts = "", 0.0, 0.0, []
+        failure, planning, execution, contacts, duration = "", 0.0, 0.0, [], 0.0
         try:
             p = self.actions.decode(int(action))
         except (ValueError, TypeError, OverflowError):
@@ -166,14 +170,16 @@ class RegraspEnv(gym.Env):
                 t1 = time.perf_counter()
                 contacts = self._execute(p, step)
                 execution = time.perf_counter() - t1
+                duration = step.duration
         obs = self._observation()
         pos, rot = goal_distances(obs["achieved_goal"], obs["desired_goal"])
         success = bool(self._robot.holder is None and pos <= POSITION_TOLERANCE and rot <= ROTATION_TOLERANCE)
         dropped = self._dropped()
         if dropped:
             failure = "dropped"
+        self.last_failure = failure
         info = self._info(failure=failure, planning_time=planning, execution_time=execution, contacts=contacts,
-                          is_success=success)
+                          is_success=success, duration=duration, primitive=str(p) if p is not None else "")
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         if failure and failure != "dropped":
             reward -= self.failure_penalty
@@ -327,7 +333,7 @@ class RegraspEnv(gym.Env):
 
     def _info(self, **kw) -> dict:
         info = {"action_mask": self._mask.copy(), "is_success": False, "failure": "", "planning_time": 0.0,
-                "execution_time": 0.0}
+                "execution_time": 0.0, "duration": 0.0, "primitive": ""}
         info.update(kw)
         return info
 

@@ -84,9 +84,13 @@ class Player:
                 self.world.attach(self.object_name, tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
 
     def settle(self) -> None:
-        """Physics until the released object has settled."""
+        """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps."""
         self.world.forget_contacts(self.object_name)
-        self.world.step(self.settle_steps)
+        for done in range(0, self.settle_steps, 12):
+            self.world.step(min(12, self.settle_steps - done))
+            v, w = self.world.velocity(self.object_name)
+            if done >= 12 and np.linalg.norm(v) < 1e-3 and np.linalg.norm(w) < 1e-2:
+                break
 
     def execute(self, step, k: int = 0) -> list:
         """Play one step; the unintended contacts as (k, waypoint index, Contact)."""

@@ -280,6 +280,11 @@ class World:
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
         pb.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
 
+    def velocity(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """A body's linear (m/s) and angular (rad/s) velocity, world frame."""
+        v, w = pb.getBaseVelocity(self.body_id(name), physicsClientId=self._client)
+        return np.array(v), np.array(w)
+
     def forget_contacts(self, name: str) -> None:
         """Drop the contacts pybullet keeps for a body from before it was teleported.
 

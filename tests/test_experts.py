@@ -1,0 +1,55 @@
+"""The planners as experts acting through env.step, on 30 seeded episodes per built-in object."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import regrasp_gym  # noqa: F401
+from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout
+from planners.objects import BUILTIN_OBJECTS
+
+EPISODES = 30
+CASES = [("SingleArmRegrasp-v0", SingleArmExpert), ("DualArmRegrasp-v0", DualArmExpert),
+         ("DualArmRegrasp-v0", MixedExpert)]
+
+
+@pytest.mark.parametrize("obj", BUILTIN_OBJECTS)
+@pytest.mark.parametrize("env_id,expert", CASES, ids=["single", "dual", "mixed"])
+def test_expert_succeeds_where_its_planner_does(env_id, expert, obj, prepared, handovers):
+    env = gym.make(env_id, object=obj)
+    try:
+        policy = expert(env, seed=0)
+        records = rollout(env, policy, EPISODES, seed=100)
+    finally:
+        env.close()
+    solvable = [r for r in records if r["planned"]]
+    # The planner alone, on each episode's task from its start, said whether it can be done;
+    # the expert through env.step must then do it, and cannot do what the planner cannot.
+    assert sum(r["success"] for r in solvable) >= 0.95 * len(solvable)
+    assert not any(r["success"] for r in records if not r["planned"])
+    if obj != "t_tube":
+        assert len(solvable) >= 0.8 * EPISODES
+    for r in records:
+        assert r["steps"] >= 1 and np.isfinite(r["planning_time"]) and r["execution_time"] >= 0
+
+
+def test_random_masked_policy_acts_only_within_the_mask(prepared):
+    env = gym.make("SingleArmRegrasp-v0", object="l_block")
+    try:
+        policy = RandomMaskedPolicy(env, seed=1)
+        records = rollout(env, policy, 3, seed=0)
+        assert all(r["failed_actions"] <= r["steps"] for r in records)
+        assert sum(r["steps"] for r in records) >= 3
+    finally:
+        env.close()
+
+
+def test_expert_needs_its_kind_of_environment(prepared):
+    env = gym.make("SingleArmRegrasp-v0", object="l_block")
+    try:
+        with pytest.raises(ValueError, match="dual-arm"):
+            DualArmExpert(env)
+    finally:
+        env.close()
