@@ -181,19 +181,27 @@ class RegraspEnv(gym.Env):
         info = self._info(failure=failure, planning_time=planning, execution_time=execution, contacts=contacts,
                           is_success=success, duration=duration, primitive=str(p) if p is not None else "")
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-        if failure and failure != "dropped":
-            reward -= self.failure_penalty
         terminated = success or dropped or not self._mask.any()
         if terminated and not success and not dropped and not self._mask.any():
             info["failure"] = info["failure"] or "stuck"
         return obs, reward, terminated, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
-        """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi), batched."""
+        """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi).
+
+        Batched over goals (N, 9) with ``info`` a dict or a sequence of N dicts; an action
+        that failed (``info["failure"]`` other than '' or 'dropped') costs ``failure_penalty`` more.
+        """
         pos, rot = goal_distances(achieved_goal, desired_goal)
         if self.reward_type == "sparse":
-            return -((pos > POSITION_TOLERANCE) | (rot > ROTATION_TOLERANCE)).astype(np.float64)
-        return -(pos + rot / np.pi)
+            reward = -((pos > POSITION_TOLERANCE) | (rot > ROTATION_TOLERANCE)).astype(np.float64)
+        else:
+            reward = -(pos + rot / np.pi)
+        infos = [info] if isinstance(info, dict) else list(info) if info is not None else []
+        failed = np.array([bool(i.get("failure")) and i.get("failure") != "dropped" for i in infos], dtype=float)
+        if len(failed) == np.size(reward):
+            reward = reward - self.failure_penalty * failed.reshape(np.shape(reward))
+        return reward
 
     def action_masks(self) -> np.ndarray:
         """Feasible actions (n,) booleans: preconditions hold and IK is solved (sb3-contrib's convention)."""

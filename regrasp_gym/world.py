@@ -7,6 +7,8 @@ Poses are 4x4 matrices in metres; quaternions exist only inside this module.
 
 from __future__ import annotations
 
+import os
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -97,6 +99,9 @@ class World:
     def __init__(self, gui: bool = False, table: bool = True, camera: Camera | None = None,
                  time_step: float = 1.0 / 240.0, robot: bool = True):
         self.camera = camera or Camera()
+        if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+            # pybullet would wait for an X server forever.
+            raise RuntimeError("the pybullet GUI needs a display (DISPLAY is not set); use render_mode='rgb_array'")
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise RuntimeError("could not connect to pybullet" + (" GUI (is there a display?)" if gui else ""))

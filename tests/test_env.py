@@ -42,6 +42,8 @@ def test_gymnasium_and_sb3_checkers_pass(name, render_mode, prepared, handovers)
     from gymnasium.utils.env_checker import check_env
 
     env = gym.make(name, object="l_block", render_mode=render_mode)
+    # The checker tries every listed render mode; 'human' needs a display, so list the headless one.
+    env.unwrapped.metadata = {**env.unwrapped.metadata, "render_modes": ["rgb_array"]}
     try:
         check_env(env.unwrapped, skip_render_check=render_mode is None)
         pytest.importorskip("stable_baselines3")
@@ -160,7 +162,8 @@ def test_subproc_vec_env_runs_both(prepared, handovers):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     for name in ENVS:
-        vec = SubprocVecEnv([lambda name=name: gym.make(name, object="l_block")] * 2)
+        # Workers start afresh: the "module:" form of the id imports the package there.
+        vec = SubprocVecEnv([lambda name=name: gym.make(f"regrasp_gym:{name}", object="l_block")] * 2)
         try:
             obs = vec.reset()
             masks = np.stack(vec.env_method("action_masks"))
