@@ -1,7 +1,7 @@
 """The paper's planners as expert policies acting through ``env.step``, and a random masked policy.
 
-An expert plans the environment's task with its planner (the intermediate yaw bins start
-at the goal yaw, as the environment's place actions do), turns the plan's primitive steps
+An expert plans the environment's task with its planner (its intermediate yaws are the
+environment's place bins, every 45 degrees, and its goal the last bin), turns the plan's primitive steps
 into action indices and plays them one per ``predict``. If an action fails in the
 environment, or a new episode starts, it plans again from where the object is.
 """
@@ -71,8 +71,7 @@ class PlannerExpert:
             return  # mid-plan: the fallback puts the object down first
         task = env.task
         t = time.perf_counter()
-        plan = self.planner.plan(Task(o.placement, task["goal_placement"], o.yaw, task["goal_yaw"], env.arms,
-                                      yaw_origin=task["goal_yaw"]), self.rng)
+        plan = self.planner.plan(Task(o.placement, task["goal_placement"], o.yaw, task["goal_yaw"], env.arms), self.rng)
         self.planning_time += time.perf_counter() - t
         self.plans += 1
         self.last_plan = plan
@@ -88,8 +87,10 @@ class PlannerExpert:
         if step.kind == "pick":
             return A.encode(Primitive("pick", arm=step.arm, grasp=step.grasp))
         if step.kind == "place":
-            turn = (step.yaw - self.env.task["goal_yaw"]) % (2 * np.pi)
-            b = int(np.round(turn / (2 * np.pi / A.yaw_bins))) % A.yaw_bins
+            if step.yaw == self.env.task["goal_yaw"]:
+                b = A.yaw_bins  # the goal's yaw
+            else:
+                b = int(np.round((step.yaw % (2 * np.pi)) / (2 * np.pi / A.yaw_bins))) % A.yaw_bins
             return A.encode(Primitive("place", placement=step.placement, yaw_bin=b))
         if step.kind == "present":
             return A.encode(Primitive("present", handover=step.placement))
@@ -98,7 +99,7 @@ class PlannerExpert:
     def _fallback(self, mask: np.ndarray) -> int:
         """Without a plan: put a held object down (at the goal if it can), else the first feasible action."""
         A = self.env.actions
-        goal = A.encode(Primitive("place", placement=self.env.task["goal_placement"], yaw_bin=0))
+        goal = A.encode(Primitive("place", placement=self.env.task["goal_placement"], yaw_bin=A.yaw_bins))
         if mask[goal]:
             return goal
         places = np.flatnonzero(mask[A.start("place"):A.start("present")])

@@ -3,9 +3,10 @@
 Index ranges, in order:
 
 - ``pick(arm, grasp)``: arm-major, one block of ``n_grasps`` per arm of the environment;
-- ``place(placement, yaw_bin)``: placement-major, ``yaw_bins`` per placement; bin b turns
-  the object by ``goal_yaw + 2 pi b / yaw_bins`` at the work spot, so bin 0 of the goal
-  placement is exactly the goal pose;
+- ``place(placement, yaw_bin)``: placement-major, ``yaw_bins + 1`` per placement; bin
+  b < yaw_bins turns the object to the yaw ``2 pi b / yaw_bins`` at the work spot, and the
+  last bin (``yaw_bins``) to the goal's yaw, so the goal placement's last bin is exactly the
+  goal pose;
 - dual arm only: ``present(handover)``, one per hand-over configuration, then
   ``receive(grasp)``, one per grasp (the free hand takes the object with that grasp).
 """
@@ -30,7 +31,7 @@ class Primitive:
         if self.kind == "pick":
             return f"pick({self.arm}, grasp {self.grasp})"
         if self.kind == "place":
-            return f"place(placement {self.placement}, yaw bin {self.yaw_bin})"
+            return f"place(placement {self.placement}, yaw bin {self.yaw_bin})"  # the last bin: the goal yaw
         if self.kind == "present":
             return f"present(hand-over {self.handover})"
         return f"receive(grasp {self.grasp})"
@@ -50,7 +51,7 @@ class ActionSet:
     def _starts(self) -> dict:
         pick = 0
         place = pick + len(self.arms) * self.n_grasps
-        present = place + self.n_placements * self.yaw_bins
+        present = place + self.n_placements * (self.yaw_bins + 1)
         receive = present + self.n_handovers
         end = receive + (self.n_grasps if self.n_handovers else 0)
         return {"pick": pick, "place": place, "present": present, "receive": receive, "end": end}
@@ -74,7 +75,7 @@ class ActionSet:
             arm, g = divmod(a - s["pick"], self.n_grasps)
             return Primitive("pick", arm=self.arms[arm], grasp=g)
         if a < s["present"]:
-            p, b = divmod(a - s["place"], self.yaw_bins)
+            p, b = divmod(a - s["place"], self.yaw_bins + 1)
             return Primitive("place", placement=p, yaw_bin=b)
         if a < s["receive"]:
             return Primitive("present", handover=a - s["present"])
@@ -86,7 +87,7 @@ class ActionSet:
         if p.kind == "pick":
             return s["pick"] + self.arms.index(p.arm) * self.n_grasps + p.grasp
         if p.kind == "place":
-            return s["place"] + p.placement * self.yaw_bins + p.yaw_bin
+            return s["place"] + p.placement * (self.yaw_bins + 1) + p.yaw_bin
         if p.kind == "present" and self.n_handovers:
             return s["present"] + p.handover
         if p.kind == "receive" and self.n_handovers:

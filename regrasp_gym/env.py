@@ -248,7 +248,9 @@ class RegraspEnv(gym.Env):
         return _ObjectState(T, True, k, float(np.arctan2(R[1, 0], R[0, 0])))
 
     def _yaw(self, b: int) -> float:
-        return self._goal[1] + 2 * np.pi * b / self.actions.yaw_bins
+        """The yaw (rad) of place bin b: every 2 pi / yaw_bins, and the last bin the goal's."""
+        B = self.actions.yaw_bins
+        return self._goal[1] if b == B else 2 * np.pi * b / B
 
     def _precondition(self, p: Primitive) -> bool:
         """Whether the state allows the primitive at all (before IK)."""
@@ -270,7 +272,7 @@ class RegraspEnv(gym.Env):
                 self._sites[("pick", arm)] = site
                 m[A.start("pick") + self.arms.index(arm) * A.n_grasps + site.grasps[arm]] = True
         elif holder is not None:
-            wanted = [(k, self._yaw(b)) for k in range(A.n_placements) for b in range(A.yaw_bins)]
+            wanted = [(k, self._yaw(b)) for k in range(A.n_placements) for b in range(A.yaw_bins + 1)]
             sites = self.engine.table_sites(holder, wanted, rng, WORK_SPOT, only=[self._held])
             self._sites["place"] = sites
             m[A.start("place"):A.start("present")] = [len(s.grasps[holder]) > 0 for s in sites]
@@ -294,7 +296,7 @@ class RegraspEnv(gym.Env):
         if p.kind == "pick":
             step = e.pick(state, p.arm, self._sites[("pick", p.arm)], p.grasp, rng)
         elif p.kind == "place":
-            site = self._sites["place"][p.placement * self.actions.yaw_bins + p.yaw_bin]
+            site = self._sites["place"][p.placement * (self.actions.yaw_bins + 1) + p.yaw_bin]
             step = e.place(state, state.holder, site, self._held, rng, home=self.dual)
         elif p.kind == "present":
             step = e.present(state, state.holder, e.handover_site(p.handover), self._held, rng)

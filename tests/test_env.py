@@ -60,7 +60,7 @@ def test_spaces_and_action_decoding(envs):
     kinds = [env.actions.decode(a).kind for a in range(A.n)]
     assert kinds.count("pick") == 2 * A.n_grasps and kinds.count("receive") == A.n_grasps
     assert kinds.count("present") == len(env.handovers.rotations) == 336
-    assert kinds.count("place") == A.n_placements * A.yaw_bins
+    assert kinds.count("place") == A.n_placements * (A.yaw_bins + 1)
     for a in (0, A.start("place") + 3, A.start("present") + 5, A.n - 1):
         assert A.encode(A.decode(a)) == a
     assert env.describe_action(A.start("place")) == "place(placement 0, yaw bin 0)"
@@ -113,14 +113,12 @@ def test_same_seed_same_episode(name, prepared, handovers):
 
 def test_random_actions_never_crash_or_give_nan(envs):
     rng = np.random.default_rng(0)
-    steps = 0
+    steps = executed = 0
     for name, env in envs.items():
         env.reset(seed=5)
         for _ in range(1000):
             mask = env.unwrapped.action_masks()
-            # Half uniformly over the whole space (mostly masked out), half among the feasible.
-            a = int(rng.integers(env.action_space.n)) if rng.random() < 0.5 or not mask.any() else \
-                int(rng.choice(np.flatnonzero(mask)))
+            a = int(rng.integers(env.action_space.n))  # uniformly: mostly masked out, some feasible
             obs, reward, terminated, truncated, info = env.step(a)
             steps += 1
             assert np.isfinite(reward)
@@ -129,9 +127,10 @@ def test_random_actions_never_crash_or_give_nan(envs):
             assert info["failure"] in ("", "invalid", "ik", "collision", "motion", "dropped", "stuck")
             if not mask[a]:
                 assert info["failure"] in ("invalid", "ik") and reward < -1.0
+            executed += bool(mask[a]) and not info["failure"]
             if terminated or truncated:
                 env.reset()
-    assert steps == 2000
+    assert steps == 2000 and executed > 20
     # Out-of-range and odd actions are invalid, not errors.
     env = envs["SingleArmRegrasp-v0"]
     env.reset(seed=0)
