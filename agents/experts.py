@@ -3,7 +3,8 @@
 An expert plans the environment's task with its planner (its intermediate yaws are the
 environment's place bins, every 45 degrees, and its goal the last bin), turns the plan's primitive steps
 into action indices and plays them one per ``predict``. If an action fails in the
-environment, or a new episode starts, it plans again from where the object is.
+environment, or a new episode starts, it plans again from where the object is (a held
+object is put down first). Where its planner finds no plan, the expert idles.
 """
 
 from __future__ import annotations
@@ -58,6 +59,11 @@ class PlannerExpert:
         if self.queue and mask[self.queue[0]]:
             return self.queue.pop(0), state
         self.queue = []
+        if self._given_up:
+            # No plan from here: idle on an action that leaves the state as it is (a masked-out
+            # one) until the episode ends, so that the episode fails as the planner says.
+            idle = np.flatnonzero(~mask)
+            return int(idle[0]) if len(idle) else 0, state
         return self._fallback(mask), state
 
     def _replan(self, new_episode: bool) -> None:

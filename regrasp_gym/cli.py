@@ -11,33 +11,63 @@ import numpy as np
 
 
 def _demo(args: argparse.Namespace) -> int:
-    """Load the world and print each arm's TCP pose, from pybullet and from the planners."""
-    from planners.kinematics import HOME, RobotModel
-    from .world import World
+    """Run one expert episode in an environment; show it in the GUI or write a video."""
+    import gymnasium as gym
 
-    robot = RobotModel()
-    with World(gui=args.gui) as world:
-        world.set_joint_positions(HOME)
-        out = {}
-        for arm in ("right", "left"):
-            q = HOME[3:9] if arm == "right" else HOME[9:15]
-            sim = world.tcp_pose(arm)
-            fk = robot.arm(arm).fk(q)
-            out[arm] = {"position_m": sim[:3, 3].round(6).tolist(),
-                        "rotation": sim[:3, :3].round(6).tolist(),
-                        "fk_vs_pybullet_m": float(np.abs(fk[:3, 3] - sim[:3, 3]).max())}
-        contacts = world.contacts("robot")
+    import regrasp_gym  # noqa: F401
+    from agents import DualArmExpert, MixedExpert, SingleArmExpert, rollout
+
+    expert = args.expert or ("single" if args.env.startswith("Single") else "mixed")
+    if (expert == "single") != args.env.startswith("Single"):
+        print(f"regrasp demo: the {expert} expert needs the {'single' if expert == 'single' else 'dual'}-arm "
+              "environment", file=sys.stderr)
+        return 2
+    frames: list = []
+    if args.video:
+        try:
+            import imageio.v2 as imageio
+        except ImportError:
+            print("regrasp demo: --video needs imageio (pip install 'regrasp-gym[video]')", file=sys.stderr)
+            return 2
+    render_mode = "human" if args.gui else ("rgb_array" if args.video else None)
+    try:
+        env = gym.make(args.env, object=args.object, render_mode=render_mode)
+    except RuntimeError as e:
+        print(f"regrasp demo: {e}", file=sys.stderr)
+        return 2
+    try:
+        if args.video:
+            count = [0]
+
+            def grab() -> None:
+                count[0] += 1
+                if count[0] % 4 == 0:  # about 12 frames per second of robot motion
+                    frames.append(env.render())
+
+            env.unwrapped.player.on_waypoint = grab
+        policy = {"single": SingleArmExpert, "dual": DualArmExpert, "mixed": MixedExpert}[expert](env, seed=args.seed)
+        record = rollout(env, policy, 1, seed=args.seed)[0]
+        steps = [s.describe() for s in policy.last_plan.steps] if policy.last_plan is not None else []
+        if args.video and frames:
+            imageio.mimsave(args.video, frames, fps=24)
+    finally:
+        env.close()
+    out = {**record, "expert": expert, "env": args.env, "object": args.object, "plan": steps}
+    if args.video:
+        out["video"] = args.video
+        out["frames"] = len(frames)
     if args.json:
-        print(json.dumps({"tcp": out, "contacts": len(contacts)}, indent=2))
-    else:
-        print("HiroNX at its home pose (world frame, metres):")
-        for arm, d in out.items():
-            x, y, z = d["position_m"]
-            print(f"  {arm:5s} TCP at ({x:+.4f}, {y:+.4f}, {z:+.4f})  "
-                  f"approach {np.round(np.array(d['rotation'])[:, 0], 3).tolist()}  "
-                  f"|FK - pybullet| = {d['fk_vs_pybullet_m']:.1e} m")
-        print(f"  unintended contacts: {len(contacts)}")
-    return 0
+        print(json.dumps(out, indent=2, default=float))
+        return 0
+    t = env.unwrapped.task
+    print(f"{args.env} with {args.object}: placement {t['init_placement']} at {np.degrees(t['init_yaw']):.0f} deg "
+          f"-> placement {t['goal_placement']} at {np.degrees(t['goal_yaw']):.0f} deg; {expert} expert")
+    for s in steps:
+        print(f"  {s}")
+    print(f"  {'success' if record['success'] else 'failed'} in {record['steps']} steps; planning "
+          f"{record['planning_time']:.2f} s, robot time {record['execution_time']:.1f} s, "
+          f"{record['arms_used']} arm(s)" + (f"; video: {args.video} ({len(frames)} frames)" if args.video else ""))
+    return 0 if record["success"] else 1
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -214,9 +244,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="Single-arm and dual-arm regrasp planning for a HiroNX robot in pybullet.")
     parser.add_argument("--version", action="version", version="regrasp-gym 0.1.0")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    demo = sub.add_parser("demo", help="load the world and print the robot's TCP poses")
+    demo = sub.add_parser("demo", help="run an expert episode in an environment (GUI or video)")
+    demo.add_argument("--env", default="DualArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
+    demo.add_argument("--object", default="box_part", help="a built-in object or a mesh file")
+    demo.add_argument("--expert", choices=["single", "dual", "mixed"],
+                      help="default: single on the single-arm env, mixed on the dual-arm env")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--video", help="write the episode to this video file (.mp4, .gif)")
     demo.add_argument("--json", action="store_true", help="print JSON")
-    demo.add_argument("--gui", action="store_true", help="open the pybullet GUI")
+    demo.add_argument("--gui", action="store_true", help="show it in the pybullet GUI")
     demo.set_defaults(func=_demo)
     info = sub.add_parser("info", help="an object's size, grasps and stable placements")
     info.add_argument("object", help="a built-in object (t_tube, l_block, box_part) or a mesh file")

@@ -56,6 +56,7 @@ class Player:
         # Physics: position-controlled joints stepping the simulation at ``speed`` rad/s, the held
         # object on a fixed constraint; otherwise joints and the held object are set directly.
         self.physics, self.speed = physics, speed
+        self.on_waypoint = None  # called after every waypoint (to record frames, say)
         self.reset()
 
     def reset(self) -> None:
@@ -130,6 +131,8 @@ class Player:
                     self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
                                         @ invert_pose(self.grasps.poses[self.held_grasp]))
             found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
+            if self.on_waypoint is not None:
+                self.on_waypoint()
         return found
 
 

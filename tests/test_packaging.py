@@ -47,17 +47,24 @@ def test_the_three_packages_import():
         assert pkg.__version__ == importlib.metadata.version("regrasp-gym")
 
 
-def test_console_script_help_and_demo(capsys):
+def test_console_script_help_and_demo(capsys, tmp_path, handovers):
     # The installed entry point beside this interpreter, as a user runs it.
     exe = Path(sys.executable).parent / "regrasp"
     cmd = [str(exe)] if exe.exists() else [shutil.which("regrasp") or "regrasp"]
     out = subprocess.run(cmd + ["--help"], capture_output=True, text=True, check=True)
     assert "usage: regrasp" in out.stdout and "demo" in out.stdout
-    assert main(["demo", "--json"]) == 0
+    assert main(["demo", "--env", "SingleArmRegrasp-v0", "--object", "l_block", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert set(report["tcp"]) == {"right", "left"}
-    assert report["contacts"] == 0
-    assert report["tcp"]["right"]["fk_vs_pybullet_m"] < 1e-6
+    assert report["success"] and report["expert"] == "single" and report["plan"][0].startswith("pick")
+    assert main(["demo", "--env", "SingleArmRegrasp-v0", "--expert", "dual"]) == 2
+    assert "dual-arm environment" in capsys.readouterr().err
+    try:
+        import imageio  # noqa: F401
+    except ImportError:
+        return
+    video = tmp_path / "demo.gif"
+    assert main(["demo", "--object", "l_block", "--video", str(video), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frames"] > 10 and video.stat().st_size > 10_000
 
 
 def test_info_command(capsys, tmp_path, monkeypatch):
