@@ -15,7 +15,6 @@ import fcl
 import numpy as np
 
 from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
-from .transforms import make_pose
 from .resources import HIRONX_SRDF, TABLE_URDF, asset_path
 from .urdf import Shape, load_srdf_allowed, load_urdf
 

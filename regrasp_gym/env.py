@@ -26,7 +26,6 @@ from planners.objects import load_object
 from planners.prepare import prepare_object
 from planners.regrasp import OPEN, RegraspParams, RegraspPlanner, RobotState
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
-from planners.transforms import rotation_angle
 
 from .actions import ActionSet, Primitive
 from .playback import Player
@@ -235,10 +234,10 @@ class RegraspEnv(gym.Env):
         self.player.reset()
         self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
         self._held = -1
-        self._object = self._classify(self.world.pose("object"), fallback=(init, init_yaw))
+        self._object = self._classify(self.world.pose("object"))
         self._update_mask()
 
-    def _classify(self, T: np.ndarray, fallback) -> _ObjectState:
+    def _classify(self, T: np.ndarray) -> _ObjectState:
         """The placement and yaw of an object pose lying on the table: the placement whose
         standing direction matches, turned about the vertical."""
         P = self.prepared.placements.poses  # (P, 4, 4) object frame to placement frame
@@ -314,12 +313,12 @@ class RegraspEnv(gym.Env):
         self._robot.q = self.player.q.copy()
         if p.kind == "place":
             self._held = -1
-            self._object = self._classify(self.world.pose("object"), fallback=(p.placement, self._yaw(p.yaw_bin)))
+            self._object = self._classify(self.world.pose("object"))
         else:
+            # In a hand: lifted off the table after a pick, at hand-over k after a present or receive.
             self._held = step.grasp
-            on_table = p.kind == "pick"
             self._object = _ObjectState(self.world.pose("object"), False, -1, 0.0,
-                                        -1 if on_table else step.placement)
+                                        -1 if p.kind == "pick" else step.placement)
         self._update_mask()
         return contacts
 

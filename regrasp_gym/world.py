@@ -19,7 +19,7 @@ import pybullet as pb
 from planners.kinematics import ARMS, HOME, JOINT_ORDER, default_base_pose, gripper_joints, tcp_link
 from planners.resources import GRIPPER_URDF, HIRONX_SRDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
-from planners.urdf import load_srdf_allowed, load_urdf
+from planners.urdf import load_srdf_allowed
 
 
 @dataclass(frozen=True)
