@@ -128,6 +128,7 @@ class RegraspEnv(gym.Env):
         self._goal = (0, 0.0, np.eye(4))
         self._mask = np.zeros(self.actions.n, bool)
         self._sites: dict = {}
+        self._episode_sites: dict = {}
         self._plan_rng = np.random.default_rng(0)
         self.episode = 0  # resets so far, so that policies see a new episode
         self.last_failure = ""
@@ -230,6 +231,7 @@ class RegraspEnv(gym.Env):
         T = table_pose(self.prepared.placements.poses[init], init_yaw, WORK_SPOT)
         self._task = {"init_placement": init, "init_yaw": init_yaw, "goal_placement": goal, "goal_yaw": goal_yaw}
         self._goal = (goal, goal_yaw, table_pose(self.prepared.placements.poses[goal], goal_yaw, WORK_SPOT))
+        self._episode_sites = {}
         self.world.set_pose("object", T)
         self.player.reset()
         self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
@@ -271,10 +273,9 @@ class RegraspEnv(gym.Env):
                 self._sites[("pick", arm)] = site
                 m[A.start("pick") + self.arms.index(arm) * A.n_grasps + site.grasps[arm]] = True
         elif holder is not None:
-            wanted = [(k, self._yaw(b)) for k in range(A.n_placements) for b in range(A.yaw_bins + 1)]
-            sites = self.engine.table_sites(holder, wanted, rng, WORK_SPOT, only=[self._held])
+            sites = self._place_sites(holder)
             self._sites["place"] = sites
-            m[A.start("place"):A.start("present")] = [len(s.grasps[holder]) > 0 for s in sites]
+            m[A.start("place"):A.start("present")] = [self._held in s.grasps[holder] for s in sites]
             if self.dual:
                 hs = self.handovers
                 ks = hs.rotation[(hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)]
@@ -287,6 +288,21 @@ class RegraspEnv(gym.Env):
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
         self._mask = m
+
+    def _place_sites(self, arm: str) -> list:
+        """Every place target (placement-major, yaw bins then the goal's yaw) with all of an arm's grasps.
+
+        The bins every 45 degrees do not depend on the task: they are the planners' own
+        intermediate poses, solved once per environment; the goal's yaw is solved once per episode.
+        """
+        fixed = self.engine.intermediate_sites(WORK_SPOT, arms=(arm,))
+        key = ("goal sites", arm)
+        if key not in self._episode_sites:
+            wanted = [(k, self._goal[1]) for k in range(self.actions.n_placements)]
+            self._episode_sites[key] = self.engine.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT)
+        goal = self._episode_sites[key]
+        B = self.actions.yaw_bins
+        return [fixed[k * B + b] if b < B else goal[k] for k in range(self.actions.n_placements) for b in range(B + 1)]
 
     def _plan(self, p: Primitive):
         """The planned Step of a feasible primitive, or None and why not."""
