@@ -121,7 +121,10 @@ class RegraspEnv(gym.Env):
         self.world = World(gui=render_mode == "human", camera=Camera(width=camera_width, height=camera_height))
         self.world.load_object("object", self.prepared.object.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
                                pieces=self.prepared.object.pieces, mass=mass)
-        self.player = Player(self.world, self.prepared.grasps, "object", physics=execution == "physics")
+        # Waypoints 0.04 rad apart are checked for contacts: the planner's own check already
+        # keeps every point of the robot 5 mm clear between its waypoints.
+        self.player = Player(self.world, self.prepared.grasps, "object", resolution=0.04,
+                             physics=execution == "physics")
         self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
         self._object = _ObjectState(np.eye(4))
         self._held = -1
@@ -290,16 +293,18 @@ class RegraspEnv(gym.Env):
         self._mask = m
 
     def _place_sites(self, arm: str) -> list:
-        """Every place target (placement-major, yaw bins then the goal's yaw) with all of an arm's grasps.
+        """Every place target (placement-major, yaw bins then the goal's yaw) for the arm's held grasp.
 
         The bins every 45 degrees do not depend on the task: they are the planners' own
-        intermediate poses, solved once per environment; the goal's yaw is solved once per episode.
+        intermediate poses, solved once per environment for every grasp; the goal's yaw is
+        solved once per episode and held grasp.
         """
         fixed = self.engine.intermediate_sites(WORK_SPOT, arms=(arm,))
-        key = ("goal sites", arm)
+        key = (arm, self._held)
         if key not in self._episode_sites:
             wanted = [(k, self._goal[1]) for k in range(self.actions.n_placements)]
-            self._episode_sites[key] = self.engine.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT)
+            self._episode_sites[key] = self.engine.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT,
+                                                               only=[self._held])
         goal = self._episode_sites[key]
         B = self.actions.yaw_bins
         return [fixed[k * B + b] if b < B else goal[k] for k in range(self.actions.n_placements) for b in range(B + 1)]

@@ -126,7 +126,7 @@ class Player:
             if self.physics:
                 self.world.drive(self.q, self.jaw, steps=steps)
             else:
-                self.world.set_joint_positions(self.q)
+                self.world.set_arm_positions(arm, qa)
                 if self.holder is not None:
                     self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
                                         @ invert_pose(self.grasps.poses[self.held_grasp]))

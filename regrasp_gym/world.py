@@ -326,6 +326,16 @@ class World:
             for arm, w in zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))):
                 self.set_jaw(arm, w)
 
+    def set_arm_positions(self, arm: str, q) -> None:
+        """Teleport one arm's six joints to q (6,), radians."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise ValueError("q must be 6 finite joint values")
+        uid = self.body_id("robot")
+        p = "RARM" if arm == "right" else "LARM"
+        for i, v in enumerate(q):
+            pb.resetJointState(uid, self._joint_index[f"{p}_JOINT{i}"], float(v), 0.0, physicsClientId=self._client)
+
     def set_jaw(self, arm: str, width: float) -> None:
         """Open one gripper to a jaw width in metres (clipped to the stroke)."""
         uid = self.body_id("robot")
