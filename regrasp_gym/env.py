@@ -33,6 +33,7 @@ from .world import Camera, World
 
 POSITION_TOLERANCE = 0.01  # m
 ROTATION_TOLERANCE = np.radians(3.0)
+PENALISED = ("invalid", "ik", "collision", "motion")  # failures of the action itself
 ARM_COLUMNS = np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for a in ARMS for i in range(6)])
 
 
@@ -184,16 +185,16 @@ class RegraspEnv(gym.Env):
         info = self._info(failure=failure, planning_time=planning, execution_time=execution, contacts=contacts,
                           is_success=success, duration=duration, primitive=str(p) if p is not None else "")
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
-        terminated = success or dropped or not self._mask.any()
-        if terminated and not success and not dropped and not self._mask.any():
-            info["failure"] = info["failure"] or "stuck"
-        return obs, reward, terminated, False, info
+        stuck = not (success or dropped or self._mask.any())  # no feasible action is left
+        if stuck and not failure:
+            info["failure"] = "stuck"
+        return obs, reward, success or dropped or stuck, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
         """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi).
 
         Batched over goals (N, 9) with ``info`` a dict or a sequence of N dicts; an action
-        that failed (``info["failure"]`` other than '' or 'dropped') costs ``failure_penalty`` more.
+        that could not be done (``info["failure"]`` in PENALISED) costs ``failure_penalty`` more.
         """
         pos, rot = goal_distances(achieved_goal, desired_goal)
         if self.reward_type == "sparse":
@@ -201,7 +202,7 @@ class RegraspEnv(gym.Env):
         else:
             reward = -(pos + rot / np.pi)
         infos = [info] if isinstance(info, dict) else list(info) if info is not None else []
-        failed = np.array([bool(i.get("failure")) and i.get("failure") != "dropped" for i in infos], dtype=float)
+        failed = np.array([i.get("failure") in PENALISED for i in infos], dtype=float)
         if len(failed) == np.size(reward):
             reward = reward - self.failure_penalty * failed.reshape(np.shape(reward))
         return reward
