@@ -346,22 +346,26 @@ class RegraspPlanner:
         """From the arm's joints to the pre-grasp, down the approach, close, and up the lift with the object."""
         i = site.slot(arm, grasp)
         width = self._width(grasp)
-        open_jaw = self._with_jaw(state, arm, width + self.params.jaw_clearance)
         self.model.set_obstacle_pose(OBJECT, site.T)
-        transit = self._rrt(state, arm, site.q_pre[arm][i], open_jaw, rng)
-        if transit is None:
-            return None
-        approach = self._straight(state, arm, site.q_pre[arm][i], site.q_grasp[arm][i], open_jaw)
-        if approach is None:
+        reach = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.params.jaw_clearance), rng)
+        if reach is None:
             return None
         with self._holding(arm, grasp):
             lift = self._straight(state, arm, site.q_grasp[arm][i], site.q_lift[arm][i],
                                   self._with_jaw(state, arm, width), skip_start=True)
         if lift is None:
             return None
-        traj = np.concatenate([transit, approach[1:], lift[1:]])
+        traj = np.concatenate([reach, lift[1:]])
         self._commit(state, arm, traj[-1], width, holder=arm)
-        return self._step("pick", arm, grasp, traj, site, len(transit) + len(approach) - 2)
+        return self._step("pick", arm, grasp, traj, site, len(reach) - 1)
+
+    def _reach(self, state: RobotState, arm: str, site: Site, i: int, jaw, rng) -> np.ndarray | None:
+        """The free arm from where it is to the pre-grasp of slot i, then straight in to the grasp; or None."""
+        transit = self._rrt(state, arm, site.q_pre[arm][i], jaw, rng)
+        if transit is None:
+            return None
+        approach = self._straight(state, arm, site.q_pre[arm][i], site.q_grasp[arm][i], jaw)
+        return None if approach is None else np.concatenate([transit, approach[1:]])
 
     def place(self, state: RobotState, arm: str, site: Site, grasp: int, rng, home: bool = False) -> Step | None:
         """Carry the object from the arm's joints to the lift pose over a tabletop site, down, open, and back
@@ -412,14 +416,9 @@ class RegraspPlanner:
         i, j = site.slot(arm, grasp), site.slot(giver, given)
         width, given_width = self._width(grasp), self._width(given)
         with self._holding(giver, given):
-            open_jaw = self._with_jaw(state, arm, width + self.params.jaw_clearance)
-            transit = self._rrt(state, arm, site.q_pre[arm][i], open_jaw, rng)
-            if transit is None:
-                return None
-            approach = self._straight(state, arm, site.q_pre[arm][i], site.q_grasp[arm][i], open_jaw)
-        if approach is None:
+            traj = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.params.jaw_clearance), rng)
+        if traj is None:
             return None
-        traj = np.concatenate([transit, approach[1:]])
         after = RobotState(state.q.copy(), state.jaw.copy(), arm)
         self._commit(after, arm, traj[-1], width, holder=arm)
         after.jaw[ARMS.index(giver)] = given_width + self.params.jaw_clearance
