@@ -47,7 +47,7 @@ class HandoverPlanner(RegraspPlanner):
             site.add(arm, hs.grasp[i], hs.q[i], hs.q_pre[i], hs.q[i])
         return site
 
-    def _with_pairs(self, site: Site) -> Site:
+    def with_pairs(self, site: Site) -> Site:
         """The hand-over site with its pairs marked ``blocked`` where the hands collide, or the arms do.
 
         Besides the two hands, the arms must be free of each other at the grasp, at the
@@ -97,7 +97,7 @@ class HandoverPlanner(RegraspPlanner):
                 if not len(a) or not len(b) or self.handovers.collide(a, master, b).all():
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
-                air = self._with_pairs(site.restrict({master: a, slave: b}))
+                air = self.with_pairs(site.restrict({master: a, slave: b}))
                 if air.blocked.all():
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
@@ -167,7 +167,7 @@ class MixedPlanner(HandoverPlanner):
                 plan.timing["graph"] += time.perf_counter() - t
                 continue
             # Transfers to the hand-over from every tabletop site, without recording it in where.
-            self.add_site(G, h, self._with_pairs(site), {key: list(at) for key, at in where.items()})
+            self.add_site(G, h, self.with_pairs(site), {key: list(at) for key, at in where.items()})
             plan.timing["graph"] += time.perf_counter() - t
             plan.handovers_tried += 1
             steps = self.search(G, sites + [site], rng, plan, t_start)

@@ -295,7 +295,8 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         side = 1.0 if arm == "right" else -1.0
         cand = np.flatnonzero(side * tcp[:, 1, 0] >= 0.0)
         kin = robot.arm(arm)
-        home = HOME[[JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]]
+        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]
+        home = HOME[cols]
         ik = kin.ik(tcp[cand], rng, q0=home, seeds_per_round=(2, 4))
         ok = ik.success
         pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
@@ -306,7 +307,7 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
             sel = np.flatnonzero(ok)
             if len(sel):
                 full = np.tile(HOME, (len(sel), 1))
-                full[:, [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]] = q[sel]
+                full[:, cols] = q[sel]
                 jaw = np.full((len(sel), 2), 0.085)
                 jaw[:, a] = width[sel]
                 ok[sel[model.collides(full, jaw, obstacles=False)]] = False

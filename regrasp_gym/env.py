@@ -286,8 +286,8 @@ class RegraspEnv(gym.Env):
                 m[A.start("present") + ks] = True
                 if not o.on_table and o.handover >= 0:
                     other = ARMS[1 - ARMS.index(holder)]
-                    site = self.engine._with_pairs(self.engine.handover_site(o.handover).restrict(
-                        {holder: [self._held], other: self.engine.handover_site(o.handover).grasps[other]}))
+                    air = self.engine.handover_site(o.handover)
+                    site = self.engine.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
