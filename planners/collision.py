@@ -43,6 +43,35 @@ class CollisionResult:
     pairs: list | None = None  # per configuration: sorted list of (name, name) pairs
 
 
+@dataclass(frozen=True)
+class _Pairs:
+    """The shape pairs to test, grouped by body so that the broad phase can skip far bodies whole.
+
+    Shapes belong to contiguous groups (a robot shape alone, or all the pieces of one
+    object); ``ia``/``ib`` are the pairs sorted by group pair, and group pair k holds the
+    pairs ``offsets[k]:offsets[k + 1]`` between groups ``ga[k]`` and ``gb[k]``.
+    """
+
+    shapes: ShapeSet
+    ia: np.ndarray
+    ib: np.ndarray
+    starts: np.ndarray  # (G,) first shape of each group
+    ga: np.ndarray
+    gb: np.ndarray
+    offsets: np.ndarray  # (K + 1,)
+
+
+def _group_pairs(shapes: ShapeSet, ia, ib, starts) -> _Pairs:
+    """Pairs of shapes sorted and indexed by the pair of groups (bodies) they join."""
+    ia, ib, starts = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int), np.asarray(starts, dtype=int)
+    group = np.searchsorted(starts, np.arange(len(shapes.link)), side="right") - 1
+    key = group[ia] * len(starts) + group[ib]
+    order = np.argsort(key, kind="stable")
+    keys, first = np.unique(key[order], return_index=True)
+    return _Pairs(shapes, ia[order], ib[order], starts, keys // len(starts), keys % len(starts),
+                  np.append(first, len(order)))
+
+
 def _fcl_geometry(shape: Shape):
     if shape.kind == "box":
         return fcl.Box(*shape.size)
@@ -292,12 +321,15 @@ class CollisionModel:
         names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
         static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
         static += [self._obstacles[name] for name in names]
-        shapes, ia, ib = self._pairs(self_collision, table, tuple(names))
+        pairs = self._pairs(self_collision, table, tuple(names))
         if margin:
             key = ("grown", self_collision, table, tuple(names), margin)
             if key not in self._pair_cache:
-                self._pair_cache[key] = _grown(shapes, margin, len(self.robot_shapes.link))
-            shapes = self._pair_cache[key]
+                grown = _grown(pairs.shapes, margin, len(self.robot_shapes.link))
+                self._pair_cache[key] = _Pairs(grown, *(getattr(pairs, f) for f in
+                                                        ("ia", "ib", "starts", "ga", "gb", "offsets")))
+            pairs = self._pair_cache[key]
+        shapes = pairs.shapes
         links = self.robot.link_poses(q2, jaw)
         poses = self._robot_shape_poses(links)
         n = len(q2)
@@ -308,7 +340,7 @@ class CollisionModel:
             # Static shapes have one pose for every configuration.
             fixed = np.concatenate([pose @ s.origin for s, pose in static])
             poses = np.concatenate([poses, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
-        cfg, a, b = self._test(poses, shapes, ia, ib, first_only=not return_pairs)
+        cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
         collides = np.zeros(n, bool)
         collides[cfg] = True
         out_pairs = None
@@ -321,15 +353,17 @@ class CollisionModel:
             return CollisionResult(collides[:1], out_pairs[:1] if return_pairs else None)
         return CollisionResult(collides, out_pairs)
 
-    def _pairs(self, self_collision: bool, table: bool, names: tuple) -> tuple[ShapeSet, np.ndarray, np.ndarray]:
-        """All shapes (robot, then table, then the named obstacles) and the pairs to test."""
+    def _pairs(self, self_collision: bool, table: bool, names: tuple) -> _Pairs:
+        """All shapes (robot, then held objects, the table and the named obstacles) and the pairs to test."""
         key = (self_collision, table, names)
         if key not in self._pair_cache:
             held = list(self._attached.values())
-            static = ([self.table_shapes] if table else []) + [self._obstacles[name][0] for name in names]
+            static = ([self.table_shapes] if table and len(self.table_shapes.link) else [])
+            static += [self._obstacles[name][0] for name in names]
             moving = [self.robot_shapes] + [s for s, _, _ in held]
             shapes = _concat(moving + static)
             S = len(self.robot_shapes.link)
+            starts = list(range(S))  # each robot shape is a group of its own; each object one group
             ia, ib = (list(self._self_pairs[0]), list(self._self_pairs[1])) if self_collision else ([], [])
             start = S
             for s, link, _ in held:  # a held object against the robot, but the hand holding it
@@ -338,14 +372,16 @@ class CollisionModel:
                 robot = np.flatnonzero(~np.isin(self.robot_shapes.link, list(grip)))
                 ia += list(np.repeat(robot, len(mine)))
                 ib += list(np.tile(mine, len(robot)))
+                starts.append(start)
                 start += len(s.link)
             M = start  # robot and held objects, against every static shape
             for s in static:
                 O = len(s.link)
                 ia += list(np.repeat(np.arange(M), O))
                 ib += list(start + np.tile(np.arange(O), M))
+                starts.append(start)
                 start += O
-            self._pair_cache[key] = (shapes, np.array(ia, dtype=int), np.array(ib, dtype=int))
+            self._pair_cache[key] = _group_pairs(shapes, ia, ib, starts)
         return self._pair_cache[key]
 
     def _holding_links(self, link: str) -> set[str]:
@@ -361,24 +397,39 @@ class CollisionModel:
         """Boolean (N,) verdicts of ``check``."""
         return self.check(q, jaw, **kw).collides
 
-    def _test(self, P: np.ndarray, S: ShapeSet, ia: np.ndarray, ib: np.ndarray, first_only: bool = False):
+    def _test(self, P: np.ndarray, pairs: _Pairs, first_only: bool = False):
         """Colliding (config, shape a, shape b) triples among shape pairs over all configurations.
 
         P (N, S, 4, 4) holds every shape's world pose in every configuration. With
         ``first_only`` a configuration's FCL tests stop at its first hit (enough for a verdict).
         """
-        # World-axis bounding boxes of every shape's box, shape-major (S, N) per axis.
-        # Gathers along the first axis are cheap.
+        S = pairs.shapes
+        # World-axis bounding boxes of every shape's box, (3, S, N) with the batch last, and
+        # of every group: two bodies whose boxes are apart in a configuration skip all their
+        # shape pairs there (an object of 80 convex pieces is mostly far from most links).
         A = np.abs(P[..., :3, :3])
-        near = None
-        for i in range(3):
-            c = np.ascontiguousarray(P[..., i, 3].T)
-            e = np.ascontiguousarray((A[..., i, 0] * S.half[:, 0] + A[..., i, 1] * S.half[:, 1]
-                                      + A[..., i, 2] * S.half[:, 2]).T)
-            ok = np.abs(c[ia] - c[ib]) <= e[ia] + e[ib]
-            near = ok if near is None else near & ok
-        k, cfg = np.nonzero(near)
-        a, b = ia[k], ib[k]
+        c = np.ascontiguousarray(P[..., :3, 3].transpose(2, 1, 0))
+        e = np.stack([(A[..., i, 0] * S.half[:, 0] + A[..., i, 1] * S.half[:, 1] + A[..., i, 2] * S.half[:, 2]).T
+                      for i in range(3)])
+        lo, hi = c - e, c + e
+        if len(pairs.starts) < len(S.link):
+            glo, ghi = np.minimum.reduceat(lo, pairs.starts, axis=1), np.maximum.reduceat(hi, pairs.starts, axis=1)
+        else:
+            glo, ghi = lo, hi
+        near = ((glo[:, pairs.ga] <= ghi[:, pairs.gb]) & (glo[:, pairs.gb] <= ghi[:, pairs.ga])).all(0)
+        gp, cfg = np.nonzero(near)  # (group pair, configuration), K x N
+        counts = pairs.offsets[gp + 1] - pairs.offsets[gp]
+        # A pair of single shapes is settled by its groups' test; larger groups go shape by shape.
+        one = counts == 1
+        many = np.flatnonzero(~one)
+        n = counts[many]
+        k = np.repeat(pairs.offsets[gp[many]] - (np.cumsum(n) - n), n) + np.arange(n.sum())
+        cm = np.repeat(cfg[many], n)
+        am, bm = pairs.ia[k], pairs.ib[k]
+        keep = ((lo[:, am, cm] <= hi[:, bm, cm]) & (lo[:, bm, cm] <= hi[:, am, cm])).all(0)
+        k1 = pairs.offsets[gp[one]]
+        cfg = np.concatenate([cfg[one], cm[keep]])
+        a, b = np.concatenate([pairs.ia[k1], am[keep]]), np.concatenate([pairs.ib[k1], bm[keep]])
         # The exact box test settles box pairs, and prunes the others before FCL.
         hit = obb_overlap(P[cfg, a, :3, 3], P[cfg, a, :3, :3], S.half[a], P[cfg, b, :3, 3], P[cfg, b, :3, :3], S.half[b])
         if self.narrow_phase == "auto":
@@ -432,8 +483,8 @@ class CollisionModel:
         fixed = pose @ obs.origin
         poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
         G, O = len(idx), len(obs.link)
-        cfg, a, b = self._test(poses, shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G),
-                               first_only=not return_pairs)
+        pairs = _group_pairs(shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G), list(range(G + 1)))
+        cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
         out = np.zeros(n, bool)
         out[cfg] = True
         if return_pairs:

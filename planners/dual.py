@@ -21,8 +21,8 @@ import networkx as nx
 import numpy as np
 
 from .handover import HandoverParams, HandoverSet, handover_set
-from .kinematics import ARMS, HOME, RobotModel
-from .motion import ArmChecker
+from .kinematics import ARMS, RobotModel
+from .motion import ARM_MARGIN
 from .prepare import PreparedObject
 from .regrasp import RegraspParams, RegraspPlanner, Site
 from .tasks import Plan, Task
@@ -61,11 +61,10 @@ class HandoverPlanner(RegraspPlanner):
         if len(i):
             qr, ql = site.q_grasp["right"], site.q_grasp["left"]
             pr, pl = site.q_pre["right"], site.q_pre["left"]
-            margin = ArmChecker(self.model, "right", HOME).margin
             jaw = np.stack([self.prepared.grasps.jaw[r[i]], self.prepared.grasps.jaw[l[j]]], axis=1)
             jaw += self.params.jaw_clearance
             bad = np.zeros(len(i), bool)
-            for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], margin), (qr[i], pl[j], margin)):
+            for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], ARM_MARGIN), (qr[i], pl[j], ARM_MARGIN)):
                 bad |= self.model.collides(self._full("left", b, self._full("right", a)), jaw, obstacles=False, margin=m)
             blocked[i[bad], j[bad]] = True
         site.blocked = blocked

@@ -26,7 +26,6 @@ import trimesh
 from .cache import cached
 from .collision import CollisionModel, obb_overlap
 from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix
-from .resources import HIRONX_URDF, asset_path
 from .transforms import make_pose, rotation_angle
 
 # The hand's approach axis (TCP x) along a rotation's z axis: the hand frame is R @ HAND_AXES.
@@ -112,10 +111,6 @@ class HandoverMap:
         return self.points[self.best]
 
 
-def _robot_digest() -> str:
-    return hashlib.sha256(asset_path(*HIRONX_URDF).read_bytes()).hexdigest()
-
-
 def grid_points(params: HandoverParams) -> tuple[np.ndarray, tuple]:
     """The grid (P, 3) on the plane y = 0, x-major, and its shape (nx, nz)."""
     xs = np.arange(params.x_range[0], params.x_range[1] + 1e-9, params.grid_step)
@@ -155,7 +150,7 @@ def handover_map(robot: RobotModel | None = None, params: HandoverParams | None 
     params = params or HandoverParams()
     points, shape = grid_points(params)
     keep = ("x_range", "z_range", "grid_step", "map_subdivisions", "map_spins")
-    arrays, _ = cached("handover_map", _robot_digest(), {k: asdict(params)[k] for k in keep},
+    arrays, _ = cached("handover_map", robot.digest, {k: asdict(params)[k] for k in keep},
                        lambda: {"manipulability": point_manipulability(robot, points, params)})
     return HandoverMap(points, shape, arrays["manipulability"], params.min_manipulability)
 
@@ -264,7 +259,7 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
     rotations, direction = handover_rotations(params.subdivisions, params.spins)
     keep = {k: v for k, v in asdict(params).items() if not k.startswith("map_") and k != "min_manipulability"}
     keep["position"] = position.tolist()
-    keep["robot"] = _robot_digest()
+    keep["robot"] = robot.digest
     digest = prepared.object.digest + hashlib.sha256(prepared.grasps.poses.tobytes()).hexdigest()[:16]
 
     def compute() -> dict:

@@ -19,6 +19,7 @@ from .urdf import URDF, load_urdf
 WAIST_HEIGHT = 0.97  # the WAIST frame above the floor, metres (hironx.md)
 WAIST_JOINT = "CHEST_JOINT0"
 ARMS = ("right", "left")
+MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection in the plane y = 0 (the robot's symmetry)
 
 
 def default_base_pose() -> np.ndarray:
@@ -533,6 +534,59 @@ class RobotModel:
         if key not in self._arms:
             self._arms[key] = ArmKinematics(self.urdf, arm, waist_free, self.base_pose)
         return self._arms[key]
+
+    @cached_property
+    def digest(self) -> str:
+        """A SHA-256 of what planning depends on: joints, collision shapes and the base pose (cache keys)."""
+        import hashlib
+
+        h = hashlib.sha256(np.ascontiguousarray(self.base_pose).tobytes())
+        for j in sorted(self.urdf.joints.values(), key=lambda j: j.name):
+            h.update(repr((j.name, j.type, j.parent, j.child, j.lower, j.upper, j.velocity)).encode())
+            h.update(np.ascontiguousarray(j.origin).tobytes() + np.ascontiguousarray(j.axis).tobytes())
+        for name in sorted(self.urdf.links):
+            for shape in self.urdf.links[name].shapes:
+                h.update(repr((name, shape.kind, tuple(shape.size))).encode())
+                h.update(np.ascontiguousarray(shape.origin).tobytes())
+        return h.hexdigest()
+
+    @cached_property
+    def mirrored(self) -> bool:
+        """Whether the left arm is the right arm mirrored in y (limits and FK): then one IK batch serves both."""
+        right, left = self.arm("right"), self.arm("left")
+        q = right.random_configurations(np.random.default_rng(0), 64)
+        flip = mirror_configuration(np.ones(6))
+        lo, hi = np.minimum(right.lower * flip, right.upper * flip), np.maximum(right.lower * flip, right.upper * flip)
+        return bool(np.allclose(lo, left.lower, atol=1e-12) and np.allclose(hi, left.upper, atol=1e-12)
+                    and np.allclose(left.fk(mirror_configuration(q)), MIRROR @ right.fk(q) @ MIRROR, atol=1e-9))
+
+    def ik(self, arms, targets, rng: np.random.Generator | None = None, q0=None, **kw) -> IKResult:
+        """IK of TCP targets (N, 4, 4), world frame, each for its own arm (``arms``: N names), in one batch.
+
+        The left arm's targets are solved as the right arm's mirrored in y when the model is
+        symmetric; otherwise each arm's rows go to its own chain. ``q0`` (N, 6) and the other
+        keywords are as in ``ArmKinematics.ik``.
+        """
+        arms = np.asarray(arms)
+        targets = np.asarray(targets, dtype=float)
+        left = arms == "left"
+        if not left.any() or (left.all() and not self.mirrored):
+            return self.arm("left" if left.any() else "right").ik(targets, rng, q0=q0, **kw)
+        q0 = None if q0 is None else np.broadcast_to(np.asarray(q0, dtype=float), (len(targets), 6))
+        if self.mirrored:
+            t = targets.copy()
+            t[left] = MIRROR @ t[left] @ MIRROR
+            seed = None if q0 is None else np.where(left[:, None], mirror_configuration(q0), q0)
+            r = self.arm("right").ik(t, rng, q0=seed, **kw)
+            return IKResult(np.where(left[:, None], mirror_configuration(r.q), r.q), r.success, r.position_error,
+                            r.rotation_error, r.iterations)
+        out = IKResult(np.zeros((len(targets), 6)), np.zeros(len(targets), bool), np.zeros(len(targets)),
+                       np.zeros(len(targets)), 0)
+        for arm, rows in (("right", ~left), ("left", left)):
+            r = self.arm(arm).ik(targets[rows], rng, q0=None if q0 is None else q0[rows], **kw)
+            out.q[rows], out.success[rows], out.position_error[rows], out.rotation_error[rows] = (
+                r.q, r.success, r.position_error, r.rotation_error)
+        return out
 
     @property
     def link_names(self) -> list[str]:

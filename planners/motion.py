@@ -26,7 +26,7 @@ class MotionParams:
     step: float = 1.0  # longest extension of a tree towards a sample (Euclidean, rad)
     max_iterations: int = 20000
     time_limit: float = 5.0
-    shortcut_iterations: int = 60
+    shortcut_iterations: int = 0  # random shortcuts after the greedy pass
     clock: Callable[[], float] = field(default=time.perf_counter, compare=False, repr=False)
 
     def __post_init__(self):
@@ -176,8 +176,21 @@ def rrt_connect(start, goal, is_free, lower, upper, rng: np.random.Generator,
 
 
 def shortcut(path: np.ndarray, is_free, rng: np.random.Generator, params: MotionParams) -> np.ndarray:
-    """A shorter path: random pairs of waypoints are joined straight when the edge is free."""
+    """A shorter path: each kept waypoint joins the farthest later one it sees straight, then
+    ``shortcut_iterations`` random pairs of waypoints are joined where the edge is free.
+
+    The greedy pass removes most of RRT's detours at a few edge checks per waypoint; the
+    random pairs only polish what it leaves.
+    """
     path = np.asarray(path, dtype=float)
+    keep, i = [0], 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and not edge_free(path[i], path[j], is_free, params.resolution):
+            j -= 1
+        keep.append(j)
+        i = j
+    path = path[keep]
     for _ in range(params.shortcut_iterations):
         if len(path) <= 2:
             break
@@ -217,6 +230,9 @@ def free_configurations(kin, is_free, n: int, rng: np.random.Generator, low, hig
     return np.array(out[:n])
 
 
+ARM_MARGIN = 0.005  # metres: the clearance every configuration of a free motion keeps (ArmChecker's default)
+
+
 class ArmChecker:
     """Validity of one arm's configurations (M, 6) in a scene, the rest of the robot held still.
 
@@ -227,7 +243,7 @@ class ArmChecker:
     along a checked edge then never touches anything (a conservative continuous check).
     """
 
-    def __init__(self, model: CollisionModel, arm: str, base, jaw=None, margin: float = 0.005):
+    def __init__(self, model: CollisionModel, arm: str, base, jaw=None, margin: float = ARM_MARGIN):
         if not margin > 0:
             raise ValueError("margin must be positive")
         self.model = model

@@ -16,6 +16,7 @@ The single-arm planner's sites are the initial pose, the goal pose and intermedi
 
 from __future__ import annotations
 
+import hashlib
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -23,9 +24,10 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
+from .cache import cached
 from .collision import CollisionModel
 from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot, tcp_link
-from .motion import ArmChecker, MotionParams, rrt_connect, time_path
+from .motion import ARM_MARGIN, ArmChecker, MotionParams, rrt_connect, time_path
 from .prepare import PreparedObject
 from .tasks import Plan, Step, Task, table_pose
 from .transforms import invert_pose, make_pose
@@ -119,14 +121,6 @@ class RegraspPlanner:
         self.failure = ""  # why the last primitive could not be planned: 'ik', 'collision' or 'motion'
 
     # -- sites and IK ----------------------------------------------------------------------
-    def _jaw(self, arm: str, width, other=OPEN) -> np.ndarray:
-        """Jaw widths (2,) or (N, 2): an arm's at width (m), the other's at ``other``."""
-        w = np.asarray(width, dtype=float)
-        jaw = np.empty(w.shape + (2,))
-        jaw[..., ARMS.index(arm)] = w
-        jaw[..., 1 - ARMS.index(arm)] = other
-        return jaw
-
     def _full(self, arm: str, q: np.ndarray, base=HOME) -> np.ndarray:
         """Full configurations (N, 15): an arm's joints q (N, 6), the rest from base (15,) or (N, 15)."""
         base = np.asarray(base, dtype=float)
@@ -134,9 +128,9 @@ class RegraspPlanner:
         full[:, self.columns[arm]] = q
         return full
 
-    def table_sites(self, arm: str, wanted: list[tuple[int, float]], rng: np.random.Generator, spot,
+    def table_sites(self, arms, wanted: list[tuple[int, float]], rng: np.random.Generator, spot,
                     poses=None, only=None) -> list[Site]:
-        """Tabletop sites (placement, yaw) with an arm's feasible grasps, all solved in one batch.
+        """Tabletop sites (placement, yaw) with the feasible grasps of an arm (or of several), in one batch.
 
         ``poses`` gives the object's world poses instead (as it lies, say), and ``only``
         limits the candidate grasps to those indices.
@@ -146,6 +140,7 @@ class RegraspPlanner:
         (the ends of free motions with the motion planner's clearance). Collisions with the
         object are left to the approach check, where they are rare.
         """
+        arms = (arms,) if isinstance(arms, str) else tuple(arms)
         p, g = self.prepared.placements, self.prepared.grasps
         Ts = [table_pose(p.poses[k], y, spot) for k, y in wanted] if poses is None else list(poses)
         sites = [Site(T, True, k, y) for (k, y), T in zip(wanted, Ts)]
@@ -154,31 +149,40 @@ class RegraspPlanner:
             idx = [i[np.isin(i, only)] for i in idx]
         owner = np.concatenate([np.full(len(i), n) for n, i in enumerate(idx)]) if idx else np.zeros(0, int)
         flat = np.concatenate(idx) if idx else np.zeros(0, int)
-        if not len(flat):
-            for site in sites:
-                site.add(arm, [], np.zeros((0, 6)), np.zeros((0, 6)), np.zeros((0, 6)))
-            return sites
-        tcp = np.stack(Ts)[owner] @ g.poses[flat]
-        pre = tcp @ make_pose(None, (-self.params.approach, 0, 0))
-        lift = make_pose(None, (0, 0, self.params.lift)) @ tcp
-        kin = self.kin[arm]
-        # Unreachable grasps are the common case here, so IK gets few seeds; the pre-grasp
-        # and lift start from the grasp's solution, to stay on its branch.
-        ik = kin.ik(tcp, rng, q0=self.home[arm], seeds_per_round=self.params.ik_seeds)
-        ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
-        ik_lift = kin.ik(lift, rng, q0=ik.q, seeds_per_round=(1,))
-        ok = ik.success & ik_pre.success & ik_lift.success
-        ok &= np.max(np.abs(ik_pre.q - ik.q), axis=1) <= self.params.max_branch_jump
-        ok &= np.max(np.abs(ik_lift.q - ik.q), axis=1) <= self.params.max_branch_jump
-        jaw = self._jaw(arm, g.jaw[flat] + self.params.jaw_clearance)
-        margin = ArmChecker(self.model, arm, HOME).margin
-        for q, m in ((ik.q, 0.0), (ik_pre.q, margin), (ik_lift.q, margin)):
-            sel = np.flatnonzero(ok)
-            if len(sel):
-                ok[sel[self.model.collides(self._full(arm, q[sel]), jaw[sel], obstacles=False, margin=m)]] = False
-        for n, site in enumerate(sites):
-            m = ok & (owner == n)
-            site.add(arm, flat[m], ik.q[m], ik_pre.q[m], ik_lift.q[m])
+        # Every arm's rows in one batch: (arm, candidate) arm-major.
+        n, A = len(flat), len(arms)
+        arm_of = np.repeat(np.array(arms), n)
+        tcp = np.tile(np.stack(Ts)[owner] @ g.poses[flat], (A, 1, 1)) if n else np.zeros((0, 4, 4))
+        q = np.zeros((A * n, 6))
+        q_pre, q_lift, ok = q.copy(), q.copy(), np.zeros(A * n, bool)
+        if n:
+            pre = tcp @ make_pose(None, (-self.params.approach, 0, 0))
+            lift = make_pose(None, (0, 0, self.params.lift)) @ tcp
+            home = np.concatenate([np.tile(self.home[a], (n, 1)) for a in arms])
+            # Unreachable grasps are the common case here, so IK gets few seeds; the pre-grasp
+            # and lift start from the grasp's solution, to stay on its branch.
+            ik = self.robot.ik(arm_of, tcp, rng, q0=home, seeds_per_round=self.params.ik_seeds)
+            near = self.robot.ik(np.tile(arm_of, 2), np.concatenate([pre, lift]), rng,
+                                 q0=np.concatenate([ik.q, ik.q]), seeds_per_round=(1,))
+            q, q_pre, q_lift = ik.q, near.q[:A * n], near.q[A * n:]
+            ok = ik.success & near.success[:A * n] & near.success[A * n:]
+            ok &= np.max(np.abs(q_pre - q), axis=1) <= self.params.max_branch_jump
+            ok &= np.max(np.abs(q_lift - q), axis=1) <= self.params.max_branch_jump
+            width = np.tile(g.jaw[flat], A) + self.params.jaw_clearance
+            for qs, m in ((q, 0.0), (q_pre, ARM_MARGIN), (q_lift, ARM_MARGIN)):
+                sel = np.flatnonzero(ok)
+                if len(sel):
+                    full, jaw = np.tile(HOME, (len(sel), 1)), np.full((len(sel), 2), OPEN)
+                    for a in arms:
+                        rows = arm_of[sel] == a
+                        full[np.ix_(rows, self.columns[a])] = qs[sel[rows]]
+                        jaw[rows, ARMS.index(a)] = width[sel[rows]]
+                    ok[sel[self.model.collides(full, jaw, obstacles=False, margin=m)]] = False
+        for k, a in enumerate(arms):
+            rows = slice(k * n, (k + 1) * n)
+            for s, site in enumerate(sites):
+                m = ok[rows] & (owner == s)
+                site.add(a, flat[m], q[rows][m], q_pre[rows][m], q_lift[rows][m])
         return sites
 
     def end_sites(self, task: Task, rng: np.random.Generator, arms=None) -> tuple[Site, Site]:
@@ -188,20 +192,8 @@ class RegraspPlanner:
             if not 0 <= k < n:
                 raise ValueError(f"placement {k} does not exist: the object has {n} (0..{n - 1})")
         wanted = [(task.init_placement, task.init_yaw), (task.goal_placement, task.goal_yaw)]
-        start, goal = self._sites_for(wanted, rng, task.spot, arms or self.arms)
+        start, goal = self.table_sites(arms or self.arms, wanted, rng, task.spot)
         return start, goal
-
-    def _sites_for(self, wanted, rng, spot, arms) -> list[Site]:
-        """Tabletop sites with the grasps of each of the arms."""
-        sites = None
-        for arm in arms:
-            more = self.table_sites(arm, wanted, rng, spot)
-            if sites is None:
-                sites = more
-                continue
-            for s, m in zip(sites, more):
-                s.add(arm, m.grasps[arm], m.q_grasp[arm], m.q_pre[arm], m.q_lift[arm])
-        return sites
 
     def intermediate_sites(self, spot, arms=None, yaw_origin: float = 0.0) -> list[Site]:
         """Every placement at every yaw bin (from ``yaw_origin``, rad) at a spot for the planner's arms.
@@ -216,8 +208,31 @@ class RegraspPlanner:
                 self._intermediate.clear()
             bins = yaw_origin + 2 * np.pi * np.arange(self.params.yaw_bins) / self.params.yaw_bins
             wanted = [(k, float(y)) for k in range(len(self.prepared.placements)) for y in bins]
-            self._intermediate[key] = self._sites_for(wanted, np.random.default_rng(0), spot, arms)
+            p = self.prepared.placements
+            sites = [Site(table_pose(p.poses[k], y, spot), True, k, y) for k, y in wanted]
+            for arm in arms:
+                a = self._stored_sites(arm, wanted, spot)
+                for n, site in enumerate(sites):
+                    m = a["site"] == n
+                    site.add(arm, a["grasp"][m], a["q_grasp"][m], a["q_pre"][m], a["q_lift"][m])
+            self._intermediate[key] = sites
         return self._intermediate[key]
+
+    def _stored_sites(self, arm: str, wanted: list[tuple[int, float]], spot) -> dict:
+        """An arm's grasps at tabletop sites as flat arrays (site, grasp, q_grasp, q_pre, q_lift), cached on disk."""
+        def compute() -> dict:
+            sites = self.table_sites(arm, wanted, np.random.default_rng(0), spot)
+            return {"site": np.concatenate([np.full(len(s.grasps[arm]), n) for n, s in enumerate(sites)]),
+                    "grasp": np.concatenate([s.grasps[arm] for s in sites]),
+                    **{k: np.concatenate([getattr(s, k)[arm] for s in sites]) for k in ("q_grasp", "q_pre", "q_lift")}}
+
+        P = self.params
+        key = {"arm": arm, "wanted": wanted, "spot": [float(x) for x in spot], "robot": self.robot.digest,
+               "approach": P.approach, "lift": P.lift, "jaw_clearance": P.jaw_clearance,
+               "max_branch_jump": P.max_branch_jump, "ik_seeds": list(P.ik_seeds),
+               "grasps": hashlib.sha256(self.prepared.grasps.poses.tobytes()).hexdigest(),
+               "placements": hashlib.sha256(self.prepared.placements.poses.tobytes()).hexdigest()}
+        return cached("sites", self.prepared.object.digest, key, compute)[0]
 
     # -- graph -------------------------------------------------------------------------------
     @staticmethod

@@ -272,10 +272,10 @@ class RegraspEnv(gym.Env):
         o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
         self._sites = {}
         if holder is None and o.on_table:
-            for arm in self.arms:
-                site = self.engine.table_sites(arm, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
-                self._sites[("pick", arm)] = site
-                m[A.start("pick") + self.arms.index(arm) * A.n_grasps + site.grasps[arm]] = True
+            site = self.engine.table_sites(self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
+            self._sites["pick"] = site
+            for k, arm in enumerate(self.arms):
+                m[A.start("pick") + k * A.n_grasps + site.grasps[arm]] = True
         elif holder is not None:
             sites = self._place_sites(holder)
             self._sites["place"] = sites
@@ -315,7 +315,7 @@ class RegraspEnv(gym.Env):
         state = RobotState(self._robot.q.copy(), self._robot.jaw.copy(), self._robot.holder)
         e, rng = self.engine, self._plan_rng
         if p.kind == "pick":
-            step = e.pick(state, p.arm, self._sites[("pick", p.arm)], p.grasp, rng)
+            step = e.pick(state, p.arm, self._sites["pick"], p.grasp, rng)
         elif p.kind == "place":
             site = self._sites["place"][p.placement * (self.actions.yaw_bins + 1) + p.yaw_bin]
             step = e.place(state, state.holder, site, self._held, rng, home=self.dual)
