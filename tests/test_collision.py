@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel, obb_overlap
-from planners.kinematics import HOME, full_configuration
+from planners.kinematics import HOME, full_configuration, tcp_link
 from planners.transforms import axis_angle_matrix, make_pose
 from regrasp_gym.world import World
 
@@ -228,3 +228,28 @@ def test_bad_input(robot):
         model.add_obstacle("table", [trimesh.creation.box((0.1, 0.1, 0.1))])
     with pytest.raises(ValueError, match="narrow_phase"):
         CollisionModel(robot, narrow_phase="gjk")
+
+
+def test_the_body_broad_phase_misses_no_pair(robot, prepared):
+    # The T tube is 80 convex pieces, held and lying on the table. Grouping each object's
+    # pieces into one body for the broad phase must find exactly the colliding shape pairs
+    # that testing every shape pair on its own finds.
+    from planners.collision import _group_pairs
+    from planners.tasks import table_pose
+
+    p = prepared["t_tube"]
+    model = CollisionModel(robot)
+    model.add_obstacle("object", list(p.object.pieces), table_pose(p.placements.poses[0], 0.4))
+    model.attach("held", "object", tcp_link("right"), np.linalg.inv(p.grasps.poses[0]))
+    rng = np.random.default_rng(3)
+    q = np.tile(HOME, (300, 1))
+    q[:, 3:9] = rng.uniform(robot.arm("right").lower, robot.arm("right").upper, (300, 6))
+    q[:, 9:15] = rng.uniform(robot.arm("left").lower, robot.arm("left").upper, (300, 6))
+    grouped = model.check(q, return_pairs=True)
+    pairs = model._pairs(True, True, ("object",))
+    assert len(pairs.starts) < len(pairs.shapes.link)  # the pieces are grouped
+    model._pair_cache[(True, True, ("object",))] = _group_pairs(pairs.shapes, pairs.ia, pairs.ib,
+                                                                np.arange(len(pairs.shapes.link)))
+    alone = model.check(q, return_pairs=True)
+    assert grouped.pairs == alone.pairs
+    assert 0 < grouped.collides.sum() < len(q)

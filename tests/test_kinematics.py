@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planners.kinematics import HOME, JOINT_ORDER, RobotModel, full_configuration, mirror_configuration
-from planners.transforms import rotation_angle
+from planners.transforms import axis_angle_matrix, make_pose, rotation_angle
 
 ARMS = ("right", "left")
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -178,3 +178,26 @@ def test_ik_rejects_bad_targets(robot):
 def test_joint_order_and_home(robot):
     assert len(JOINT_ORDER) == 15 and JOINT_ORDER[0] == "CHEST_JOINT0"
     assert np.all((HOME >= robot.lower) & (HOME <= robot.upper))
+
+
+def test_both_arms_in_one_ik_batch(robot):
+    # Targets of either arm in one call: the left arm's are solved as the right arm's mirror
+    # image; a robot that is not symmetric solves each arm on its own chain.
+    rng = np.random.default_rng(11)
+    right, left = robot.arm("right"), robot.arm("left")
+    arms = np.array(["right", "left"] * 100)
+    q = np.where((arms == "left")[:, None], mirror_configuration(right.random_configurations(rng, 200)),
+                 right.random_configurations(rng, 200))
+    targets = np.stack([(right if a == "right" else left).fk(x) for a, x in zip(arms, q)])
+    tilted = RobotModel(base_pose=make_pose(axis_angle_matrix(np.array([0, 0, 1.0]), 0.3), (0, 0.05, 0.97)))
+    assert robot.mirrored and not tilted.mirrored
+    for model in (robot, tilted):
+        t = targets if model is robot else np.stack(
+            [model.arm(a).fk(x) for a, x in zip(arms, q)])
+        res = model.ik(arms, t, np.random.default_rng(0), q0=np.where((arms == "left")[:, None], HOME[9:15], HOME[3:9]))
+        assert res.success.mean() >= 0.97
+        for a in ("right", "left"):
+            rows = (arms == a) & res.success
+            kin = model.arm(a)
+            assert np.all((res.q[rows] >= kin.lower) & (res.q[rows] <= kin.upper))
+            assert np.abs(kin.fk(res.q[rows])[:, :3, 3] - t[rows, :3, 3]).max() < 1e-4

@@ -9,7 +9,7 @@ import trimesh
 from planners.collision import CollisionModel
 from planners.kinematics import HOME, RobotModel, full_configuration
 from planners.motion import (ArmChecker, MotionParams, free_configurations, interpolate, path_length, rrt_connect,
-                             time_path)
+                             shortcut, time_path)
 from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
@@ -125,3 +125,15 @@ def test_held_object_moves_with_the_hand():
         assert checker.reach[0] > ArmChecker(CollisionModel(robot), "right", HOME).reach[0] - 1e-12
     finally:
         model.detach("held")
+
+
+def test_the_greedy_shortcut_joins_what_it_sees():
+    # In free space every waypoint sees every other: a zig-zag path becomes its two ends.
+    # Behind a wall that only the middle waypoint clears, that waypoint stays.
+    zigzag = np.array([[0, 0], [1, 1], [2, -1], [3, 1], [4, 0.0]])
+    params = MotionParams(resolution=0.01)
+    rng = np.random.default_rng(0)
+    np.testing.assert_array_equal(shortcut(zigzag, lambda q: np.ones(len(q), bool), rng, params), zigzag[[0, 4]])
+    wall = lambda q: ~((np.abs(q[:, 0] - 2) < 0.2) & (q[:, 1] < 0.9))  # noqa: E731
+    path = np.array([[0, 0], [1, 0.5], [2, 1], [3, 0.5], [4, 0.0]])
+    np.testing.assert_array_equal(shortcut(path, wall, rng, params), path[[0, 2, 4]])

@@ -65,3 +65,19 @@ def test_same_seed_same_plan(prepared):
     assert a.success and len(a.steps) == len(b.steps)
     for x, y in zip(a.steps, b.steps):
         np.testing.assert_array_equal(x.trajectory, y.trajectory)
+
+
+def test_intermediate_sites_from_the_disk_cache_equal_solved_ones(prepared, monkeypatch):
+    from planners.tasks import WORK_SPOT
+
+    p = prepared["l_block"]
+    first = SingleArmPlanner(p).intermediate_sites(WORK_SPOT)  # solved and stored, or read
+    again = SingleArmPlanner(p).intermediate_sites(WORK_SPOT)  # read
+    monkeypatch.setenv("REGRASP_GYM_CACHE", "off")
+    solved = SingleArmPlanner(p).intermediate_sites(WORK_SPOT)
+    assert len(first) == len(p.placements) * RegraspParams().yaw_bins
+    assert sum(len(s.grasps["right"]) for s in solved) > 0
+    for a, b, c in zip(first, again, solved):
+        for key in ("grasps", "q_grasp", "q_pre", "q_lift"):
+            np.testing.assert_array_equal(getattr(a, key)["right"], getattr(c, key)["right"])
+            np.testing.assert_array_equal(getattr(b, key)["right"], getattr(c, key)["right"])
