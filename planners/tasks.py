@@ -35,7 +35,7 @@ class Task:
     goal_yaw: float = 0.0
     arms: tuple = ("right",)
     spot: tuple = WORK_SPOT
-    yaw_origin: float = 0.0  # the intermediate poses' yaw bins start here (rad); the environments use the goal yaw
+    yaw_origin: float = 0.0  # the intermediate poses' yaw bins start here (rad)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -237,6 +238,30 @@ def _draw_handover_map(hmap, out: str) -> None:
     plt.close(fig)
 
 
+def _compare(args: argparse.Namespace) -> int:
+    """Run (or resume) the paper's comparison experiment, then draw its figures and write its report."""
+    from .experiment import CompareConfig, run_compare
+    from .report import write_outputs
+
+    trials = args.trials if args.trials is not None else (10 if args.quick else 100)
+    try:
+        config = CompareConfig(objects=tuple(args.objects), planners=tuple(args.planners), trials=trials,
+                               seed=args.seed, placements=args.placements, max_placements=args.max_placements,
+                               validate=not args.no_validate)
+        log = run_compare(config, args.out, workers=args.workers, backend=args.backend,
+                          progress=not args.no_progress, ray_address=args.ray_address)
+    except (ValueError, RuntimeError, FileNotFoundError) as e:
+        print(f"regrasp compare: {e}", file=sys.stderr)
+        return 2
+    found = write_outputs(args.out)
+    print(f"{log.plans} plans in {log.wall_time:.0f} s ({log.plans / max(log.wall_time, 1e-9):.1f} per second; "
+          f"{log.skipped} done before); figures and report in {args.out}/")
+    for name, f in found.items():
+        print(f"  {name}: dual-arm better in {len(f['better'])} cells, worse in {len(f['worse'])}, "
+              f"even in {len(f['even'])}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -274,6 +299,23 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
     plan.add_argument("--json", action="store_true", help="print JSON")
     plan.set_defaults(func=_plan)
+    cmp = sub.add_parser("compare", help="the paper's comparison: single- against dual-arm regrasp per placement pair")
+    cmp.add_argument("--objects", nargs="+", default=["t_tube", "l_block", "box_part"],
+                     help="built-in objects or mesh files")
+    cmp.add_argument("--planners", nargs="+", default=["single", "dual", "mixed"], choices=["single", "dual", "mixed"])
+    cmp.add_argument("--trials", type=int, help="random-yaw trials per cell (default 100, or 10 with --quick)")
+    cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
+    cmp.add_argument("--placements", choices=["stable", "all"], default="stable",
+                     help="the grid: the most stable placements (up to --max-placements) or every one")
+    cmp.add_argument("--max-placements", type=int, default=4)
+    cmp.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
+    cmp.add_argument("--backend", choices=["local", "ray"], default="local")
+    cmp.add_argument("--ray-address", help="a running Ray cluster (default: start one on this machine)")
+    cmp.add_argument("--seed", type=int, default=0)
+    cmp.add_argument("--out", default="compare-results", help="results folder; running again resumes it")
+    cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
+    cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmp.set_defaults(func=_compare)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
     hmap.add_argument("--out", help="draw the map into this image file (PNG, SVG, PDF)")
     hmap.add_argument("--threshold", type=float, default=0.01, help="least manipulability that counts as approaching")

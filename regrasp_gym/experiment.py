@@ -1,0 +1,368 @@
+"""The paper's comparison experiment (VI-B): single-arm against dual-arm (and mixed) regrasp.
+
+For every object and every (initial placement, goal placement) cell of its grid, ``trials``
+tasks put the object at the work spot with a random yaw at the start and at the goal; each
+planner plans the same tasks, and every plan is played back in pybullet (the judge) unless
+validation is turned off. A trial's yaws and random seed come from (seed, object, cell,
+trial index) alone, so results do not depend on the order or the process that runs them.
+
+Results are a tidy CSV, one row per (trial, planner), appended as trials finish; the
+configuration sits beside it in ``config.json``. Running again into the same folder
+resumes: trials already in the table are not run again.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+import zlib
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planners.objects import BUILTIN_OBJECTS, load_object
+from planners.prepare import prepare_object
+from planners.tasks import Task, table_pose
+
+PLANNERS = ("single", "dual", "mixed")
+RESULTS, CONFIG = "results.csv", "config.json"
+# One row per (trial, planner). Times are seconds; robot time is the plan's duration at the joint speed limits.
+COLUMNS = ("object", "init", "goal", "trial", "planner", "init_yaw", "goal_yaw", "success", "planned", "failure",
+           "planning_time", "time_ik", "time_graph", "time_search", "time_motion", "researches", "handovers_tried",
+           "steps", "arms_used", "execution_time", "validated", "position_error", "rotation_error", "contacts",
+           "validation_time")
+KEY = ("object", "init", "goal", "trial", "planner")
+TIMES = ("planning_time", "time_ik", "time_graph", "time_search", "time_motion", "validation_time")
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """What the experiment runs: objects (built-in names or mesh paths), planners, trials per cell, seed.
+
+    ``placements`` 'stable' uses each object's ``max_placements`` most stable placements
+    (the paper's grid), 'all' every one. ``validate`` plays every plan back in pybullet.
+    """
+
+    objects: tuple = BUILTIN_OBJECTS
+    planners: tuple = PLANNERS
+    trials: int = 100
+    seed: int = 0
+    placements: str = "stable"
+    max_placements: int = 4
+    validate: bool = True
+    arm: str = "right"  # the single-arm planner's arm
+
+    def __post_init__(self):
+        object.__setattr__(self, "objects", tuple(self.objects))
+        object.__setattr__(self, "planners", tuple(self.planners))
+        unknown = [p for p in self.planners if p not in PLANNERS]
+        if unknown or not self.planners:
+            raise ValueError(f"planners must be among {PLANNERS}, got {list(self.planners)}")
+        if not self.objects:
+            raise ValueError("no objects to compare")
+        if self.trials < 1 or self.max_placements < 1:
+            raise ValueError("trials and max_placements must be at least 1")
+        if self.placements not in ("stable", "all"):
+            raise ValueError("placements must be 'stable' or 'all'")
+
+    def identity(self) -> dict:
+        """What must match for a results folder to be resumed (the trial count may grow)."""
+        d = asdict(self)
+        d.pop("trials")
+        d["objects"], d["planners"] = list(self.objects), list(self.planners)
+        return d
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One task of the grid: object, cell (placement indices), trial index, yaws (rad), planner seed."""
+
+    object: str
+    init: int
+    goal: int
+    index: int
+    init_yaw: float
+    goal_yaw: float
+    seed: int
+
+    @property
+    def task(self) -> Task:
+        return Task(self.init, self.goal, self.init_yaw, self.goal_yaw, ("right", "left"))
+
+
+def grid_placements(n_placements: int, config: CompareConfig) -> list[int]:
+    """The placement indices of an object's grid: the most stable first (placements are sorted so)."""
+    return list(range(n_placements if config.placements == "all" else min(n_placements, config.max_placements)))
+
+
+def make_trials(obj: str, n_placements: int, config: CompareConfig) -> list[Trial]:
+    """Every trial of an object's grid, cell by cell; each one's yaws and seed drawn from its own key."""
+    tag = zlib.crc32(obj.encode())
+    out = []
+    grid = grid_placements(n_placements, config)
+    for i in grid:
+        for j in grid:
+            for k in range(config.trials):
+                rng = np.random.default_rng([config.seed, tag, i, j, k])
+                yaws = rng.uniform(-np.pi, np.pi, 2)
+                out.append(Trial(obj, i, j, k, float(yaws[0]), float(yaws[1]), int(rng.integers(2**62))))
+    return out
+
+
+class TrialRunner:
+    """Plans and validates trials; keeps, per object, its prepared model and its planners.
+
+    One runner lives in each worker process (or Ray actor) and is reused for all its trials.
+    """
+
+    def __init__(self, planners=PLANNERS, validate: bool = True, arm: str = "right"):
+        self.planners, self.validate, self.arm = tuple(planners), bool(validate), arm
+        self._objects: dict = {}
+
+    def _context(self, obj: str):
+        if obj not in self._objects:
+            from planners.dual import DualArmPlanner, MixedPlanner
+            from planners.regrasp import SingleArmPlanner
+
+            prepared = prepare_object(load_object(obj))
+            made = {}
+            for name in self.planners:
+                if name == "single":
+                    made[name] = SingleArmPlanner(prepared, arm=self.arm)
+                else:
+                    # The dual and mixed planners share one hand-over set.
+                    hs = next((p.handovers for p in made.values() if hasattr(p, "handovers")), None)
+                    made[name] = (DualArmPlanner if name == "dual" else MixedPlanner)(prepared, handovers=hs)
+            self._objects[obj] = (prepared, made)
+        return self._objects[obj]
+
+    def run(self, trials: list[Trial]) -> list[dict]:
+        """Rows (see COLUMNS) of every planner on every trial."""
+        return [self.run_one(t, name) for t in trials for name in self.planners]
+
+    def run_one(self, trial: Trial, planner: str) -> dict:
+        """One planner on one trial: plan, then play the plan back in pybullet if validating."""
+        prepared, planners = self._context(trial.object)
+        rng = np.random.default_rng([trial.seed, PLANNERS.index(planner)])
+        t = time.perf_counter()
+        plan = planners[planner].plan(trial.task, rng)
+        planning = time.perf_counter() - t
+        row = {"object": trial.object, "init": trial.init, "goal": trial.goal, "trial": trial.index,
+               "planner": planner, "init_yaw": trial.init_yaw, "goal_yaw": trial.goal_yaw,
+               "planned": plan.success, "failure": plan.failure or "", "planning_time": planning,
+               **{f"time_{k}": plan.timing.get(k, 0.0) for k in ("ik", "graph", "search", "motion")},
+               "researches": plan.researches, "handovers_tried": plan.handovers_tried, "steps": len(plan.steps),
+               "arms_used": len({s.arm for s in plan.steps}), "execution_time": plan.execution_time,
+               "validated": False, "position_error": np.nan, "rotation_error": np.nan, "contacts": 0,
+               "validation_time": 0.0}
+        success = plan.success
+        if plan.success and self.validate:
+            from .playback import play
+            from .world import World
+
+            t = time.perf_counter()
+            placements, spot = prepared.placements, trial.task.spot
+            # A new world for every playback (about 25 ms): Bullet keeps contact caches that a
+            # saved state does not restore, and they would make a result depend on the trials before.
+            with World() as world:
+                world.load_object("object", prepared.object.mesh,
+                                  table_pose(placements.poses[trial.init], trial.init_yaw, spot),
+                                  pieces=prepared.object.pieces)
+                # Waypoints 0.04 rad apart, as in the environments: the planner keeps 5 mm clear between its own.
+                report = play(world, plan, prepared.grasps, "object",
+                              table_pose(placements.poses[trial.goal], trial.goal_yaw, spot), resolution=0.04)
+            row.update(validated=True, position_error=report.position_error, rotation_error=report.rotation_error,
+                       contacts=len(report.contacts), validation_time=time.perf_counter() - t)
+            success = report.at_goal() and report.clean
+            if not success:
+                row["failure"] = "playback_contact" if not report.clean else "playback_off_goal"
+        row["success"] = success
+        return row
+
+# -- storage ----------------------------------------------------------------------------------
+def _parse(row: dict) -> dict | None:
+    """A CSV row as typed values, or None when it is incomplete (a run stopped mid-write)."""
+    if any(row.get(c) in (None, "") and c != "failure" for c in COLUMNS):
+        return None
+    try:
+        out = dict(row)
+        for c in ("init", "goal", "trial", "researches", "handovers_tried", "steps", "arms_used", "contacts"):
+            out[c] = int(row[c])
+        for c in ("init_yaw", "goal_yaw", "execution_time", "position_error", "rotation_error") + TIMES:
+            out[c] = float(row[c])
+        for c in ("success", "planned", "validated"):
+            if row[c] not in ("True", "False"):
+                return None
+            out[c] = row[c] == "True"
+    except (TypeError, ValueError):
+        return None
+    return out
+
+
+def read_results(path: Path) -> list[dict]:
+    """The typed rows of a results CSV; rows cut short by an interruption are left out."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames is None:
+            return []
+        if tuple(reader.fieldnames) != COLUMNS:
+            raise ValueError(f"{path} is not a results table of this version (columns {reader.fieldnames})")
+        return [r for r in (_parse(row) for row in reader) if r is not None]
+
+
+def _write_rows(path: Path, rows: list[dict], header: bool, mode: str = "a") -> None:
+    with open(path, mode, newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="raise")
+        if header:
+            w.writeheader()
+        w.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _previous_rows(out: Path, config: CompareConfig) -> list[dict]:
+    """The rows already in a results folder, after checking that it holds this configuration."""
+    out.mkdir(parents=True, exist_ok=True)
+    cfg_path = out / CONFIG
+    if cfg_path.exists():
+        try:
+            old = json.loads(cfg_path.read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{cfg_path} is not valid JSON ({e}); remove it or use another --out") from e
+        if old.get("identity") != config.identity():
+            raise ValueError(f"{out} holds results of another configuration ({old.get('identity')}); "
+                             "use another --out or the same options")
+    return read_results(out / RESULTS)
+
+
+@dataclass
+class RunLog:
+    """What a run did: trials and plans run now, wall seconds, workers and backend."""
+
+    started: float = field(default_factory=time.time)
+    wall_time: float = 0.0
+    plans: int = 0
+    skipped: int = 0
+    workers: int = 1
+    backend: str = "local"
+
+
+def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "local", progress: bool = True,
+                chunk: int = 5, ray_address: str | None = None) -> RunLog:
+    """Run (or resume) the experiment into folder ``out``: results.csv and config.json; returns the run's log."""
+    if backend not in ("local", "ray"):
+        raise ValueError("backend must be 'local' or 'ray'")
+    if workers < 1:
+        raise ValueError("workers must be at least 1")
+    out = Path(out)
+    done = _previous_rows(out, config)
+    seen = {tuple(r[k] for k in KEY) for r in done}
+    pending = []
+    for obj in config.objects:
+        n = len(prepare_object(load_object(obj)).placements)  # fills the disk cache before the workers start
+        pending += [t for t in make_trials(obj, n, config)
+                    if any((obj, t.init, t.goal, t.index, p) not in seen for p in config.planners)]
+    # The table is rewritten from its whole rows: a line cut short by an interruption goes, and so
+    # do the rows of a trial whose planners were only partly stored (it runs again whole).
+    redo = {(t.object, t.init, t.goal, t.index) for t in pending}
+    kept = [r for r in done if tuple(r[k] for k in KEY[:4]) not in redo]
+    _write_rows(out / "results.tmp", kept, header=True, mode="w")
+    os.replace(out / "results.tmp", out / RESULTS)
+    log = RunLog(workers=workers, backend=backend, skipped=len(kept))
+    _save_config(out, config, log, done=len(kept))
+    chunks = [pending[s:s + chunk] for s in range(0, len(pending), chunk)]
+    bar = _progress(len(pending) * len(config.planners), progress, len(kept))
+    t0 = time.perf_counter()
+    try:
+        source = (_run_local(chunks, config, workers) if backend == "local"
+                  else _run_ray(chunks, config, workers, ray_address))
+        for rows in source:
+            _write_rows(out / RESULTS, rows, header=False)
+            log.plans += len(rows)
+            bar.update(len(rows))
+            log.wall_time = time.perf_counter() - t0
+    finally:
+        bar.close()
+        log.wall_time = time.perf_counter() - t0
+        _save_config(out, config, log, done=len(kept) + log.plans)
+    return log
+
+
+def _save_config(out: Path, config: CompareConfig, log: RunLog, done: int) -> None:
+    path = out / CONFIG
+    old = json.loads(path.read_text()) if path.exists() else {}
+    runs = [r for r in old.get("runs", []) if r.get("started") != log.started] + [asdict(log)]
+    blob = {"identity": config.identity(), "config": {**config.identity(), "trials": config.trials},
+            "rows": done, "runs": runs}
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(blob, indent=2))
+    os.replace(tmp, path)
+
+
+def _progress(total: int, enabled: bool, initial: int):
+    """A tqdm bar (plans, rate and ETA) or a silent stand-in."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        enabled = False
+    if not enabled:
+        class _Silent:
+            def update(self, n): pass
+
+            def close(self): pass
+        return _Silent()
+    return tqdm(total=total, unit="plan", desc="compare", smoothing=0.05, dynamic_ncols=True)
+
+
+# -- execution backends ------------------------------------------------------------------------
+_RUNNER: TrialRunner | None = None
+
+
+def _init_worker(planners, validate, arm) -> None:
+    global _RUNNER  # one runner per worker process, built once: its planners and world are reused
+    _RUNNER = TrialRunner(planners, validate, arm)
+
+
+def _run_chunk(trials: list[Trial]) -> list[dict]:
+    return _RUNNER.run(trials)
+
+
+def _run_local(chunks, config: CompareConfig, workers: int) -> Iterator[list[dict]]:
+    """Chunks of trials in this process (one worker) or a pool of processes, rows as they finish."""
+    if workers == 1:
+        runner = TrialRunner(config.planners, config.validate, config.arm)
+        for c in chunks:
+            yield runner.run(c)
+        return
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")  # fresh interpreters: no simulator or planner state is inherited
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(config.planners, config.validate, config.arm)) as pool:
+        yield from pool.imap_unordered(_run_chunk, chunks)
+
+
+def _run_ray(chunks, config: CompareConfig, workers: int, address: str | None) -> Iterator[list[dict]]:
+    """Chunks of trials on Ray actors (one TrialRunner each), rows as they finish."""
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError as e:
+        raise RuntimeError("the Ray backend needs ray: pip install 'regrasp-gym[ray]'") from e
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, num_cpus=None if address else workers, include_dashboard=False,
+                 log_to_driver=False)
+    try:
+        actor = ray.remote(num_cpus=1)(TrialRunner)
+        pool = ActorPool([actor.remote(config.planners, config.validate, config.arm) for _ in range(workers)])
+        yield from pool.map_unordered(lambda a, c: a.run.remote(c), chunks)
+    finally:
+        if started:
+            ray.shutdown()
