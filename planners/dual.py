@@ -93,11 +93,16 @@ class HandoverPlanner(RegraspPlanner):
                 # at both the hand-over and the goal, can lie on a path: build only those.
                 a = np.intersect1d(start.grasps[master], site.grasps[master])
                 b = np.intersect1d(site.grasps[slave], goal.grasps[slave])
-                if not len(a) or not len(b) or self.handovers.collide(a, master, b).all():
-                    plan.timing["graph"] += time.perf_counter() - t
-                    continue
-                air = self.with_pairs(site.restrict({master: a, slave: b}))
-                if air.blocked.all():
+                air = None
+                if not len(a) or not len(b):
+                    why = "grasps"  # no grasp the master keeps from the start, or the slave to the goal
+                elif self.handovers.collide(a, master, b).all():
+                    why = "hands"  # every such pair of grasps overlaps: the hands collide
+                else:
+                    air = self.with_pairs(site.restrict({master: a, slave: b}))
+                    why = "arms" if air.blocked.all() else ""
+                if why:
+                    plan.handovers_rejected[why] = plan.handovers_rejected.get(why, 0) + 1
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
                 sites = [start.restrict({master: a}), goal.restrict({slave: b}), air]

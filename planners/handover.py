@@ -25,7 +25,7 @@ import trimesh
 
 from .cache import cached
 from .collision import CollisionModel, obb_overlap
-from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix
+from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot
 from .transforms import make_pose, rotation_angle
 
 # The hand's approach axis (TCP x) along a rotation's z axis: the hand frame is R @ HAND_AXES.
@@ -146,7 +146,7 @@ def point_manipulability(robot: RobotModel, points: np.ndarray, params: Handover
 
 def handover_map(robot: RobotModel | None = None, params: HandoverParams | None = None) -> HandoverMap:
     """The manipulability/approachability map over the grid, cached on disk."""
-    robot = robot or RobotModel()
+    robot = robot or shared_robot()
     params = params or HandoverParams()
     points, shape = grid_points(params)
     keep = ("x_range", "z_range", "grid_step", "map_subdivisions", "map_spins")
@@ -252,7 +252,7 @@ class HandoverSet:
 def handover_set(prepared, robot: RobotModel | None = None, params: HandoverParams | None = None,
                  model: CollisionModel | None = None, seed: int = 0) -> HandoverSet:
     """An object's hand-over configurations and hand-hand matrix, cached on disk per object."""
-    robot = robot or RobotModel()
+    robot = robot or shared_robot()
     params = params or HandoverParams()
     model = model or CollisionModel(robot)
     position = handover_position(robot, params)

@@ -82,6 +82,10 @@ class Plan:
     timing: dict = field(default_factory=dict)  # seconds per phase: ik, graph, search, motion
     researches: int = 0
     handovers_tried: int = 0  # hand-over configurations whose graph was searched
+    # (hand-over configuration, master arm) tries not searched, by why: 'grasps' (no grasp the
+    # master keeps from the start or the slave takes to the goal), 'hands' (every such pair
+    # of grasps overlaps), 'arms' (the arms collide for every pair the hands allow).
+    handovers_rejected: dict = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -100,4 +104,5 @@ class Plan:
         return {"success": self.success, "failure": self.failure,
                 "steps": [s.describe() for s in self.steps],
                 "planning_time_s": {k: round(v, 4) for k, v in self.timing.items()},
-                "researches": self.researches, "handovers_tried": self.handovers_tried, "execution_time_s": round(self.execution_time, 3)}
+                "researches": self.researches, "handovers_tried": self.handovers_tried,
+                "handovers_rejected": dict(self.handovers_rejected), "execution_time_s": round(self.execution_time, 3)}

@@ -33,7 +33,7 @@ RESULTS, CONFIG = "results.csv", "config.json"
 # One row per (trial, planner). Times are seconds; robot time is the plan's duration at the joint speed limits.
 COLUMNS = ("object", "init", "goal", "trial", "planner", "init_yaw", "goal_yaw", "success", "planned", "failure",
            "planning_time", "time_ik", "time_graph", "time_search", "time_motion", "researches", "handovers_tried",
-           "steps", "arms_used", "execution_time", "validated", "position_error", "rotation_error", "contacts",
+           "rejected_grasps", "rejected_hands", "rejected_arms", "steps", "arms_used", "execution_time", "validated", "position_error", "rotation_error", "contacts",
            "validation_time")
 KEY = ("object", "init", "goal", "trial", "planner")
 TIMES = ("planning_time", "time_ik", "time_graph", "time_search", "time_motion", "validation_time")
@@ -155,7 +155,9 @@ class TrialRunner:
                "planner": planner, "init_yaw": trial.init_yaw, "goal_yaw": trial.goal_yaw,
                "planned": plan.success, "failure": plan.failure or "", "planning_time": planning,
                **{f"time_{k}": plan.timing.get(k, 0.0) for k in ("ik", "graph", "search", "motion")},
-               "researches": plan.researches, "handovers_tried": plan.handovers_tried, "steps": len(plan.steps),
+               "researches": plan.researches, "handovers_tried": plan.handovers_tried,
+               **{f"rejected_{k}": plan.handovers_rejected.get(k, 0) for k in ("grasps", "hands", "arms")},
+               "steps": len(plan.steps),
                "arms_used": len({s.arm for s in plan.steps}), "execution_time": plan.execution_time,
                "validated": False, "position_error": np.nan, "rotation_error": np.nan, "contacts": 0,
                "validation_time": 0.0}
@@ -190,7 +192,8 @@ def _parse(row: dict) -> dict | None:
         return None
     try:
         out = dict(row)
-        for c in ("init", "goal", "trial", "researches", "handovers_tried", "steps", "arms_used", "contacts"):
+        for c in ("init", "goal", "trial", "researches", "handovers_tried", "rejected_grasps", "rejected_hands",
+                  "rejected_arms", "steps", "arms_used", "contacts"):
             out[c] = int(row[c])
         for c in ("init_yaw", "goal_yaw", "execution_time", "position_error", "rotation_error") + TIMES:
             out[c] = float(row[c])
@@ -266,7 +269,13 @@ def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "lo
     seen = {tuple(r[k] for k in KEY) for r in done}
     pending = []
     for obj in config.objects:
-        n = len(prepare_object(load_object(obj)).placements)  # fills the disk cache before the workers start
+        # Fill the disk cache before the workers start, so that they do not each compute it.
+        prepared = prepare_object(load_object(obj))
+        if set(config.planners) & {"dual", "mixed"}:
+            from planners.handover import handover_set
+
+            handover_set(prepared)
+        n = len(prepared.placements)
         pending += [t for t in make_trials(obj, n, config)
                     if any((obj, t.init, t.goal, t.index, p) not in seen for p in config.planners)]
     # The table is rewritten from its whole rows: a line cut short by an interruption goes, and so

@@ -49,6 +49,22 @@ def _failures(s: CellStats) -> str:
     return ", ".join(f"{k} {v}" for k, v in s.failures.most_common()) or "none"
 
 
+def _rejections(s: CellStats) -> str:
+    """Why the dual-arm planner passed its hand-over configurations over, over a cell's trials."""
+    r = s.rejected
+    both = r["hands"] + r["arms"] + s.searched  # tries where each hand had a grasp to use
+    total = both + r["grasps"]
+    if not total:
+        return "no hand-over configuration was tried"
+    out = (f"of {total} (hand-over configuration, master arm) tries, {100 * r['grasps'] / total:.0f}% had no grasp "
+           "that carries over (from the start in the master hand, or to the goal in the slave's)")
+    if both:
+        out += (f"; of the {both} where both hands had one, the hands collided in {100 * r['hands'] / both:.0f}% "
+                f"(every usable pair of grasps overlaps), the arms in {100 * r['arms'] / both:.0f}%, and "
+                f"{100 * s.searched / both:.0f}% were searched")
+    return out
+
+
 def write_outputs(out, command: str | None = None) -> dict:
     """Figures and report.md for the results in folder ``out``; returns what they found (per object)."""
     out = Path(out)
@@ -152,10 +168,22 @@ def _object_section(lines: list, name, stem, prepared, handovers, grid, stats, p
                 s, d = stats[(name, i, j, "single")], stats[(name, i, j, "dual")]
                 kind = "pick-and-place into the same placement" if i == j else "a reorientation"
                 lines.append(f"- {i} → {j} ({kind}): single {100 * s.rate:.0f}%, dual {100 * d.rate:.0f}%; dual "
-                             f"failures: {_failures(d)}; {100 * ov:.0f}% of the (initial grasp, goal grasp) pairs "
-                             "have colliding hands.")
+                             f"failures: {_failures(d)}; {_rejections(d)}; {100 * ov:.0f}% of the (initial grasp, "
+                             "goal grasp) pairs have colliding hands.")
             lines.append("")
     return {"worse": worse, "better": better, "even": even}
+
+
+def _hands_share(stats: dict, found: dict, kind: str) -> float:
+    """Percentage of the dual planner's hand-over tries with a grasp for each hand that the hands' collision
+    ruled out, over the cells of a kind ('worse', 'better', 'even')."""
+    both = hands = 0
+    for name, f in found.items():
+        for i, j, _ in f[kind]:
+            d = stats[(name, i, j, "dual")]
+            both += d.rejected["hands"] + d.rejected["arms"] + d.searched
+            hands += d.rejected["hands"]
+    return 100 * hands / both if both else float("nan")
 
 
 def _claims(found: dict, stats: dict, rows: list, planners) -> list[str]:
@@ -180,7 +208,11 @@ def _claims(found: dict, stats: dict, rows: list, planners) -> list[str]:
                    f"against {100 * np.mean(ov_rest) if ov_rest else float('nan'):.0f}% in the other cells: "
                    + ("overlapping grasps go with dual-arm failures, as the paper says."
                       if ov_rest and np.mean(ov_worse) > np.mean(ov_rest) else
-                      "the overlap does not explain them here."))
+                      "the overlap does not explain them here.")
+                   + " Of the dual-arm planner's hand-over tries in those cells where each hand had a grasp "
+                   f"to use, the hands' collision ruled out {_hands_share(stats, found, 'worse'):.0f}% "
+                   f"(against {_hands_share(stats, found, 'better'):.0f}% in the cells where dual-arm regrasp is "
+                   f"better and {_hands_share(stats, found, 'even'):.0f}% where even).")
     else:
         out.append(f"2. *\"{PAPER_CLAIMS[1]}\"*. No cell has dual-arm regrasp worse than single-arm here.")
     times = {p: [r["planning_time"] for r in rows if r["planner"] == p] for p in planners}

@@ -36,6 +36,9 @@ class CellStats:
     planning_time_all: float  # mean over every trial
     execution_time: float  # mean robot time of the successful plans
     failures: Counter = field(default_factory=Counter)
+    # Hand-over (configuration, master) tries over the trials: rejected by why, and searched.
+    rejected: Counter = field(default_factory=Counter)
+    searched: int = 0
 
     @property
     def rate(self) -> float:
@@ -55,7 +58,9 @@ def summarise(rows: list[dict]) -> dict[tuple, CellStats]:
         mean = lambda v: float(np.mean(v)) if len(v) else float("nan")  # noqa: E731
         out[key] = CellStats(n, k, lo, hi, mean([r["planning_time"] for r in ok]),
                              mean([r["planning_time"] for r in rs]), mean([r["execution_time"] for r in ok]),
-                             Counter(r["failure"] for r in rs if not r["success"]))
+                             Counter(r["failure"] for r in rs if not r["success"]),
+                             Counter({k: sum(r[f"rejected_{k}"] for r in rs) for k in ("grasps", "hands", "arms")}),
+                             sum(r["handovers_tried"] for r in rs))
     return out
 
 

@@ -68,6 +68,13 @@ def test_a_small_run_makes_the_table_the_figure_and_the_report(small):
     assert all(single) and all(mixed)
     dual_arms = {r["arms_used"] for r in rows if r["planner"] == "dual" and r["success"]}
     assert dual_arms == {2}
+    # A dual-arm no_path means every hand-over try was passed over (and why) or searched.
+    for r in rows:
+        tries = r["rejected_grasps"] + r["rejected_hands"] + r["rejected_arms"] + r["handovers_tried"]
+        if r["planner"] == "dual" and r["failure"] == "no_path":
+            assert tries == 2 * 336  # every configuration, with either arm as master
+        if r["planner"] == "single":
+            assert tries == 0
     for suffix in (".png", ".svg"):
         assert (small / f"l_block{suffix}").stat().st_size > 10_000
     report = (small / "report.md").read_text()
