@@ -61,6 +61,14 @@ class _Pairs:
     offsets: np.ndarray  # (K + 1,)
 
 
+GROUP_MIN = 8  # a body of at least this many shapes is tested as a whole first
+
+
+def _body_groups(start: int, count: int) -> list[int]:
+    """The group starts of a body's shapes start..start+count-1: one group, or one per shape if few."""
+    return [start] if count >= GROUP_MIN else list(range(start, start + count))
+
+
 def _group_pairs(shapes: ShapeSet, ia, ib, starts) -> _Pairs:
     """Pairs of shapes sorted and indexed by the pair of groups (bodies) they join."""
     ia, ib, starts = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int), np.asarray(starts, dtype=int)
@@ -363,7 +371,10 @@ class CollisionModel:
             moving = [self.robot_shapes] + [s for s, _, _ in held]
             shapes = _concat(moving + static)
             S = len(self.robot_shapes.link)
-            starts = list(range(S))  # each robot shape is a group of its own; each object one group
+            # Each robot shape is a group of its own; so is each shape of a body of few shapes (the
+            # table), where testing the body first would cost more than it saves. A body of many
+            # shapes (an object's convex pieces) is one group.
+            starts = list(range(S))
             ia, ib = (list(self._self_pairs[0]), list(self._self_pairs[1])) if self_collision else ([], [])
             start = S
             for s, link, _ in held:  # a held object against the robot, but the hand holding it
@@ -372,14 +383,14 @@ class CollisionModel:
                 robot = np.flatnonzero(~np.isin(self.robot_shapes.link, list(grip)))
                 ia += list(np.repeat(robot, len(mine)))
                 ib += list(np.tile(mine, len(robot)))
-                starts.append(start)
+                starts += _body_groups(start, len(s.link))
                 start += len(s.link)
             M = start  # robot and held objects, against every static shape
             for s in static:
                 O = len(s.link)
                 ia += list(np.repeat(np.arange(M), O))
                 ib += list(start + np.tile(np.arange(O), M))
-                starts.append(start)
+                starts += _body_groups(start, O)
                 start += O
             self._pair_cache[key] = _group_pairs(shapes, ia, ib, starts)
         return self._pair_cache[key]
@@ -416,7 +427,11 @@ class CollisionModel:
             glo, ghi = np.minimum.reduceat(lo, pairs.starts, axis=1), np.maximum.reduceat(hi, pairs.starts, axis=1)
         else:
             glo, ghi = lo, hi
-        near = ((glo[:, pairs.ga] <= ghi[:, pairs.gb]) & (glo[:, pairs.gb] <= ghi[:, pairs.ga])).all(0)
+        near = None
+        for i in range(3):  # axis by axis, gathering along the first axis: cheap
+            lo_i, hi_i = glo[i], ghi[i]
+            ok = (lo_i[pairs.ga] <= hi_i[pairs.gb]) & (lo_i[pairs.gb] <= hi_i[pairs.ga])
+            near = ok if near is None else near & ok
         gp, cfg = np.nonzero(near)  # (group pair, configuration), K x N
         counts = pairs.offsets[gp + 1] - pairs.offsets[gp]
         # A pair of single shapes is settled by its groups' test; larger groups go shape by shape.
@@ -483,7 +498,8 @@ class CollisionModel:
         fixed = pose @ obs.origin
         poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
         G, O = len(idx), len(obs.link)
-        pairs = _group_pairs(shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G), list(range(G + 1)))
+        pairs = _group_pairs(shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G),
+                             list(range(G)) + _body_groups(G, O))
         cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
         out = np.zeros(n, bool)
         out[cfg] = True
