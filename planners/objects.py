@@ -70,8 +70,9 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
     """An ObjectModel from a built-in name, a mesh file path or a trimesh.Trimesh.
 
     ``scale`` multiplies the mesh (0.001 for a mesh in millimetres). ``pieces`` may give
-    the convex decomposition; by default built-in objects ship theirs, a convex mesh is
-    its own single piece, and other meshes are decomposed (coacd).
+    the convex decomposition; by default built-in objects ship theirs, a mesh file
+    ``NAME.stl`` takes them from a ``NAME_convex.obj`` beside it, a convex mesh is its own
+    single piece, and other meshes are decomposed (coacd).
     """
     if not np.isfinite(scale) or scale <= 0:
         raise MeshError(f"scale must be a positive number, got {scale}")
@@ -89,6 +90,10 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
             raise MeshError(f"no object {str(source)!r}: not a built-in ({', '.join(BUILTIN_OBJECTS)}) "
                             f"and no such file")
         mesh, label = _read(path), name or path.stem
+        beside = path.with_name(f"{path.stem}_convex.obj")  # its convex pieces, as the built-ins ship theirs
+        if pieces is None and beside.exists():
+            scene = trimesh.load(beside, force="scene", process=False)
+            pieces = list(scene.geometry.values())
     if scale != 1.0:
         mesh.apply_scale(scale)
         pieces = [p.copy().apply_scale(scale) for p in pieces] if pieces is not None else None
@@ -160,6 +165,20 @@ def _check_piece(piece, label: str, i: int) -> trimesh.Trimesh:
     if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
         raise MeshError(f"{label}: convex piece {i} is not a finite solid")
     return piece.convex_hull if not _is_convex(piece) else piece
+
+
+def write_pieces(pieces, path) -> None:
+    """Write convex pieces (trimesh objects, metres) to an OBJ file, one object and material each.
+
+    trimesh reads such a file back as one geometry per piece; coordinates are written exactly.
+    """
+    lines, offset = ["# convex pieces"], 1
+    for i, piece in enumerate(pieces):
+        lines += [f"o piece_{i}", f"usemtl piece_{i}"]  # trimesh splits an OBJ by material
+        lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in np.asarray(piece.vertices).tolist()]
+        lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in np.asarray(piece.faces).tolist()]
+        offset += len(piece.vertices)
+    Path(path).write_text("\n".join(lines) + "\n")
 
 
 def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0) -> list[trimesh.Trimesh]:

@@ -262,6 +262,29 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _objects(args: argparse.Namespace) -> int:
+    """Write a procedural family of objects as STL files (and their convex pieces as OBJ)."""
+    from planners.family import KINDS, family, generate, write_family
+
+    try:
+        objects = ([generate(k, args.seed + i) for i in range(args.family) for k in args.kinds]
+                   if args.kinds else family(args.family, args.seed))
+    except ValueError as e:
+        print(f"regrasp objects: {e}", file=sys.stderr)
+        return 2
+    paths = write_family(objects, args.out)
+    if args.json:
+        print(json.dumps([{"name": o.name, "kind": o.kind, "path": str(p), "extents_m": o.mesh.extents.tolist(),
+                           "volume_m3": float(o.mesh.volume), "pieces": len(o.pieces)}
+                          for o, p in zip(objects, paths)], indent=2))
+        return 0
+    for o, p in zip(objects, paths):
+        e = o.mesh.extents
+        print(f"{p}  {o.kind:10s} {e[0]:.3f} x {e[1]:.3f} x {e[2]:.3f} m, {len(o.pieces)} convex pieces")
+    print(f"{len(paths)} objects in {args.out}/ (kinds: {', '.join(KINDS)})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -316,6 +339,13 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmp.set_defaults(func=_compare)
+    objs = sub.add_parser("objects", help="write a procedural family of objects (STL) for learning")
+    objs.add_argument("--family", type=int, default=18, help="how many objects (the kinds in turn)")
+    objs.add_argument("--kinds", nargs="+", help="only these kinds, --family of each")
+    objs.add_argument("--seed", type=int, default=0)
+    objs.add_argument("--out", default="objects", help="folder for the STL and convex-piece OBJ files")
+    objs.add_argument("--json", action="store_true", help="print JSON")
+    objs.set_defaults(func=_objects)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
     hmap.add_argument("--out", help="draw the map into this image file (PNG, SVG, PDF)")
     hmap.add_argument("--threshold", type=float, default=0.01, help="least manipulability that counts as approaching")
