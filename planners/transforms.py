@@ -62,7 +62,9 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
         Rp = R[near_pi]
         B = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - c[near_pi][:, None, None] * np.eye(3)
         k = np.argmax(np.stack([B[:, 0, 0], B[:, 1, 1], B[:, 2, 2]], -1), axis=-1)
-        axis = B[np.arange(len(k)), k] / np.sqrt(np.maximum(B[np.arange(len(k)), k, k], 1e-300))[:, None]
+        # B = (1 - cos) n n^T: any of its rows is the axis n, scaled; normalise it.
+        axis = B[np.arange(len(k)), k]
+        axis = axis / np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-300)
         # pick the sign that agrees with the antisymmetric part
         sign = np.where(np.sum(axis * w[near_pi], -1) < 0, -1.0, 1.0)
         out[near_pi] = axis * (sign * angle[near_pi])[:, None]
