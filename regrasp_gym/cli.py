@@ -285,6 +285,25 @@ def _objects(args: argparse.Namespace) -> int:
     return 0
 
 
+def _choose(args: argparse.Namespace) -> int:
+    """Ask the learned arm-count predictor: single or dual arm for an object from one placement to another."""
+    try:
+        from agents.arm_count import SHIPPED, ArmCountPredictor
+
+        model = ArmCountPredictor.load(args.model or SHIPPED)
+        r = model.predict(args.object, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
+    except (ValueError, RuntimeError, FileNotFoundError) as e:
+        print(f"regrasp choose: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(f"{args.object}, placement {args.init} -> {args.goal}: use {r['choice']} arm"
+          f"{'s' if r['choice'] == 'dual' else ''} (success: single {100 * r['p_single']:.0f}%, dual "
+          f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -346,6 +365,15 @@ def build_parser() -> argparse.ArgumentParser:
     objs.add_argument("--out", default="objects", help="folder for the STL and convex-piece OBJ files")
     objs.add_argument("--json", action="store_true", help="print JSON")
     objs.set_defaults(func=_objects)
+    choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer")
+    choose.add_argument("object", help="a built-in object or a mesh file")
+    choose.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
+    choose.add_argument("--goal", type=int, required=True, help="goal placement index")
+    choose.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
+    choose.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
+    choose.add_argument("--model", help="a model file (default: the shipped one)")
+    choose.add_argument("--json", action="store_true", help="print JSON")
+    choose.set_defaults(func=_choose)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
     hmap.add_argument("--out", help="draw the map into this image file (PNG, SVG, PDF)")
     hmap.add_argument("--threshold", type=float, default=0.01, help="least manipulability that counts as approaching")
