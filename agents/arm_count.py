@@ -100,6 +100,7 @@ class ArmCountPredictor:
         self.net = _network(len(FEATURES), hidden).double()
         self.mean = np.zeros(len(FEATURES)) if mean is None else np.asarray(mean, float)
         self.std = np.ones(len(FEATURES)) if std is None else np.asarray(std, float)
+        self._objects: dict = {}  # per object: prepared model and hand-over set
 
     # -- learning --------------------------------------------------------------------------
     def fit(self, features: np.ndarray, out: Outcomes, epochs: int = 400, lr: float = 3e-3,
@@ -138,22 +139,34 @@ class ArmCountPredictor:
                 "choice": choice}
 
     def predict(self, obj, init: int, goal: int, init_yaw: float = 0.0, goal_yaw: float = 0.0) -> dict:
-        """Single or dual arm for an object (name, mesh path or ObjectModel) from placement init to goal (yaws in rad).
+        """Single or dual arm for an object (name, mesh path, ObjectModel or PreparedObject) from placement init
+        to goal (yaws in rad).
 
         Returns {"choice": "single"|"dual", "p_single", "p_dual", "time_single", "time_dual"} (times in s).
         """
-        from planners.handover import handover_set
-        from planners.objects import ObjectModel, load_object
-        from planners.prepare import prepare_object
-
-        prepared = prepare_object(obj if isinstance(obj, ObjectModel) else load_object(obj))
+        prepared, handovers = self._context(obj)
         n = len(prepared.placements)
         for k in (init, goal):
             if not 0 <= k < n:
                 raise ValueError(f"placement {k} does not exist: the object has {n} (0..{n - 1})")
-        f = task_features(prepared, handover_set(prepared), init, goal, init_yaw, goal_yaw)
+        f = task_features(prepared, handovers, init, goal, init_yaw, goal_yaw)
         r = self.predict_features(f[None])
         return {"choice": MODES[int(r["choice"][0])], **{k: float(v[0]) for k, v in r.items() if k != "choice"}}
+
+    def _context(self, obj):
+        """An object's prepared model and hand-over set, kept for the next tasks on it (both come from the disk cache)."""
+        from planners.handover import handover_set
+        from planners.objects import ObjectModel, load_object
+        from planners.prepare import PreparedObject, prepare_object
+
+        key = str(obj) if isinstance(obj, (str, Path)) else id(obj)
+        if key not in self._objects:
+            if len(self._objects) > 32:
+                self._objects.clear()
+            prepared = obj if isinstance(obj, PreparedObject) else prepare_object(
+                obj if isinstance(obj, ObjectModel) else load_object(obj))
+            self._objects[key] = (prepared, handover_set(prepared))
+        return self._objects[key]
 
     # -- storage ---------------------------------------------------------------------------
     def save(self, path) -> None:
