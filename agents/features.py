@@ -47,10 +47,7 @@ def placement_cloud(prepared, k: int, n: int = 256, seed: int = 0) -> np.ndarray
     """
     import trimesh
 
-    pts, _ = trimesh.sample.sample_surface_even(prepared.object.mesh, n, seed=seed)
-    if len(pts) < n:  # even sampling may return fewer; top up uniformly
-        extra, _ = trimesh.sample.sample_surface(prepared.object.mesh, n - len(pts), seed=seed)
-        pts = np.concatenate([pts, extra])
+    pts, _ = trimesh.sample.sample_surface(prepared.object.mesh, n, seed=seed)  # uniform by area
     T = prepared.placements.poses[k]
     out = pts @ T[:3, :3].T + T[:3, 3]
     out[:, :2] -= out[:, :2].mean(axis=0)

@@ -86,3 +86,16 @@ def test_metrics_known_answers():
     assert m["time_regret"] == pytest.approx(5.0)  # 10 s lost on the first task, none on the second
     same = baselines(np.array([[0.0] * len(FEATURES)] * 2))["single if same placement"]
     np.testing.assert_array_equal(same, [1, 1])
+
+
+def test_the_shipped_model_answers_regrasp_choose(handovers, capsys):
+    from agents.arm_count import SHIPPED
+    from regrasp_gym.cli import main
+
+    assert SHIPPED.is_file()
+    assert main(["choose", "box_part", "--init", "0", "--goal", "0", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["choice"] in ("single", "dual") and 0 <= r["p_single"] <= 1 and 0 <= r["p_dual"] <= 1
+    assert r["time_single"] > 0 and r["time_dual"] > 0
+    assert main(["choose", "box_part", "--init", "0", "--goal", "99"]) == 2
+    assert "placement 99 does not exist" in capsys.readouterr().err

@@ -8,6 +8,8 @@ dual-arm and mixed planners on every (initial, goal) placement pair of every obj
 ``--trials`` random yaws each, every plan played back in pybullet (the comparison
 experiment's runner: parallel workers or Ray, a progress bar, and resumable: run it again
 to go on), then writes OUT/dataset.npz and OUT/dataset.json (see agents.dataset).
+``--from-results DIR`` makes the dataset of a finished ``regrasp compare`` run instead (the
+paper's three objects, say).
 """
 
 from __future__ import annotations
@@ -33,8 +35,14 @@ def main(argv=None) -> Path:
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--cloud-points", type=int, default=256)
     ap.add_argument("--out", default="rollouts")
+    ap.add_argument("--from-results", metavar="DIR",
+                    help="no collecting: the dataset of a finished comparison run (regrasp compare --out DIR)")
     args = ap.parse_args(argv)
     out = Path(args.out)
+    if args.from_results:
+        arrays = build_dataset(args.from_results, out / "dataset.npz", cloud_points=args.cloud_points)
+        print(f"{len(arrays['object'])} tasks from {args.from_results} in {out / 'dataset.npz'}")
+        return out / "dataset.npz"
     paths = write_family(family(args.family, args.seed), out / "objects")
     config = CompareConfig(objects=tuple(str(p) for p in paths), trials=args.trials, seed=args.seed,
                            placements=args.placements, max_placements=args.max_placements,

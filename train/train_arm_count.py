@@ -2,6 +2,7 @@
 
     python train/train_arm_count.py --data rollouts/dataset.npz [--test-fraction 0.25] [--seed 0]
                                     [--epochs 400] [--out model.pt] [--plot results.png]
+                                    [--test-data other/dataset.npz ...]
 
 The objects are split (seeded) into training and held-out test objects. The table
 compares, on the test objects, the predictor with always-single, always-dual, the rule
@@ -30,19 +31,31 @@ def split_objects(arrays: dict, test_fraction: float, seed: int) -> tuple[np.nda
     return ~test, test
 
 
+def compare(model: ArmCountPredictor, arrays: dict, rows) -> dict:
+    """{method: metrics} of the predictor, the trivial baselines and the oracle on the given tasks."""
+    X, out = arrays["features"][rows], Outcomes.of(arrays, rows)
+    table = {"predictor": evaluate(model.predict_features(X)["choice"], out)}
+    for name, choice in baselines(X).items():
+        table[name] = evaluate(choice, out)
+    table["oracle"] = evaluate(out.oracle(), out)
+    return table
+
+
 def train_and_evaluate(data, test_fraction: float = 0.25, seed: int = 0, epochs: int = 400, hidden: int = 64):
     """The trained predictor, its losses, and the metrics table {method: metrics} on the test objects."""
     arrays, _ = load_dataset(data)
     train, test = split_objects(arrays, test_fraction, seed)
-    X = arrays["features"]
     model = ArmCountPredictor(hidden=hidden, seed=seed)
-    losses = model.fit(X[train], Outcomes.of(arrays, train), epochs=epochs)
-    out = Outcomes.of(arrays, test)
-    table = {"predictor": evaluate(model.predict_features(X[test])["choice"], out)}
-    for name, choice in baselines(X[test]).items():
-        table[name] = evaluate(choice, out)
-    table["oracle"] = evaluate(out.oracle(), out)
-    return model, losses, table, (int(train.sum()), int(test.sum()))
+    losses = model.fit(arrays["features"][train], Outcomes.of(arrays, train), epochs=epochs)
+    return model, losses, compare(model, arrays, test), (int(train.sum()), int(test.sum()))
+
+
+def print_table(table: dict) -> None:
+    print("| method | accuracy | balanced accuracy | success | success regret (points) | time regret (s) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, m in table.items():
+        print(f"| {name} | {100 * m['accuracy']:.1f}% | {100 * m['balanced_accuracy']:.1f}% | "
+              f"{100 * m['success']:.1f}% | {m['success_regret']:.1f} | {m['time_regret']:.2f} |")
 
 
 def plot(table: dict, path) -> None:
@@ -73,6 +86,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--hidden", type=int, default=64)
     ap.add_argument("--out", default="arm_count.pt")
     ap.add_argument("--plot", help="draw the comparison into this image")
+    ap.add_argument("--test-data", nargs="+", help="more datasets to evaluate on, whole (other objects)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     model, losses, table, (n_train, n_test) = train_and_evaluate(args.data, args.test_fraction, args.seed,
@@ -86,11 +100,11 @@ def main(argv=None) -> dict:
         return table
     print(f"{n_train} training tasks, {n_test} test tasks on held-out objects; loss {losses[0]:.3f} -> "
           f"{losses[-1]:.3f}; model in {args.out}\n")
-    print("| method | accuracy | balanced accuracy | success | success regret (points) | time regret (s) |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for name, m in table.items():
-        print(f"| {name} | {100 * m['accuracy']:.1f}% | {100 * m['balanced_accuracy']:.1f}% | "
-              f"{100 * m['success']:.1f}% | {m['success_regret']:.1f} | {m['time_regret']:.2f} |")
+    print_table(table)
+    for extra in args.test_data or []:
+        arrays, _ = load_dataset(extra)
+        print(f"\n{extra}: {len(arrays['object'])} tasks on objects never trained on\n")
+        print_table(compare(model, arrays, slice(None)))
     return table
 
 
