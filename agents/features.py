@@ -30,8 +30,7 @@ def task_features(prepared, handovers, init: int, goal: int, init_yaw: float, go
     e = np.sort(mesh.extents)
     gi, gj = np.asarray(p.grasps[init], int), np.asarray(p.grasps[goal], int)
     shared = np.intersect1d(gi, gj)
-    H = handovers.hand_hand
-    overlap = (0.5 * (H[np.ix_(gi, gj)].mean() + H[np.ix_(gj, gi)].mean())) if len(gi) and len(gj) else 1.0
+    overlap = handovers.overlap(gi, gj)
     turn = rotation_angle(p.poses[init, :3, :3], p.poses[goal, :3, :3])  # between the two placements
     dyaw = float(np.abs(np.angle(np.exp(1j * (goal_yaw - init_yaw)))))
     return np.array([e[0], e[1], e[2], float(np.cbrt(mesh.volume)), float(mesh.volume / mesh.convex_hull.volume),

@@ -235,6 +235,14 @@ class HandoverSet:
         M = self.hand_hand if arm_a == "right" else self.hand_hand.T
         return M[np.ix_(grasps_a, grasps_b)]
 
+    def overlap(self, grasps_a, grasps_b) -> float:
+        """Share of (a, b) grasp pairs whose hands collide, either hand holding a: the paper's "overlap";
+        1 where either set is empty (no pair can hand over)."""
+        a, b = np.asarray(grasps_a, int), np.asarray(grasps_b, int)
+        if not len(a) or not len(b):
+            return 1.0
+        return float(0.5 * (self.collide(a, "right", b).mean() + self.collide(a, "left", b).mean()))
+
     def order(self, goal_rotation: np.ndarray) -> np.ndarray:
         """Configurations by angular distance to a goal rotation, visited round-robin over directions.
 

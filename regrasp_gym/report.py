@@ -29,13 +29,10 @@ def grasp_overlap(prepared, handovers, i: int, j: int) -> float:
 
     The paper's explanation of where dual-arm regrasp fails: the master holds a grasp usable
     at the initial placement, the slave must take one usable at the goal placement, and the
-    two grippers cannot be on the object together. Averaged over either hand giving.
+    two grippers cannot be on the object together. NaN where a placement has no grasp.
     """
     gi, gj = prepared.placements.grasps[i], prepared.placements.grasps[j]
-    if not len(gi) or not len(gj):
-        return float("nan")
-    H = handovers.hand_hand  # (right grasp, left grasp) -> the hands collide
-    return float(0.5 * (H[np.ix_(gi, gj)].mean() + H[np.ix_(gj, gi)].mean()))
+    return handovers.overlap(gi, gj) if len(gi) and len(gj) else float("nan")
 
 
 def _cell(s: CellStats | None) -> str:
