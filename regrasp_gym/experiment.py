@@ -287,7 +287,7 @@ def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "lo
     log = RunLog(workers=workers, backend=backend, skipped=len(kept))
     _save_config(out, config, log, done=len(kept))
     chunks = [pending[s:s + chunk] for s in range(0, len(pending), chunk)]
-    bar = _progress(len(pending) * len(config.planners), progress, len(kept))
+    bar = _progress(len(pending) * len(config.planners), progress)
     t0 = time.perf_counter()
     try:
         source = (_run_local(chunks, config, workers) if backend == "local"
@@ -315,19 +315,11 @@ def _save_config(out: Path, config: CompareConfig, log: RunLog, done: int) -> No
     os.replace(tmp, path)
 
 
-def _progress(total: int, enabled: bool, initial: int):
-    """A tqdm bar (plans, rate and ETA) or a silent stand-in."""
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
-        enabled = False
-    if not enabled:
-        class _Silent:
-            def update(self, n): pass
+def _progress(total: int, enabled: bool):
+    """A tqdm bar in plans, with the rate and ETA (silent when not enabled)."""
+    from tqdm import tqdm
 
-            def close(self): pass
-        return _Silent()
-    return tqdm(total=total, unit="plan", desc="compare", smoothing=0.05, dynamic_ncols=True)
+    return tqdm(total=total, unit="plan", desc="compare", smoothing=0.05, dynamic_ncols=True, disable=not enabled)
 
 
 # -- execution backends ------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -126,14 +127,11 @@ def _summary(rows: list, planners) -> list[str]:
         ok = [r for r in rs if r["success"]]
         lo, hi = wilson_interval(len(ok), len(rs))
         t = np.array([r["planning_time"] for r in ok]) if ok else np.array([np.nan])
-        fails: dict = {}
-        for r in rs:
-            if not r["success"]:
-                fails[r["failure"]] = fails.get(r["failure"], 0) + 1
+        fails = Counter(r["failure"] for r in rs if not r["success"])
         out.append(f"| {p} | {len(rs)} | {100 * len(ok) / len(rs):.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] | "
                    f"{np.mean(t):.2f} / {np.median(t):.2f} / {np.max(t):.2f} | "
                    f"{np.mean([r['execution_time'] for r in ok]) if ok else float('nan'):.1f} | "
-                   + (", ".join(f"{k} {v}" for k, v in sorted(fails.items(), key=lambda kv: -kv[1])) or "none")
+                   + (", ".join(f"{k} {v}" for k, v in fails.most_common()) or "none")
                    + " |")
     return out + [""]
 
