@@ -1,10 +1,12 @@
 """The learned arm-count predictor: single arm or both, for this object and task? (The paper's future work.)
 
 A small torch network reads a task's features (``agents.features``): the object's size and
-grasps, the two placements, the grasps that carry over from one to the other and how
-much the hands' grasps overlap. It predicts the probability that single-arm and dual-arm
-regrasp succeed and the robot time (s) each would take. The decision takes the arm mode
-more likely to succeed; where both are likely (p >= 0.5 each), the faster one.
+grasps, the two placements, what each arm reaches at the task's poses, the grasps that
+carry over from one to the other, the hand-overs they leave and how much the hands' grasps
+overlap. It predicts the probability that single-arm and dual-arm regrasp succeed, the
+robot time (s) each would take, and the probability that dual arm is the faster where both
+succeed. The decision takes the arm mode more likely to succeed; where both are likely
+(p >= 0.5 each), the one more likely to be faster.
 
 The oracle that knows both outcomes takes the mode that succeeds, the faster if both do;
 the metrics below compare choices with it.
@@ -17,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .features import FEATURE_VERSION, FEATURES, task_features
+from .features import FEATURE_VERSION, FEATURES, object_context, task_features
 
 MODES = ("single", "dual")
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 SHIPPED = Path(__file__).resolve().parent / "models" / "arm_count.pt"
 
 
@@ -35,7 +37,7 @@ def _torch():
 def _network(n_in: int, hidden: int):
     torch = _torch()
     return torch.nn.Sequential(torch.nn.Linear(n_in, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, hidden),
-                               torch.nn.ReLU(), torch.nn.Linear(hidden, 4))  # logit single, dual; log time each
+                               torch.nn.ReLU(), torch.nn.Linear(hidden, 5))  # logit single, dual; log time each; logit dual faster
 
 
 @dataclass
@@ -100,10 +102,10 @@ class ArmCountPredictor:
         self.net = _network(len(FEATURES), hidden).double()
         self.mean = np.zeros(len(FEATURES)) if mean is None else np.asarray(mean, float)
         self.std = np.ones(len(FEATURES)) if std is None else np.asarray(std, float)
-        self._objects: dict = {}  # per object: prepared model and hand-over set
+        self._objects: dict = {}  # per object: its feature context
 
     # -- learning --------------------------------------------------------------------------
-    def fit(self, features: np.ndarray, out: Outcomes, epochs: int = 400, lr: float = 3e-3,
+    def fit(self, features: np.ndarray, out: Outcomes, epochs: int = 100, lr: float = 3e-3,
             weight_decay: float = 1e-4) -> list[float]:
         """Train on features (N, F) and both modes' outcomes; the loss per epoch (full batch, Adam)."""
         torch = _torch()
@@ -111,6 +113,8 @@ class ArmCountPredictor:
         x = torch.tensor((features - self.mean) / self.std)
         y = torch.tensor(np.stack([out.single_success, out.dual_success], axis=1).astype(float))
         t = torch.tensor(np.log1p(np.stack([out.single_time, out.dual_time], axis=1)))
+        both = torch.tensor((out.single_success & out.dual_success).astype(float))
+        faster = torch.tensor((out.dual_time < out.single_time).astype(float))
         opt = torch.optim.Adam(self.net.parameters(), lr=lr, weight_decay=weight_decay)
         bce = torch.nn.BCEWithLogitsLoss()
         losses = []
@@ -118,8 +122,11 @@ class ArmCountPredictor:
             opt.zero_grad()
             z = self.net(x)
             # Time is learned only where the mode succeeded (a failure has no robot time).
-            time_loss = (((z[:, 2:] - t) ** 2) * y).sum() / y.sum().clamp(min=1)
-            loss = bce(z[:, :2], y) + 0.1 * time_loss
+            time_loss = (((z[:, 2:4] - t) ** 2) * y).sum() / y.sum().clamp(min=1)
+            # Which mode is faster, learned where both succeed: the choice then turns on it.
+            race = (torch.nn.functional.binary_cross_entropy_with_logits(z[:, 4], faster, reduction="none")
+                    * both).sum() / both.sum().clamp(min=1)
+            loss = bce(z[:, :2], y) + 0.1 * time_loss + race
             loss.backward()
             opt.step()
             losses.append(float(loss.detach()))
@@ -131,12 +138,12 @@ class ArmCountPredictor:
         torch = _torch()
         with torch.no_grad():
             z = self.net(torch.tensor((np.atleast_2d(features) - self.mean) / self.std)).numpy()
-        p = 1.0 / (1.0 + np.exp(-z[:, :2]))
-        time = np.expm1(z[:, 2:])
-        both = (p >= 0.5).all(axis=1)
-        choice = np.where(both, (time[:, 1] < time[:, 0]).astype(int), (p[:, 1] > p[:, 0]).astype(int))
-        return {"p_single": p[:, 0], "p_dual": p[:, 1], "time_single": time[:, 0], "time_dual": time[:, 1],
-                "choice": choice}
+        p = 1.0 / (1.0 + np.exp(-z[:, [0, 1, 4]]))
+        time = np.expm1(z[:, 2:4])
+        both = (p[:, :2] >= 0.5).all(axis=1)
+        choice = np.where(both, (p[:, 2] > 0.5).astype(int), (p[:, 1] > p[:, 0]).astype(int))
+        return {"p_single": p[:, 0], "p_dual": p[:, 1], "p_dual_faster": p[:, 2], "time_single": time[:, 0],
+                "time_dual": time[:, 1], "choice": choice}
 
     def predict(self, obj, init: int, goal: int, init_yaw: float = 0.0, goal_yaw: float = 0.0) -> dict:
         """Single or dual arm for an object (name, mesh path, ObjectModel or PreparedObject) from placement init
@@ -144,18 +151,18 @@ class ArmCountPredictor:
 
         Returns {"choice": "single"|"dual", "p_single", "p_dual", "time_single", "time_dual"} (times in s).
         """
-        prepared, handovers = self._context(obj)
-        n = len(prepared.placements)
+        ctx = self._context(obj)
+        n = len(ctx.prepared.placements)
         for k in (init, goal):
             if not 0 <= k < n:
                 raise ValueError(f"placement {k} does not exist: the object has {n} (0..{n - 1})")
-        f = task_features(prepared, handovers, init, goal, init_yaw, goal_yaw)
+        f = task_features(ctx, init, goal, init_yaw, goal_yaw)
         r = self.predict_features(f[None])
         return {"choice": MODES[int(r["choice"][0])], **{k: float(v[0]) for k, v in r.items() if k != "choice"}}
 
     def _context(self, obj):
-        """An object's prepared model and hand-over set, kept for the next tasks on it (both come from the disk cache)."""
-        from planners.handover import handover_set
+        """An object's feature context (prepared model, hand-over set, reach tables), kept for the next tasks on it
+        (all come from the disk cache after the first time)."""
         from planners.objects import ObjectModel, load_object
         from planners.prepare import PreparedObject, prepare_object
 
@@ -165,7 +172,7 @@ class ArmCountPredictor:
                 self._objects.clear()
             prepared = obj if isinstance(obj, PreparedObject) else prepare_object(
                 obj if isinstance(obj, ObjectModel) else load_object(obj))
-            self._objects[key] = (prepared, handover_set(prepared))
+            self._objects[key] = object_context(prepared)
         return self._objects[key]
 
     # -- storage ---------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 Built from a comparison run's results table (``regrasp_gym.experiment``): one row per task
 (object, initial placement, goal placement, trial), with the task's features
 (``agents.features``), an index into per-(object, placement) point clouds, and for each
-planner its success, planning time, robot time and failure reason. Stored as one NPZ
+planner its success, planning time, robot time, failure reason and number of steps. Stored as one NPZ
 beside a JSON of its configuration and the feature version.
 """
 
@@ -17,14 +17,13 @@ import numpy as np
 from planners.objects import load_object
 from planners.prepare import prepare_object
 
-from .features import FEATURE_VERSION, FEATURES, placement_cloud, task_features
+from .features import FEATURE_VERSION, FEATURES, object_context, placement_cloud, task_features
 
 TASK_KEY = ("object", "init", "goal", "trial")
 
 
 def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
     """Write the dataset of a comparison run's results to ``out`` (.npz, with a .json beside it); its arrays."""
-    from planners.handover import handover_set
     from regrasp_gym.experiment import CONFIG, RESULTS, read_results
 
     results_dir, out = Path(results_dir), Path(out)
@@ -40,7 +39,7 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
     prepared = {}
     for name in objects:
         prepared[name] = prepare_object(load_object(name))
-    handovers = {name: handover_set(p) for name, p in prepared.items()}
+    contexts = {name: object_context(p) for name, p in prepared.items()}
     for key in keys:
         name, i, j, _ = key
         for k in (i, j):
@@ -48,7 +47,7 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
                 cloud_index[(name, k)] = len(clouds)
                 clouds.append(placement_cloud(prepared[name], k, cloud_points, seed=k))
         r = tasks[key][planners[0]]
-        features.append(task_features(prepared[name], handovers[name], i, j, r["init_yaw"], r["goal_yaw"]))
+        features.append(task_features(contexts[name], i, j, r["init_yaw"], r["goal_yaw"]))
     arrays = {
         "object": np.array([objects.index(k[0]) for k in keys], dtype=np.int64),
         "init": np.array([k[1] for k in keys], dtype=np.int64),
@@ -66,6 +65,7 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
         arrays[f"{p}_planning_time"] = np.array([tasks[k][p]["planning_time"] for k in keys])
         arrays[f"{p}_execution_time"] = np.array([tasks[k][p]["execution_time"] for k in keys])
         arrays[f"{p}_failure"] = np.array([tasks[k][p]["failure"] for k in keys], dtype=str)
+        arrays[f"{p}_steps"] = np.array([tasks[k][p]["steps"] for k in keys], dtype=np.int64)
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **arrays)
     meta = {"feature_version": FEATURE_VERSION, "features": list(FEATURES), "cloud_points": cloud_points,

@@ -300,7 +300,8 @@ def _choose(args: argparse.Namespace) -> int:
         return 0
     print(f"{args.object}, placement {args.init} -> {args.goal}: use {r['choice']} arm"
           f"{'s' if r['choice'] == 'dual' else ''} (success: single {100 * r['p_single']:.0f}%, dual "
-          f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s)")
+          f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s; "
+          f"dual the faster: {100 * r['p_dual_faster']:.0f}%)")
     return 0
 
 

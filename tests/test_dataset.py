@@ -64,3 +64,48 @@ def test_a_dataset_of_another_feature_version_is_refused(collected, tmp_path):
     other.with_suffix(".json").write_text(json.dumps({**meta, "feature_version": 0}))
     with pytest.raises(ValueError, match="version 0"):
         load_dataset(other)
+
+
+def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(prepared, handovers):
+    from agents.features import REACH_BINS, object_context, task_features
+    from planners.regrasp import RegraspPlanner
+    from planners.tasks import WORK_SPOT
+
+    p = prepared["t_tube"]
+    ctx = object_context(p, handovers["t_tube"])
+    planner = RegraspPlanner(p, ("right", "left"))
+    step = 2 * np.pi / REACH_BINS
+    for k in range(len(p.placements)):
+        allowed = np.isin(np.arange(len(p.grasps)), p.placements.grasps[k])
+        assert not (ctx.reach[:, k] & ~allowed).any()  # only the placement's own grasps
+        for b in (0, 7, 20):
+            site = planner.table_sites(("right", "left"), [(k, b * step)], np.random.default_rng(3), WORK_SPOT)[0]
+            for a, arm in enumerate(("right", "left")):
+                np.testing.assert_array_equal(np.flatnonzero(ctx.reach[a, k, b]), np.sort(site.grasps[arm]))
+    f = lambda *task: dict(zip(FEATURES, task_features(ctx, *task)))  # noqa: E731
+    G = len(p.grasps)
+    # A yaw reads its nearest bin, and a pose into itself carries every reachable grasp over.
+    near, at = f(3, 3, 7 * step + 0.4 * step, 7 * step - 0.4 * step), f(3, 3, 7 * step, 7 * step)
+    looked_up = FEATURES[FEATURES.index("init_right"):FEATURES.index("first_handover")]
+    assert [near[k] for k in looked_up] == [at[k] for k in looked_up]
+    assert at["direct_right"] == at["init_right"] == ctx.reach[0, 3, 7].sum() / G > 0
+    assert at["direct_left"] == at["init_left"] == ctx.reach[1, 3, 7].sum() / G
+    # Lying on its side the tube has no grasp (issue 7): nothing is reached, no hand-over can start.
+    lying = f(0, 3, 0.0, 0.0)
+    assert lying["init_right"] == lying["init_left"] == lying["via_one_right"] == 0.0
+    assert lying["handover_right"] == lying["handover_left"] == 0.0 and lying["first_handover"] == 1.0
+    # At the table's own yaws a hand-over feature of 0 is exact: the dual planner then has no path, and where it
+    # plans one the feature says some hand-over fits.
+    from planners.dual import DualArmPlanner
+    from planners.tasks import Task
+
+    dual, planned = DualArmPlanner(p, handovers=handovers["t_tube"]), 0
+    for i, j in ((2, 3), (3, 2), (0, 3), (2, 2)):
+        for b in (0, 9, 22):
+            x = f(i, j, b * step, (b + 5) * step)
+            plan = dual.plan(Task(i, j, b * step, (b + 5) * step, ("right", "left")), np.random.default_rng(b))
+            fits = x["handover_right"] > 0 or x["handover_left"] > 0
+            assert fits or not plan.success
+            assert plan.success or fits or plan.failure in ("no_path", "unreachable_start", "unreachable_goal")
+            planned += plan.success
+    assert planned >= 3

@@ -1,7 +1,7 @@
 """Train the arm-count predictor on a collected dataset and evaluate it on objects it never saw.
 
     python train/train_arm_count.py --data rollouts/dataset.npz [--test-fraction 0.25] [--seed 0]
-                                    [--epochs 400] [--out model.pt] [--plot results.png]
+                                    [--epochs 100] [--out model.pt] [--plot results.png]
                                     [--test-data other/dataset.npz ...]
 
 The objects are split (seeded) into training and held-out test objects. The table
@@ -9,6 +9,8 @@ compares, on the test objects, the predictor with always-single, always-dual, th
 "single arm when the goal placement is the initial one" and the oracle that knows both
 outcomes: accuracy and balanced accuracy against the oracle's choice (where at least one
 mode succeeds), the success rate and the regret in success-rate points and robot seconds.
+A second oracle knows each mode's success and number of steps but not its robot time; its
+balanced accuracy is about what features that foresee the plans' shapes can reach.
 """
 
 from __future__ import annotations
@@ -31,17 +33,31 @@ def split_objects(arrays: dict, test_fraction: float, seed: int) -> tuple[np.nda
     return ~test, test
 
 
+def knows_steps(arrays: dict, rows) -> np.ndarray | None:
+    """The choices of an oracle that knows whether each mode succeeds and how many steps its plan has, but not
+    the robot times: the mode that succeeds, else the one of fewer steps, else dual (the more often faster then).
+    None for a dataset without step counts."""
+    if "single_steps" not in arrays:
+        return None
+    out, s, d = Outcomes.of(arrays, rows), arrays["single_steps"][rows], arrays["dual_steps"][rows]
+    fewer = np.where(s < d, 0, 1)
+    return np.where(out.single_success & out.dual_success, fewer, (~out.single_success).astype(int))
+
+
 def compare(model: ArmCountPredictor, arrays: dict, rows) -> dict:
-    """{method: metrics} of the predictor, the trivial baselines and the oracle on the given tasks."""
+    """{method: metrics} of the predictor, the trivial baselines and the oracles on the given tasks."""
     X, out = arrays["features"][rows], Outcomes.of(arrays, rows)
     table = {"predictor": evaluate(model.predict_features(X)["choice"], out)}
     for name, choice in baselines(X).items():
         table[name] = evaluate(choice, out)
+    steps = knows_steps(arrays, rows)
+    if steps is not None:
+        table["oracle of outcomes and steps"] = evaluate(steps, out)
     table["oracle"] = evaluate(out.oracle(), out)
     return table
 
 
-def train_and_evaluate(data, test_fraction: float = 0.25, seed: int = 0, epochs: int = 400, hidden: int = 64):
+def train_and_evaluate(data, test_fraction: float = 0.25, seed: int = 0, epochs: int = 100, hidden: int = 64):
     """The trained predictor, its losses, and the metrics table {method: metrics} on the test objects."""
     arrays, _ = load_dataset(data)
     train, test = split_objects(arrays, test_fraction, seed)
@@ -82,7 +98,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--data", required=True)
     ap.add_argument("--test-fraction", type=float, default=0.25)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--epochs", type=int, default=400)
+    ap.add_argument("--epochs", type=int, default=100)
     ap.add_argument("--hidden", type=int, default=64)
     ap.add_argument("--out", default="arm_count.pt")
     ap.add_argument("--plot", help="draw the comparison into this image")
