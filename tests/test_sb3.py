@@ -1,0 +1,98 @@
+"""SB3 training on both environments, behaviour cloning from the experts, evaluation, and saved policies."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sb3_contrib")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
+
+from agents.sb3 import ModelPolicy, load_model  # noqa: E402
+
+
+@pytest.mark.parametrize("env_id", ["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
+@pytest.mark.parametrize("algo", ["maskable_ppo", "ppo", "dqn"])
+def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, algo, tmp_path, cache):
+    import evaluate
+    import train_sb3
+
+    # Two environment processes for masked PPO on the single-arm env: the SubprocVecEnv path.
+    n_envs = 2 if (algo, env_id) == ("maskable_ppo", "SingleArmRegrasp-v0") else 1
+    path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "200", "--n-envs", str(n_envs),
+                           "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
+                           "--out", str(tmp_path), "--no-progress"])
+    assert path.is_file() and (tmp_path / "best_model.zip").is_file() and (tmp_path / "config.yml").is_file()
+    assert list((tmp_path / "checkpoints").glob("*.zip"))
+    with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
+        assert z["successes"].shape[1] == 2 and len(z["timesteps"]) >= 1
+    model = load_model(path)
+    assert model.num_timesteps >= 200
+    table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", str(path), "random"])
+    s = table[str(path)]
+    assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
+    assert 1 <= s["steps"] <= 16 and np.isfinite(s["planning_time"]) and s["execution_time"] >= 0
+
+
+def test_a_config_without_the_env_is_refused(tmp_path):
+    import train_sb3
+
+    bad = tmp_path / "c.yml"
+    bad.write_text("OtherEnv-v0: {n_timesteps: 10}\n")
+    with pytest.raises(SystemExit) as e:
+        train_sb3.main(["--env", "SingleArmRegrasp-v0", "--algo", "ppo", "--config", str(bad), "--out", str(tmp_path)])
+    assert e.value.code == 2
+    with pytest.raises(ValueError, match="cannot tell the algorithm"):
+        load_model(bad)
+
+
+def test_behaviour_cloning_matches_the_expert_on_its_tasks_and_beats_random_on_new_ones(tmp_path, cache):
+    import evaluate
+    import train_bc
+
+    path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "20", "--out", str(tmp_path)])
+    trained = evaluate.evaluate("SingleArmRegrasp-v0", ["expert", str(path)], 20, 0, {"object": "t_tube"})
+    expert, bc = trained["expert"], trained[str(path)]
+    assert expert["successes"] >= 4  # the expert solves some of the 20 training tasks
+    assert bc["success"] >= 0.8 * expert["success"]
+    held_out = evaluate.evaluate("SingleArmRegrasp-v0", ["random", str(path)], 40, 1000, {"object": "t_tube"})
+    assert held_out[str(path)]["success"] > held_out["random"]["success"]
+
+    # The saved policy acts as the trained one did, observation by observation, under the same masks.
+    from agents.bc import Demonstrations
+    from sb3_contrib import MaskablePPO
+
+    demos = Demonstrations.load(tmp_path / "demonstrations.npz")
+    again = MaskablePPO.load(path, device="cpu")
+    for t in range(len(demos)):
+        obs = {k: v[t] for k, v in demos.observations.items()}
+        a, _ = again.predict(obs, deterministic=True, action_masks=demos.masks[t])
+        b, _ = load_model(path).predict(obs, deterministic=True, action_masks=demos.masks[t])
+        assert int(a) == int(b) and demos.masks[t][int(a)]
+    # On its own demonstrations the clone takes the expert's action.
+    agree = [int(again.predict({k: v[t] for k, v in demos.observations.items()}, deterministic=True,
+                               action_masks=demos.masks[t])[0]) == demos.actions[t] for t in range(len(demos))]
+    assert np.mean(agree) >= 0.9
+
+
+def test_model_policy_passes_the_mask_only_to_masked_models(tmp_path, cache):
+    import gymnasium as gym
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import PPO
+
+    import regrasp_gym  # noqa: F401
+
+    env = gym.make("SingleArmRegrasp-v0", object="t_tube")
+    try:
+        obs, _ = env.reset(seed=3)
+        masked = ModelPolicy(MaskablePPO("MultiInputPolicy", env, seed=0, device="cpu"), env)
+        plain = ModelPolicy(PPO("MultiInputPolicy", env, seed=0, device="cpu"), env)
+        assert masked.masked and not plain.masked
+        for _ in range(20):  # a masked policy never picks an infeasible action
+            assert env.unwrapped.action_masks()[masked.predict(obs, deterministic=False)[0]]
+        assert 0 <= plain.predict(obs)[0] < env.action_space.n
+    finally:
+        env.close()

@@ -1,0 +1,110 @@
+"""Evaluate trained policies and the experts on the same seeded episodes: a table and a plot.
+
+    python train/evaluate.py --env SingleArmRegrasp-v0 [--object t_tube] [--episodes 50] [--seed 1000]
+                             [--policies expert random MODEL.zip ...] [--plot FILE] [--json FILE]
+
+A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
+dual-arm environment; ``expert`` there means dual), ``random`` (uniform among the feasible
+actions), or a saved SB3 model (its algorithm read from the file name, as train_sb3.py and
+train_bc.py write them; masked PPO acts under the mask). Every policy plays episodes of seeds
+seed .. seed + episodes - 1. Per policy: success rate with its Wilson 95% interval, mean
+steps, planning time (the environment's per-step planning plus the policy's own) and robot
+execution time per episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout  # noqa: E402
+from agents.sb3 import ENV_IDS, ModelPolicy, load_model, make_env  # noqa: E402
+from regrasp_gym.stats import wilson_interval  # noqa: E402
+
+
+def make_policy(spec: str, env, seed: int = 0):
+    """A policy from its name: expert, single, dual, mixed, random, or a model file."""
+    dual = env.unwrapped.dual
+    named = {"expert": DualArmExpert if dual else SingleArmExpert, "single": SingleArmExpert, "dual": DualArmExpert,
+             "mixed": MixedExpert, "random": RandomMaskedPolicy}
+    if spec in named:
+        return named[spec](env, seed=seed)
+    return ModelPolicy(load_model(spec), env)
+
+
+def summarise(records: list[dict]) -> dict:
+    """Success rate with its 95% interval, and mean steps, planning and execution time (s) of episode records."""
+    n, k = len(records), int(sum(r["success"] for r in records))
+    low, high = wilson_interval(k, n)
+    mean = lambda key: float(np.mean([r[key] for r in records])) if records else float("nan")  # noqa: E731
+    return {"episodes": n, "successes": k, "success": k / n if n else float("nan"), "low": low, "high": high,
+            "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time")}
+
+
+def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
+    """{policy: summary} of every policy on the same seeded episodes."""
+    env = make_env(env_id, env_kwargs)
+    try:
+        return {spec: summarise(rollout(env, make_policy(spec, env, seed), episodes, seed=seed)) for spec in policies}
+    finally:
+        env.close()
+
+
+def print_table(table: dict) -> None:
+    print("| policy | success [95% CI] | steps | planning (s) | robot time (s) |")
+    print("|---|---:|---:|---:|---:|")
+    for name, s in table.items():
+        print(f"| {Path(name).name} | {100 * s['success']:.0f}% [{100 * s['low']:.0f}, {100 * s['high']:.0f}] | "
+              f"{s['steps']:.1f} | {s['planning_time']:.2f} | {s['execution_time']:.1f} |")
+
+
+def plot(table: dict, path, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [Path(n).name.removesuffix(".zip") for n in table]
+    s = np.array([[v["success"], v["low"], v["high"]] for v in table.values()]) * 100
+    fig, ax = plt.subplots(figsize=(7, 0.5 * len(names) + 1.2))
+    ax.barh(names, s[:, 0], xerr=[s[:, 0] - s[:, 1], s[:, 2] - s[:, 0]], color="#2e86c1", capsize=3)
+    ax.set_xlim(0, 100)
+    ax.set_xlabel("success rate (%), 95% interval")
+    ax.set_title(title, fontsize=10)
+    ax.invert_yaxis()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--env", required=True, choices=ENV_IDS)
+    ap.add_argument("--object", default="t_tube")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=1000, help="first episode seed (training uses 0 up)")
+    ap.add_argument("--policies", nargs="+", default=["expert", "random"])
+    ap.add_argument("--plot")
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    try:
+        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object})
+    except (FileNotFoundError, ValueError) as e:
+        ap.exit(2, f"evaluate: {e}\n")
+    print(f"{args.env}, {args.object}: {args.episodes} episodes from seed {args.seed}\n")
+    print_table(table)
+    if args.plot:
+        plot(table, args.plot, f"{args.env}, {args.object}, {args.episodes} episodes")
+    if args.json:
+        Path(args.json).write_text(json.dumps(table, indent=2))
+    return table
+
+
+if __name__ == "__main__":
+    main()
