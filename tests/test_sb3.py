@@ -96,3 +96,35 @@ def test_model_policy_passes_the_mask_only_to_masked_models(tmp_path, cache):
         assert 0 <= plain.predict(obs)[0] < env.action_space.n
     finally:
         env.close()
+
+
+def test_a_cloned_policy_is_fine_tuned_by_masked_ppo(tmp_path, cache):
+    import train_bc
+
+    path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "6", "--epochs", "5", "--finetune", "128",
+                          "--out", str(tmp_path), "--no-progress"])
+    assert path == tmp_path / "finetune" / "maskable_ppo_SingleArmRegrasp-v0.zip" and path.is_file()
+    cloned = load_model(tmp_path / "maskable_ppo_bc_SingleArmRegrasp-v0.zip")
+    tuned = load_model(path)
+    assert tuned.num_timesteps >= cloned.num_timesteps + 128  # it went on learning from the clone
+
+
+def test_demonstration_returns_are_the_discounted_rewards(cache):
+    import gymnasium as gym
+
+    import regrasp_gym  # noqa: F401
+    from agents import SingleArmExpert
+    from agents.bc import collect_demonstrations
+
+    env = gym.make("SingleArmRegrasp-v0", object="t_tube")
+    try:
+        d = collect_demonstrations(env, SingleArmExpert(env), range(8), gamma=0.5)
+    finally:
+        env.close()
+    assert d.success.sum() >= 1 and set(d.episode) == set(np.flatnonzero(d.success))
+    for e in np.unique(d.episode):
+        r = d.returns[d.episode == e]
+        # Sparse reward: -1 after every step short of the goal, 0 on reaching it; the expert's feasible steps.
+        T = len(r)
+        np.testing.assert_allclose(r, [-(1 - 0.5 ** (T - 1 - t)) / (1 - 0.5) for t in range(T)], atol=1e-6)
+    assert d.masks[np.arange(len(d)), d.actions].all()

@@ -37,7 +37,8 @@ def clone(env_id: str, expert: str, episodes: int, out, seed: int = 0, epochs: i
     config = config or load_config("maskable_ppo", env_id)
     env = make_env(env_id, config.get("env_kwargs"))
     try:
-        demos = collect_demonstrations(env, EXPERTS[expert](env, seed=seed), range(seed, seed + episodes))
+        demos = collect_demonstrations(env, EXPERTS[expert](env, seed=seed), range(seed, seed + episodes),
+                                       gamma=float(config.get("gamma", 0.99)))
         demos.save(out / "demonstrations.npz")
         kwargs = {k: v for k, v in config.items() if k not in OWN_KEYS}
         model = MaskablePPO(config.get("policy", "MultiInputPolicy"), env, seed=seed, device="cpu", **kwargs)

@@ -27,7 +27,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents.sb3 import ALGOS, ENV_IDS, algo_class, load_model, make_env, make_vec_env  # noqa: E402
+from agents.sb3 import ALGOS, ENV_IDS, algo_class, make_env, make_vec_env  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parent / "configs"
 OWN_KEYS = ("n_timesteps", "n_envs", "policy", "env_kwargs")  # the rest goes to the algorithm
@@ -68,9 +68,10 @@ def train(env_id: str, algo: str, config: dict, out, seed: int = 0, eval_freq: i
     cls = algo_class(algo)
     tb = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
     if init is not None:
-        model = load_model(init, algo)
-        model.set_env(env)
-        model.tensorboard_log = tb
+        if not Path(init).exists():
+            raise FileNotFoundError(f"no model at {init}")
+        # Loaded with the new environments: the saved model may have run another number of them.
+        model = cls.load(init, env=env, device="cpu", tensorboard_log=tb)
     else:
         model = cls(config.get("policy", "MultiInputPolicy"), env, seed=seed, device="cpu", verbose=0,
                     tensorboard_log=tb, **kwargs)
