@@ -63,7 +63,8 @@ def load_model(path, algo: str | None = None):
     if algo is None:
         algo = next((a for a in sorted(ALGOS, key=len, reverse=True) if path.name.startswith(a)), None)
         if algo is None:
-            raise ValueError(f"cannot tell the algorithm of {path.name}: name it <algo>_... or say --algo")
+            raise ValueError(f"cannot tell the algorithm of {path.name}: its name must start with one of "
+                             f"{', '.join(ALGOS)}")
     return algo_class(algo).load(path, device="cpu")
 
 

@@ -25,14 +25,15 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
     path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "200", "--n-envs", str(n_envs),
                            "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
                            "--out", str(tmp_path), "--no-progress"])
-    assert path.is_file() and (tmp_path / "best_model.zip").is_file() and (tmp_path / "config.yml").is_file()
+    assert path.is_file() and (tmp_path / "config.yml").is_file()
+    assert load_model(tmp_path / f"{algo}_{env_id}_best.zip").num_timesteps > 0
     assert list((tmp_path / "checkpoints").glob("*.zip"))
     with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
         assert z["successes"].shape[1] == 2 and len(z["timesteps"]) >= 1
     model = load_model(path)
     assert model.num_timesteps >= 200
-    table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", str(path), "random"])
-    s = table[str(path)]
+    table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", f"mine={path}", "random"])
+    s = table["mine"]
     assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
     assert 1 <= s["steps"] <= 16 and np.isfinite(s["planning_time"]) and s["execution_time"] >= 0
 
@@ -54,12 +55,12 @@ def test_behaviour_cloning_matches_the_expert_on_its_tasks_and_beats_random_on_n
     import train_bc
 
     path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "20", "--out", str(tmp_path)])
-    trained = evaluate.evaluate("SingleArmRegrasp-v0", ["expert", str(path)], 20, 0, {"object": "t_tube"})
-    expert, bc = trained["expert"], trained[str(path)]
+    trained = evaluate.evaluate("SingleArmRegrasp-v0", ["expert", f"bc={path}"], 20, 0, {"object": "t_tube"})
+    expert, bc = trained["expert"], trained["bc"]
     assert expert["successes"] >= 4  # the expert solves some of the 20 training tasks
     assert bc["success"] >= 0.8 * expert["success"]
-    held_out = evaluate.evaluate("SingleArmRegrasp-v0", ["random", str(path)], 40, 1000, {"object": "t_tube"})
-    assert held_out[str(path)]["success"] > held_out["random"]["success"]
+    held_out = evaluate.evaluate("SingleArmRegrasp-v0", ["random", f"bc={path}"], 40, 1000, {"object": "t_tube"})
+    assert held_out["bc"]["success"] > held_out["random"]["success"]
 
     # The saved policy acts as the trained one did, observation by observation, under the same masks.
     from agents.bc import Demonstrations

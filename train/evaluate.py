@@ -6,10 +6,11 @@
 A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
 dual-arm environment; ``expert`` there means dual), ``random`` (uniform among the feasible
 actions), or a saved SB3 model (its algorithm read from the file name, as train_sb3.py and
-train_bc.py write them; masked PPO acts under the mask). Every policy plays episodes of seeds
-seed .. seed + episodes - 1. Per policy: success rate with its Wilson 95% interval, mean
-steps, planning time (the environment's per-step planning plus the policy's own) and robot
-execution time per episode.
+train_bc.py write them; masked PPO acts under the mask); ``LABEL=POLICY`` names it in the
+table. Every policy plays episodes of seeds seed .. seed + episodes - 1. Per policy: success
+rate with its Wilson 95% interval, mean steps, planning time (the environment's per-step
+planning plus the policy's own) and robot execution time per episode, and the steps and
+robot time of its successful episodes.
 """
 
 from __future__ import annotations
@@ -39,29 +40,46 @@ def make_policy(spec: str, env, seed: int = 0):
 
 
 def summarise(records: list[dict]) -> dict:
-    """Success rate with its 95% interval, and mean steps, planning and execution time (s) of episode records."""
+    """Success rate with its 95% interval, mean steps, planning and execution time (s) of episode records, and the
+    mean steps and execution time of the successful ones."""
     n, k = len(records), int(sum(r["success"] for r in records))
     low, high = wilson_interval(k, n)
-    mean = lambda key: float(np.mean([r[key] for r in records])) if records else float("nan")  # noqa: E731
+
+    def mean(key, rows=records):
+        return float(np.mean([r[key] for r in rows])) if rows else float("nan")
+
+    won = [r for r in records if r["success"]]
     return {"episodes": n, "successes": k, "success": k / n if n else float("nan"), "low": low, "high": high,
-            "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time")}
+            "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time"),
+            "success_steps": mean("steps", won), "success_execution_time": mean("execution_time", won)}
+
+
+def parse_spec(spec: str) -> tuple[str, str]:
+    """(label, policy) of a LABEL=POLICY or POLICY argument; a model's label is its file name."""
+    label, _, policy = spec.rpartition("=")
+    return label or Path(policy).name.removesuffix(".zip"), policy
 
 
 def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
-    """{policy: summary} of every policy on the same seeded episodes."""
+    """{label: summary} of every policy (LABEL=POLICY or POLICY) on the same seeded episodes."""
     env = make_env(env_id, env_kwargs)
     try:
-        return {spec: summarise(rollout(env, make_policy(spec, env, seed), episodes, seed=seed)) for spec in policies}
+        table = {}
+        for label, policy in map(parse_spec, policies):
+            table[label] = {"policy": policy, **summarise(rollout(env, make_policy(policy, env, seed), episodes, seed))}
+        return table
     finally:
         env.close()
 
 
 def print_table(table: dict) -> None:
-    print("| policy | success [95% CI] | steps | planning (s) | robot time (s) |")
-    print("|---|---:|---:|---:|---:|")
+    print("| policy | success [95% CI] | steps | planning (s) | robot time (s) | steps, successes | "
+          "robot time, successes (s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for name, s in table.items():
-        print(f"| {Path(name).name} | {100 * s['success']:.0f}% [{100 * s['low']:.0f}, {100 * s['high']:.0f}] | "
-              f"{s['steps']:.1f} | {s['planning_time']:.2f} | {s['execution_time']:.1f} |")
+        print(f"| {name} | {100 * s['success']:.0f}% [{100 * s['low']:.0f}, {100 * s['high']:.0f}] | "
+              f"{s['steps']:.1f} | {s['planning_time']:.2f} | {s['execution_time']:.1f} | {s['success_steps']:.1f} | "
+              f"{s['success_execution_time']:.1f} |")
 
 
 def plot(table: dict, path, title: str = "") -> None:
@@ -70,7 +88,7 @@ def plot(table: dict, path, title: str = "") -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [Path(n).name.removesuffix(".zip") for n in table]
+    names = list(table)
     s = np.array([[v["success"], v["low"], v["high"]] for v in table.values()]) * 100
     fig, ax = plt.subplots(figsize=(7, 0.5 * len(names) + 1.2))
     ax.barh(names, s[:, 0], xerr=[s[:, 0] - s[:, 1], s[:, 2] - s[:, 0]], color="#2e86c1", capsize=3)

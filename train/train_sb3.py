@@ -12,8 +12,8 @@ PPO is evaluated under the mask); the best model and periodic checkpoints are ke
 TensorBoard logs go to OUT/tb when tensorboard is installed. ``--init`` starts from a saved
 model of the same algorithm, such as a behaviour-cloned one (``train/train_bc.py``).
 
-Writes OUT/<algo>_<env>.zip, OUT/best_model.zip, OUT/checkpoints/, OUT/evaluations.npz and
-OUT/config.yml (the hyperparameters used).
+Writes OUT/<algo>_<env>.zip, the best evaluated one as OUT/<algo>_<env>_best.zip,
+OUT/checkpoints/, OUT/evaluations.npz and OUT/config.yml (the hyperparameters used).
 """
 
 from __future__ import annotations
@@ -93,6 +93,9 @@ def train(env_id: str, algo: str, config: dict, out, seed: int = 0, eval_freq: i
         env.close()
         eval_env.close()
     model.save(out / model_name(algo, env_id))
+    best = out / "best_model.zip"
+    if best.exists():  # named like the others, so that it loads by name
+        best.replace(out / f"{model_name(algo, env_id)}_best.zip")
     return model
 
 
