@@ -22,7 +22,7 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
 
     # Two environment processes for masked PPO on the single-arm env: the SubprocVecEnv path.
     n_envs = 2 if (algo, env_id) == ("maskable_ppo", "SingleArmRegrasp-v0") else 1
-    path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "200", "--n-envs", str(n_envs),
+    path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "300", "--n-envs", str(n_envs),
                            "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
                            "--out", str(tmp_path), "--no-progress"])
     assert path.is_file() and (tmp_path / "config.yml").is_file()
@@ -31,7 +31,7 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
     with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
         assert z["successes"].shape[1] == 2 and len(z["timesteps"]) >= 1
     model = load_model(path)
-    assert model.num_timesteps >= 200
+    assert model.num_timesteps >= 300
     table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", f"mine={path}", "random"])
     s = table["mine"]
     assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
