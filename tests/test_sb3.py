@@ -22,16 +22,25 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
 
     # Two environment processes for masked PPO on the single-arm env: the SubprocVecEnv path.
     n_envs = 2 if (algo, env_id) == ("maskable_ppo", "SingleArmRegrasp-v0") else 1
+    config = []
+    if algo == "dqn":  # its shipped config waits 500 steps before learning: learn within the test's 300
+        import yaml
+
+        table = yaml.safe_load((Path(train_sb3.CONFIGS) / "dqn.yml").read_text())
+        table[env_id]["learning_starts"] = 50
+        (tmp_path / "dqn.yml").write_text(yaml.safe_dump(table))
+        config = ["--config", str(tmp_path / "dqn.yml")]
     path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "300", "--n-envs", str(n_envs),
                            "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
-                           "--out", str(tmp_path), "--no-progress"])
+                           "--out", str(tmp_path / "run"), "--no-progress", *config])
+    tmp_path = tmp_path / "run"  # the run's folder from here on
     assert path.is_file() and (tmp_path / "config.yml").is_file()
     assert load_model(tmp_path / f"{algo}_{env_id}_best.zip").num_timesteps > 0
     assert list((tmp_path / "checkpoints").glob("*.zip"))
     with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
         assert z["successes"].shape[1] == 2 and len(z["timesteps"]) >= 1
     model = load_model(path)
-    assert model.num_timesteps >= 300
+    assert model.num_timesteps >= 300 and model._n_updates > 0  # it learned, not only acted
     table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", f"mine={path}", "random"])
     s = table["mine"]
     assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
