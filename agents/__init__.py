@@ -1,6 +1,6 @@
 """Policies over the regrasp environments: the paper's planners as experts, and baselines."""
 
-from .experts import DualArmExpert, MixedExpert, PlannerExpert, RandomMaskedPolicy, SingleArmExpert, rollout
+from .experts import EXPERTS, DualArmExpert, MixedExpert, PlannerExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 
-__all__ = ["DualArmExpert", "MixedExpert", "PlannerExpert", "RandomMaskedPolicy", "SingleArmExpert", "rollout"]
+__all__ = ["EXPERTS", "DualArmExpert", "MixedExpert", "PlannerExpert", "RandomMaskedPolicy", "SingleArmExpert", "rollout"]
 __version__ = "0.1.0"

@@ -61,7 +61,7 @@ class Outcomes:
                         (~self.single_success & self.dual_success).astype(int))
 
     def decidable(self) -> np.ndarray:
-        """Tasks where the choice matters: one mode succeeds and the other fails, or both do at different times."""
+        """Tasks where the choice matters: some mode succeeds (where neither does, both choices fail alike)."""
         return self.single_success | self.dual_success
 
 
@@ -149,7 +149,8 @@ class ArmCountPredictor:
         """Single or dual arm for an object (name, mesh path, ObjectModel or PreparedObject) from placement init
         to goal (yaws in rad).
 
-        Returns {"choice": "single"|"dual", "p_single", "p_dual", "time_single", "time_dual"} (times in s).
+        Returns {"choice": "single"|"dual", "p_single", "p_dual", "p_dual_faster", "time_single", "time_dual"}
+        (times in s).
         """
         ctx = self._context(obj)
         n = len(ctx.prepared.placements)

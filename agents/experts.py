@@ -148,6 +148,9 @@ class MixedExpert(PlannerExpert):
         return MixedPlanner(self.env.prepared, params=self.env.engine.params, handovers=self.env.handovers)
 
 
+EXPERTS = {"single": SingleArmExpert, "dual": DualArmExpert, "mixed": MixedExpert}  # by planner name
+
+
 def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = None) -> list[dict]:
     """Run a policy for n episodes (seeds seed, seed + 1, ...); one record per episode.
 

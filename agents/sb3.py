@@ -32,7 +32,7 @@ def algo_class(algo: str):
     return cls
 
 
-def make_env(env_id: str, env_kwargs: dict | None = None, max_episode_steps: int | None = None):
+def make_env(env_id: str, env_kwargs: dict | None = None):
     """One environment by id (registered by regrasp_gym), with its keyword arguments."""
     import gymnasium as gym
 
@@ -40,8 +40,7 @@ def make_env(env_id: str, env_kwargs: dict | None = None, max_episode_steps: int
 
     if env_id not in ENV_IDS:
         raise ValueError(f"unknown environment {env_id!r}: one of {', '.join(ENV_IDS)}")
-    kw = {} if max_episode_steps is None else {"max_episode_steps": int(max_episode_steps)}
-    return gym.make(env_id, **dict(env_kwargs or {}), **kw)
+    return gym.make(env_id, **dict(env_kwargs or {}))
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None, subprocess: bool = True):

@@ -16,7 +16,7 @@ def _demo(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import regrasp_gym  # noqa: F401
-    from agents import DualArmExpert, MixedExpert, SingleArmExpert, rollout
+    from agents import EXPERTS, rollout
 
     expert = args.expert or ("single" if args.env.startswith("Single") else "mixed")
     if (expert == "single") != args.env.startswith("Single"):
@@ -46,7 +46,7 @@ def _demo(args: argparse.Namespace) -> int:
                     frames.append(env.render())
 
             env.unwrapped.player.on_waypoint = grab
-        policy = {"single": SingleArmExpert, "dual": DualArmExpert, "mixed": MixedExpert}[expert](env, seed=args.seed)
+        policy = EXPERTS[expert](env, seed=args.seed)
         record = rollout(env, policy, 1, seed=args.seed)[0]
         steps = [s.describe() for s in policy.last_plan.steps] if policy.last_plan is not None else []
         if args.video and frames:

@@ -24,16 +24,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout  # noqa: E402
+from agents import EXPERTS, RandomMaskedPolicy, rollout  # noqa: E402
 from agents.sb3 import ENV_IDS, ModelPolicy, load_model, make_env  # noqa: E402
 from regrasp_gym.stats import wilson_interval  # noqa: E402
 
 
 def make_policy(spec: str, env, seed: int = 0):
     """A policy from its name: expert, single, dual, mixed, random, or a model file."""
-    dual = env.unwrapped.dual
-    named = {"expert": DualArmExpert if dual else SingleArmExpert, "single": SingleArmExpert, "dual": DualArmExpert,
-             "mixed": MixedExpert, "random": RandomMaskedPolicy}
+    named = {**EXPERTS, "expert": EXPERTS["dual" if env.unwrapped.dual else "single"], "random": RandomMaskedPolicy}
     if spec in named:
         return named[spec](env, seed=seed)
     return ModelPolicy(load_model(spec), env)

@@ -20,12 +20,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from agents import DualArmExpert, MixedExpert, SingleArmExpert  # noqa: E402
+from agents import EXPERTS  # noqa: E402
 from agents.bc import behaviour_clone, collect_demonstrations  # noqa: E402
 from agents.sb3 import ENV_IDS, make_env  # noqa: E402
 from train_sb3 import OWN_KEYS, load_config, train  # noqa: E402
-
-EXPERTS = {"single": SingleArmExpert, "dual": DualArmExpert, "mixed": MixedExpert}
 
 
 def clone(env_id: str, expert: str, episodes: int, out, seed: int = 0, epochs: int = 200, config: dict | None = None):
