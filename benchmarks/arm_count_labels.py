@@ -8,7 +8,8 @@ take another time. This re-plans a seeded sample of such tasks (different placem
 both modes successful) with other planner seeds, every plan validated in pybullet as in
 the comparison, and reports how often the faster mode is the one the dataset recorded,
 by the plans' step counts. No predictor can agree with the recorded label more often
-than the label agrees with itself.
+than the label agrees with itself. First it prints the dataset's own robot times of those
+tasks by the plans' shapes (``--tasks 0`` prints only that).
 """
 
 from __future__ import annotations
@@ -23,6 +24,25 @@ from agents.dataset import load_dataset
 from regrasp_gym.experiment import RESULTS, Trial, TrialRunner, read_results
 
 
+def shape_of(arrays: dict, t: int) -> str:
+    """The step counts of task t's single-arm and dual-arm plans, as "S vs D"."""
+    return f"{arrays['single_steps'][t]} vs {arrays['dual_steps'][t]}"
+
+
+def print_recorded(arrays: dict, tasks: np.ndarray) -> None:
+    """The dataset's own robot times on the given tasks, by the shape of the two plans."""
+    print("| single vs dual steps | tasks | single robot time (s) | dual robot time (s) | spread of the difference (s) "
+          "| dual the faster |")
+    print("|---|---:|---:|---:|---:|---:|")
+    shapes = np.array([shape_of(arrays, t) for t in tasks])
+    for shape in sorted(set(shapes), key=lambda s: tuple(map(int, s.split(" vs ")))):
+        t = tasks[shapes == shape]
+        single, dual = arrays["single_execution_time"][t], arrays["dual_execution_time"][t]
+        print(f"| {shape} | {len(t)} | {single.mean():.1f} | {dual.mean():.1f} | {np.std(single - dual):.1f} | "
+              f"{100 * np.mean(dual < single):.0f}% |")
+    print()
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", required=True, help="a dataset.npz from train/collect_rollouts.py")
@@ -34,6 +54,11 @@ def main(argv=None) -> dict:
     rows = {(r["object"], r["init"], r["goal"], r["trial"]): r for r in read_results(f"{meta['results']}/{RESULTS}")
             if r["planner"] == "single"}
     both = np.flatnonzero(arrays["single_success"] & arrays["dual_success"] & (arrays["init"] != arrays["goal"]))
+    print_recorded(arrays, both)
+    s, d = arrays["single_success"], arrays["dual_success"]
+    print(f"Both modes succeed on {(s & d).sum()} of the {(s | d).sum()} tasks where some mode does "
+          f"({100 * (s & d).sum() / max((s | d).sum(), 1):.0f}%), {np.sum(s & d & (arrays['init'] == arrays['goal']))} "
+          f"of them into the same placement.\n")
     pick = np.sort(np.random.default_rng(args.seed).permutation(both)[:args.tasks])
     runner = TrialRunner(planners=("single", "dual"))
     agree, tally = defaultdict(list), defaultdict(int)
@@ -42,7 +67,7 @@ def main(argv=None) -> dict:
         i, j, k = (int(arrays[c][t]) for c in ("init", "goal", "trial"))
         r = rows[(name, i, j, k)]
         recorded = arrays["dual_execution_time"][t] < arrays["single_execution_time"][t]
-        shape = f"{arrays['single_steps'][t]} vs {arrays['dual_steps'][t]}"
+        shape = shape_of(arrays, t)
         for s in range(args.seeds):
             trial = Trial(name, i, j, k, r["init_yaw"], r["goal_yaw"], int(1_000_003 * (s + 1) + t))
             single, dual = runner.run_one(trial, "single"), runner.run_one(trial, "dual")
@@ -50,6 +75,8 @@ def main(argv=None) -> dict:
                 agree[shape].append((dual["execution_time"] < single["execution_time"]) == recorded)
             else:
                 tally["a mode failed with another seed"] += 1
+    if not len(pick):
+        return {}
     print("| single vs dual steps (recorded) | re-plans | faster mode as recorded |")
     print("|---|---:|---:|")
     for shape in sorted(agree, key=lambda s: tuple(map(int, s.split(" vs ")))):

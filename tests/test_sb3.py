@@ -45,6 +45,7 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
     s = table["mine"]
     assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
     assert 1 <= s["steps"] <= 16 and np.isfinite(s["planning_time"]) and s["execution_time"] >= 0
+    assert sum(n for _, n in s["cells"].values()) == 2 and sum(k for k, _ in s["cells"].values()) == s["successes"]
 
 
 def test_a_config_without_the_env_is_refused(tmp_path):

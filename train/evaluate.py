@@ -38,8 +38,8 @@ def make_policy(spec: str, env, seed: int = 0):
 
 
 def summarise(records: list[dict]) -> dict:
-    """Success rate with its 95% interval, mean steps, planning and execution time (s) of episode records, and the
-    mean steps and execution time of the successful ones."""
+    """Success rate with its 95% interval, mean steps, planning and execution time (s) of episode records, the
+    mean steps and execution time of the successful ones, and [successes, episodes] per task cell "init->goal"."""
     n, k = len(records), int(sum(r["success"] for r in records))
     low, high = wilson_interval(k, n)
 
@@ -47,9 +47,15 @@ def summarise(records: list[dict]) -> dict:
         return float(np.mean([r[key] for r in rows])) if rows else float("nan")
 
     won = [r for r in records if r["success"]]
+    cells: dict[str, list] = {}
+    for r in records:
+        c = cells.setdefault(f"{r['init_placement']}->{r['goal_placement']}", [0, 0])
+        c[0] += int(r["success"])
+        c[1] += 1
     return {"episodes": n, "successes": k, "success": k / n if n else float("nan"), "low": low, "high": high,
             "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time"),
-            "success_steps": mean("steps", won), "success_execution_time": mean("execution_time", won)}
+            "success_steps": mean("steps", won), "success_execution_time": mean("execution_time", won),
+            "cells": dict(sorted(cells.items()))}
 
 
 def parse_spec(spec: str) -> tuple[str, str]:
