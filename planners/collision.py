@@ -15,8 +15,8 @@ import fcl
 import numpy as np
 
 from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
-from .resources import HIRONX_SRDF, TABLE_URDF, asset_path
-from .urdf import Shape, load_srdf_allowed, load_urdf
+from .resources import TABLE_URDF, asset_path
+from .urdf import Shape, load_urdf
 
 
 @dataclass(frozen=True)
@@ -228,7 +228,7 @@ class CollisionModel:
         self.robot_shapes = _shape_set(_urdf_entries(urdf))
         self.table_shapes = _shape_set(_urdf_entries(load_urdf(asset_path(*TABLE_URDF))) if table else [])
         allowed = {frozenset((j.parent, j.child)) for j in urdf.joints.values()}
-        allowed |= load_srdf_allowed(asset_path(*HIRONX_SRDF))
+        allowed |= self.robot.allowed
         self.allowed = allowed
         self.groups = {name: self._group(name) for name in urdf.links}
         S = len(self.robot_shapes.link)
@@ -236,6 +236,12 @@ class CollisionModel:
         la, lb = self.robot_shapes.link[ia], self.robot_shapes.link[ib]
         keep = np.array([a != b and frozenset((a, b)) not in allowed for a, b in zip(la, lb)], bool)
         self._self_pairs = (ia[keep], ib[keep])
+        # Group starts of the robot's shapes for the broad phase: one group per gripper (its
+        # shapes are contiguous in the URDF and often far from everything), else one per shape.
+        links = self.robot_shapes.link
+        first = {int(np.flatnonzero(np.isin(links, self.robot.gripper(a).links))[0]) for a in ARMS}
+        inside = set(np.flatnonzero(np.isin(links, [k for a in ARMS for k in self.robot.gripper(a).links])))
+        self._robot_groups = [i for i in range(S) if i in first or i not in inside]
         self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
         self._attached: dict[str, tuple[ShapeSet, str, np.ndarray]] = {}
         self._pair_cache: dict = {}
@@ -371,10 +377,11 @@ class CollisionModel:
             moving = [self.robot_shapes] + [s for s, _, _ in held]
             shapes = _concat(moving + static)
             S = len(self.robot_shapes.link)
-            # Each robot shape is a group of its own; so is each shape of a body of few shapes (the
-            # table), where testing the body first would cost more than it saves. A body of many
-            # shapes (an object's convex pieces) is one group.
-            starts = list(range(S))
+            # Each robot shape is a group of its own, but for each gripper's shapes, which form one
+            # group; so is each shape of a body of few shapes (the table), where testing the body
+            # first would cost more than it saves. A body of many shapes (an object's convex
+            # pieces) is one group.
+            starts = list(self._robot_groups)
             ia, ib = (list(self._self_pairs[0]), list(self._self_pairs[1])) if self_collision else ([], [])
             start = S
             for s, link, _ in held:  # a held object against the robot, but the hand holding it
@@ -398,8 +405,7 @@ class CollisionModel:
     def _holding_links(self, link: str) -> set[str]:
         """The links a held object may touch: the gripper of the arm it hangs from."""
         for arm in ARMS:
-            p = arm_prefix(arm).lower()
-            grip = {f"{p}_hand", f"{p}_finger0", f"{p}_finger1", f"{p}_tcp"}
+            grip = set(self.robot.gripper(arm).links)
             if link in grip:
                 return grip
         return {link}
@@ -470,7 +476,7 @@ class CollisionModel:
                          return_pairs: bool = False, margin: float = 0.0):
         """Whether a free-floating gripper at TCP poses (N, 4, 4) with jaw widths (N,) (m) hits an obstacle.
 
-        The hand and both fingers are the URDF's own box shapes of that arm's gripper
+        The palm and the fingers' linkage are the URDF's own box shapes of that arm's gripper
         (the rest of the robot is left out), grown by ``margin`` metres on every side so
         that a clearance can be demanded. Returns (N,) booleans, and the colliding link
         names per pose if asked.
@@ -486,10 +492,7 @@ class CollisionModel:
             raise ValueError("jaw widths contain NaN or infinite values")
         if obstacle not in self._obstacles:
             raise KeyError(f"no obstacle {obstacle!r}; obstacles are {self.obstacles}")
-        idx, rel, slide = self.gripper_frames(arm)
-        # Shape poses in the TCP frame: fixed, plus each finger's slide with the jaw width.
-        local = np.broadcast_to(rel, (n,) + rel.shape).copy()
-        local[:, :, :3, 3] += slide[None] * np.clip(width, *self.robot.jaw_limits)[:, None, None]
+        idx, local = self.gripper_shapes(arm, width)
         grip = self.robot_shapes
         hand = _grown(ShapeSet(grip.link[idx], grip.kind[idx], grip.half[idx], grip.origin[idx],
                                [grip.geometry[i] for i in idx]), margin, len(idx))
@@ -499,7 +502,7 @@ class CollisionModel:
         poses = np.concatenate([T[:, None] @ local, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
         G, O = len(idx), len(obs.link)
         pairs = _group_pairs(shapes, np.repeat(np.arange(G), O), G + np.tile(np.arange(O), G),
-                             list(range(G)) + _body_groups(G, O))
+                             [0] + _body_groups(G, O))
         cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
         out = np.zeros(n, bool)
         out[cfg] = True
@@ -508,17 +511,13 @@ class CollisionModel:
             return (out[0], names[0]) if single else (out, names)
         return out[0] if single else out
 
-    def gripper_frames(self, arm: str):
-        """The gripper's shape indices, their poses in the TCP frame at jaw 0, and each one's slide per metre of jaw."""
+    def gripper_shapes(self, arm: str, jaw) -> tuple[np.ndarray, np.ndarray]:
+        """The gripper's shape indices (K,) and their poses (N, K, 4, 4) in the TCP frame at jaw widths (N,) (m)."""
+        gripper = self.robot.gripper(arm)
         key = ("gripper", arm)
         if key not in self._pair_cache:
-            p = arm_prefix(arm).lower()
-            links = (f"{p}_hand", f"{p}_finger0", f"{p}_finger1")
-            idx = np.flatnonzero(np.isin(self.robot_shapes.link, links))
-            closed = self.robot.link_poses(np.zeros(len(JOINT_ORDER)), jaw=[0.0, 0.0])
-            opened = self.robot.link_poses(np.zeros(len(JOINT_ORDER)), jaw=[0.02, 0.02])
-            inv_tcp = np.linalg.inv(closed[tcp_link(arm)][0])
-            rel = np.array([inv_tcp @ closed[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
-            moved = np.array([inv_tcp @ opened[self.robot_shapes.link[i]][0] @ self.robot_shapes.origin[i] for i in idx])
-            self._pair_cache[key] = (idx, rel, (moved[:, :3, 3] - rel[:, :3, 3]) / 0.02)
-        return self._pair_cache[key]
+            self._pair_cache[key] = np.flatnonzero(np.isin(self.robot_shapes.link, gripper.links))
+        idx = self._pair_cache[key]
+        links = gripper.link_poses(np.clip(np.atleast_1d(np.asarray(jaw, dtype=float)), *gripper.limits))
+        L = np.stack([links[name] for name in self.robot_shapes.link[idx]], axis=1)
+        return idx, L @ self.robot_shapes.origin[idx]

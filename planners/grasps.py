@@ -1,13 +1,20 @@
 """Antipodal grasp planning for the parallel-jaw gripper, in the object frame (paper IV-A).
 
 1. Cluster the mesh into facets (nearly coplanar adjacent triangles).
-2. Sample contact points on a grid along each facet's principal axes, away from its edges.
+2. Sample contact points on a grid along each facet's principal axes, away from its edges
+   (on a facet too thin for the margin, as far from its edges as the facet allows).
 3. Pair each sample with the surface points straight across (ray cast against the mesh)
-   whose normal is anti-parallel and whose distance fits the jaw.
+   whose normal lies within the friction cone about the contact axis (so faces a few
+   degrees from parallel, as drafted CAD parts have, still pair) and whose distance fits
+   the jaw.
 4. Keep pairs that resist torque (the contact axis passes near the centre of mass) and are
    in force closure with Coulomb friction, scored by the epsilon (wrench-space ball) quality.
-5. Turn each pair into hands rotated about the contact axis, and drop the hands that
-   collide with the object (the gripper's own URDF shapes, jaw open by a clearance).
+5. Turn each pair into hands rotated about the contact axis and at several depths along
+   it: the contacts may lie anywhere on the pads, from their palm end to the fingertips
+   (the pads' position at each jaw width comes from the gripper's linkage). Drop the hands
+   that collide with the object (the gripper's own URDF shapes, jaw open by its approach
+   clearance) and the duplicates (the jaw is symmetric: a hand turned half a turn about its
+   approach is the same hand). The best quality comes first.
 """
 
 from __future__ import annotations
@@ -18,31 +25,32 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from .facets import cluster_facets, plane_basis
+from .gripper import Gripper
 from .objects import ObjectModel
-
-STROKE = 0.085  # the gripper's largest jaw width, metres
 
 
 @dataclass(frozen=True)
 class GraspParams:
     """Grasp planning parameters (metres, radians)."""
 
-    step: float = 0.01  # contact sampling grid step
-    margin: float = 0.001  # closest a contact may be to its facet's edge
+    step: float = 0.01  # contact sampling grid step (the paper's)
+    margin: float = 0.001  # closest a contact may be to its facet's edge, where the facet is wide enough
     facet_tolerance: float = 0.1  # normals within this of a facet's seed merge into it
-    antipodal_tolerance: float = 0.05  # largest angle between one normal and the other's opposite
-    friction: float = 0.5  # Coulomb friction coefficient
+    friction: float = 0.5  # Coulomb friction coefficient: the friction cone's half angle is atan(friction)
     min_quality: float = 0.02  # smallest epsilon quality kept
     max_torque_ratio: float = 0.6  # contact axis to centre of mass, over the object's radius
-    rotations: int = 8  # hands about each contact axis, evenly spaced
-    clearance: float = 0.005  # the jaw opens this much wider than the contacts when approaching
+    rotations: int = 8  # hands about each contact axis, evenly spaced (the paper's)
+    depths: int = 3  # contact positions along the pads, from their palm end to their fingertip end
     collision_margin: float = 0.002  # the open hand must stay this far from the object
-    patch_radius: float = 0.004  # radius of each finger's contact patch, for the quality
+    patch_radius: float = 0.004  # radius of each finger's contact patch, for the quality; it stays on the pad
     cone_edges: int = 4  # friction cone discretisation (edges per cone)
+    same_position: float = 0.001  # hands nearer than this (m) ...
+    same_angle: float = 0.05  # ... and turned less than this (rad) from each other are one hand
 
     def __post_init__(self):
+        positive = ("step", "rotations", "cone_edges", "friction", "depths", "same_position", "same_angle")
         for k, v in asdict(self).items():
-            if not np.isfinite(v) or v < 0 or (k in ("step", "rotations", "cone_edges", "friction") and v <= 0):
+            if not np.isfinite(v) or v < 0 or (k in positive and v <= 0):
                 raise ValueError(f"grasp parameter {k} must be a positive number, got {v}")
 
 
@@ -88,6 +96,10 @@ def sample_contacts(obj: ObjectModel, params: GraspParams, facets=None) -> tuple
 
     The facet's normal, not the triangle's, stands for the surface there: on a finely
     tessellated curve it points through the curve's axis, so pairs become diameters.
+    A facet narrower than twice the margin (a tube's thin end ring, a fillet's strip) keeps
+    the samples at least half as far from its edges as its widest point allows, and one
+    that the grid misses altogether is sampled at its triangles' centroids instead, at most
+    one per grid step.
     """
     mesh = obj.mesh
     facets = facets or cluster_facets(mesh, params.facet_tolerance)
@@ -106,15 +118,21 @@ def sample_contacts(obj: ObjectModel, params: GraspParams, facets=None) -> tuple
         t2 = ((tri[faces] - o) @ basis.T)  # (F, 3, 2)
         bary, inside = _barycentric(g, t2)
         hit = inside.any(1)
-        if not hit.any():
-            continue
-        which = np.argmax(inside, axis=1)[hit]
-        w = bary[hit, which]
-        p = np.einsum("mk,mkd->md", w, tri[faces][which])
-        # Far enough from the facet's boundary.
-        edges = _boundary_edges(mesh, faces)
-        d = _segment_distance(g[hit], ((edges - o) @ basis.T))
-        keep = d >= params.margin
+        edges = (_boundary_edges(mesh, faces) - o) @ basis.T
+        centroids = t2.mean(axis=1)
+        d_centroid = _segment_distance(centroids, edges)
+        if hit.any():
+            which = np.argmax(inside, axis=1)[hit]
+            p = np.einsum("mk,mkd->md", bary[hit, which], tri[faces][which])
+            d = _segment_distance(g[hit], edges)
+        else:  # a facet thinner than the grid: its centroids, one per grid cell
+            cell = np.floor((centroids - lo) / params.step).astype(np.int64)
+            _, first = np.unique(cell, axis=0, return_index=True)
+            first = np.sort(first)
+            p = tri[faces][first].mean(axis=1)
+            d = d_centroid[first]
+        widest = max(float(d.max()), float(d_centroid.max()))
+        keep = d >= min(params.margin, 0.5 * widest)
         pts.append(p[keep])
         nrm.append(np.broadcast_to(n, (int(keep.sum()), 3)))
         fid.append(np.full(int(keep.sum()), k))
@@ -184,8 +202,13 @@ def cast_rays(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray
     return np.concatenate(out_r), np.concatenate(out_t), np.concatenate(out_d)
 
 
-def antipodal_pairs(obj: ObjectModel, params: GraspParams, points, normals, facets=None):
-    """Contact pairs (P, 2, 3), their facet normals (P, 2, 3) and widths (P,) from sampled points."""
+def antipodal_pairs(obj: ObjectModel, params: GraspParams, points, normals, stroke: float, facets=None):
+    """Contact pairs (P, 2, 3), their facet normals (P, 2, 3) and widths (P,) from sampled points.
+
+    Each sample's ray goes straight into the solid along its inward normal; where it leaves
+    the solid, the surface there must face back along the ray within the friction cone
+    (half angle atan(friction)), and the two contacts must fit a jaw of ``stroke`` (m).
+    """
     mesh = obj.mesh
     facets = facets or cluster_facets(mesh, params.facet_tolerance)
     facet_of = np.empty(len(mesh.faces), int)
@@ -194,9 +217,9 @@ def antipodal_pairs(obj: ObjectModel, params: GraspParams, points, normals, face
     d = -normals
     ray, face, dist = cast_rays(mesh.triangles, points - 1e-9 * normals, d)
     fn = facets.normals[facet_of[face]]
-    # Exits from the solid along the ray, facing the first contact, and within the jaw.
-    exit_ = np.einsum("mk,mk->m", fn, d[ray]) >= np.cos(params.antipodal_tolerance)
-    fits = dist + params.clearance <= STROKE + 1e-9
+    # Exits from the solid along the ray, facing the first contact within the cone, and within the jaw.
+    exit_ = np.einsum("mk,mk->m", fn, d[ray]) >= 1.0 / np.hypot(1.0, params.friction)
+    fits = dist <= stroke + 1e-9
     sel = exit_ & fits
     ray, face, dist = ray[sel], face[sel], dist[sel]
     # A ray through an edge or a vertex hits every face there: keep one hit per place.
@@ -279,16 +302,65 @@ def hand_poses(contacts: np.ndarray, rotations: int) -> np.ndarray:
     return T
 
 
-def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=None) -> GraspSet:
-    """Collision-free, force-closure grasps of an object, in its frame (see the module doc)."""
+def pad_offsets(gripper: Gripper, params: GraspParams) -> np.ndarray:
+    """Where on the pads the contacts go (D,): metres from the pad centre towards the fingertip.
+
+    Evenly from the pad's palm end to its fingertip end, so that the contact patch stays on the pad.
+    """
+    reach = max(0.5 * gripper.pad_length - params.patch_radius, 0.0)
+    return np.linspace(-reach, reach, params.depths) if params.depths > 1 else np.zeros(1)
+
+
+def deepen(poses: np.ndarray, width: np.ndarray, gripper: Gripper, offsets: np.ndarray) -> np.ndarray:
+    """TCP poses (N, D, 4, 4) that put the contact midpoint of centred poses (N, 4, 4) at pad offsets (D,).
+
+    Closed on the object at width (N,) m, the pads' centre lies ``pad_centre(width)`` along
+    the TCP's x axis; the hand backs off so that the contacts sit ``offsets`` beyond it.
+    """
+    shift = gripper.pad_centre(width)[:, None] + offsets[None]  # (N, D)
+    out = np.repeat(poses[:, None], len(offsets), axis=1)
+    out[..., :3, 3] -= shift[..., None] * poses[:, None, :3, 0]
+    return out
+
+
+def distinct(poses: np.ndarray, params: GraspParams) -> np.ndarray:
+    """Indices of the first of each group of equal hands among TCP poses (N, 4, 4), in order.
+
+    The jaw is symmetric, so a hand and its half turn about the approach are one hand: the
+    closing axis is compared up to its sign. Equal means within ``same_position`` and ``same_angle``.
+    """
+    from scipy.spatial import cKDTree
+
+    if len(poses) < 2:
+        return np.arange(len(poses))
+    y = poses[:, :3, 1]
+    y = y * np.where(y @ np.array([0.267, 0.535, 0.802]) < 0, -1.0, 1.0)[:, None]  # a generic direction fixes the sign
+    key = np.concatenate([poses[:, :3, 3] / params.same_position, poses[:, :3, 0] / params.same_angle,
+                          y / params.same_angle], axis=1)
+    pairs = cKDTree(key).query_pairs(1.0, output_type="ndarray")
+    keep = np.ones(len(poses), bool)
+    for i, j in pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]:
+        if keep[i] and keep[j]:
+            keep[j] = False
+    return np.flatnonzero(keep)
+
+
+def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=None,
+                gripper: Gripper | None = None) -> GraspSet:
+    """Collision-free, force-closure grasps of an object, in its frame, best first (see the module doc).
+
+    ``gripper`` defaults to the collision model's right gripper (the left is its mirror image).
+    """
     from .collision import CollisionModel
 
     params = params or GraspParams()
+    model = collision or CollisionModel(table=False)
+    gripper = gripper or model.robot.gripper("right")
     facets = cluster_facets(obj.mesh, params.facet_tolerance)
     points, normals, _ = sample_contacts(obj, params, facets)
     if not len(points):
         return GraspSet.empty()
-    contacts, nrm, width = antipodal_pairs(obj, params, points, normals, facets)
+    contacts, nrm, width = antipodal_pairs(obj, params, points, normals, gripper.stroke - gripper.clearance, facets)
     if not len(width):
         return GraspSet.empty()
     keep = torque_ratio(obj, contacts) <= params.max_torque_ratio
@@ -297,12 +369,17 @@ def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=N
         return GraspSet.empty()
     # Collision first: it is batched, and it settles most pairs before the costlier quality.
     R = params.rotations
-    poses = hand_poses(contacts, R).reshape(-1, 4, 4)
-    pair = np.repeat(np.arange(len(width)), R)
-    model = collision or CollisionModel(table=False)
+    offsets = pad_offsets(gripper, params)
+    centred = hand_poses(contacts, R).reshape(-1, 4, 4)
+    pair = np.repeat(np.arange(len(width)), R * len(offsets))
+    poses = deepen(centred, np.repeat(width, R), gripper, offsets).reshape(-1, 4, 4)
+    # Equal hands come from both ends of one pair (or from pairs a grid step apart); they
+    # have the same contacts and quality, so keeping the first loses nothing.
+    first = distinct(poses, params)
+    poses, pair = poses[first], pair[first]
     model.add_obstacle("_grasp_object", list(obj.pieces))
     try:
-        free = ~model.gripper_collides(poses, width[pair] + params.clearance, "_grasp_object",
+        free = ~model.gripper_collides(poses, width[pair] + gripper.clearance, "_grasp_object",
                                        margin=params.collision_margin)
     finally:
         model.remove_obstacle("_grasp_object")
@@ -310,8 +387,10 @@ def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=N
     quality = np.zeros(len(width))
     quality[live] = epsilon_quality(obj, contacts[live], nrm[live], params)
     idx = np.flatnonzero(free & (quality[pair] >= params.min_quality))
+    idx = idx[np.argsort(-quality[pair[idx]], kind="stable")]  # ranked: the best first
     if not len(idx):
         return GraspSet.empty()
+    poses, pair = poses[idx], pair[idx]
     # Renumber pairs so that they index the surviving ones only.
-    _, p = np.unique(pair[idx], return_inverse=True)
-    return GraspSet(poses[idx], width[pair[idx]], contacts[pair[idx]], nrm[pair[idx]], quality[pair[idx]], p)
+    _, p = np.unique(pair, return_inverse=True)
+    return GraspSet(poses, width[pair], contacts[pair], nrm[pair], quality[pair], p)

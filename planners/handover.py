@@ -77,8 +77,7 @@ class HandoverParams:
     spins: int = 8  # ... times spins about each
     approach: float = 0.06  # retreat of the hands along their approach axes, metres
     max_branch_jump: float = 0.8  # largest joint change between a grasp and its retreat IK
-    jaw_clearance: float = 0.005  # the free hand opens this much wider than its grasp
-    hand_margin: float = 0.005  # the two grippers must stay this far apart
+    hand_margin: float = 0.002  # the two grippers must stay this far apart (their boxes grow by it)
     position: tuple | None = None  # a fixed hand-over position instead of the grid's best
 
 
@@ -166,40 +165,53 @@ def handover_position(robot: RobotModel | None = None, params: HandoverParams | 
 # -- hand-hand ------------------------------------------------------------------------------
 def gripper_boxes(model: CollisionModel, arm: str, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
     """The gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes."""
-    idx, rel, slide = model.gripper_frames(arm)
-    local = np.broadcast_to(rel, (len(tcp_poses),) + rel.shape).copy()
-    local[:, :, :3, 3] += slide[None] * np.clip(jaw, *model.robot.jaw_limits)[:, None, None]
+    idx, local = model.gripper_shapes(arm, jaw)
     P = tcp_poses[:, None] @ local
     return P[..., :3, 3], P[..., :3, :3], model.robot_shapes.half[idx] + margin
 
 
 def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.ndarray,
-                     margin: float = 0.005) -> np.ndarray:
+                     margin: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
     """(G, G) booleans, object frame: [i, j] when the right hand at grasp i and the left at grasp j collide.
 
-    Both jaws open at ``jaw`` (G,) (m); the boxes grow by ``margin``. A bounding-sphere
-    test prunes the pairs first, and the rest go through the exact box test in one batch.
+    Both jaws open at ``jaw`` (G,) (m). Returns the matrix with every box grown by
+    ``margin`` (what planning uses: the hands keep that clearance) and the one of the real
+    shapes. Bounding spheres of the whole hands, then of each box pair, prune the pairs;
+    the rest go through the exact box test in batches.
     """
     G = len(grasp_poses)
-    out = np.zeros((G, G), bool)
+    grown, exact = np.zeros((G, G), bool), np.zeros((G, G), bool)
     if not G:
-        return out
-    boxes = [gripper_boxes(model, arm, grasp_poses, jaw, margin) for arm in ARMS]
-    K = boxes[0][0].shape[1]
-    radius = [np.linalg.norm(h, axis=1) for _, _, h in boxes]  # (K,) per arm
+        return grown, exact
+    boxes = [gripper_boxes(model, arm, grasp_poses, jaw) for arm in ARMS]
     ci, Ri, hi = boxes[0]
     cj, Rj, hj = boxes[1]
+    K = ci.shape[1]
+    radius = [np.linalg.norm(h, axis=1) + margin for _, _, h in boxes]  # (K,) per arm
+    # Whole hands: a sphere about each hand's mean box centre holding all its (grown) boxes.
+    mi, mj = ci.mean(axis=1), cj.mean(axis=1)
+    ri = (np.linalg.norm(ci - mi[:, None], axis=-1) + radius[0]).max(axis=1)
+    rj = (np.linalg.norm(cj - mj[:, None], axis=-1) + radius[1]).max(axis=1)
+    near_i, near_j = np.nonzero(np.linalg.norm(mi[:, None] - mj[None], axis=-1) <= ri[:, None] + rj[None])
     for a in range(K):
         for b in range(K):
-            d = np.linalg.norm(ci[:, None, a] - cj[None, :, b], axis=-1)
-            i, j = np.nonzero(d <= radius[0][a] + radius[1][b])
-            todo = ~out[i, j]
-            i, j = i[todo], j[todo]
-            if len(i):
-                hit = obb_overlap(ci[i, a], Ri[i, a], np.broadcast_to(hi[a], (len(i), 3)),
-                                  cj[j, b], Rj[j, b], np.broadcast_to(hj[b], (len(j), 3)))
-                out[i[hit], j[hit]] = True
-    return out
+            d = np.linalg.norm(ci[near_i, a] - cj[near_j, b], axis=-1)
+            sel = (d <= radius[0][a] + radius[1][b]) & ~exact[near_i, near_j]
+            i, j = near_i[sel], near_j[sel]
+            if not len(i):
+                continue
+            args = (ci[i, a], Ri[i, a], cj[j, b], Rj[j, b])
+            hit = obb_overlap(args[0], args[1], np.broadcast_to(hi[a] + margin, (len(i), 3)),
+                              args[2], args[3], np.broadcast_to(hj[b] + margin, (len(i), 3)))
+            grown[i[hit], j[hit]] = True
+            if margin > 0 and hit.any():
+                k = np.flatnonzero(hit)
+                real = obb_overlap(args[0][k], args[1][k], np.broadcast_to(hi[a], (len(k), 3)),
+                                   args[2][k], args[3][k], np.broadcast_to(hj[b], (len(k), 3)))
+                exact[i[k[real]], j[k[real]]] = True
+            elif margin == 0:
+                exact[i[hit], j[hit]] = True
+    return grown, exact
 
 
 # -- per object -------------------------------------------------------------------------------
@@ -219,7 +231,8 @@ class HandoverSet:
     grasp: np.ndarray  # (M,) grasp index
     q: np.ndarray  # (M, 6)
     q_pre: np.ndarray  # (M, 6)
-    hand_hand: np.ndarray  # (G, G) right grasp i vs left grasp j collide
+    hand_hand: np.ndarray  # (G, G) right grasp i vs left grasp j collide, with the hands' clearance
+    hand_hand_exact: np.ndarray  # (G, G) the same for the real shapes, no clearance
     loaded: bool = False
 
     def pose(self, k: int) -> np.ndarray:
@@ -230,18 +243,22 @@ class HandoverSet:
         """Indices into the flat arrays of configuration k's grasps for an arm."""
         return np.flatnonzero((self.rotation == k) & (self.arm == ARMS.index(arm)))
 
-    def collide(self, grasps_a: np.ndarray, arm_a: str, grasps_b: np.ndarray) -> np.ndarray:
-        """(A, B) whether arm_a's hand at grasps_a and the other hand at grasps_b collide."""
-        M = self.hand_hand if arm_a == "right" else self.hand_hand.T
+    def collide(self, grasps_a: np.ndarray, arm_a: str, grasps_b: np.ndarray, grown: bool = True) -> np.ndarray:
+        """(A, B) whether arm_a's hand at grasps_a and the other hand at grasps_b collide.
+
+        ``grown`` with the hands' clearance (what planning uses), else the real shapes touching.
+        """
+        M = self.hand_hand if grown else self.hand_hand_exact
+        M = M if arm_a == "right" else M.T
         return M[np.ix_(grasps_a, grasps_b)]
 
-    def overlap(self, grasps_a, grasps_b) -> float:
+    def overlap(self, grasps_a, grasps_b, grown: bool = True) -> float:
         """Share of (a, b) grasp pairs whose hands collide, either hand holding a: the paper's "overlap";
-        1 where either set is empty (no pair can hand over)."""
+        1 where either set is empty (no pair can hand over). ``grown`` as in ``collide``."""
         a, b = np.asarray(grasps_a, int), np.asarray(grasps_b, int)
         if not len(a) or not len(b):
             return 1.0
-        return float(0.5 * (self.collide(a, "right", b).mean() + self.collide(a, "left", b).mean()))
+        return float(0.5 * (self.collide(a, "right", b, grown).mean() + self.collide(a, "left", b, grown).mean()))
 
     def order(self, goal_rotation: np.ndarray) -> np.ndarray:
         """Configurations by angular distance to a goal rotation, visited round-robin over directions.
@@ -273,12 +290,14 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
     def compute() -> dict:
         arrays = _reach(prepared.grasps, robot, model, position, rotations, params, np.random.default_rng(seed))
         g = prepared.grasps
-        arrays["hand_hand"] = hand_hand_matrix(model, g.poses, g.jaw + params.jaw_clearance, params.hand_margin)
+        arrays["hand_hand"], arrays["hand_hand_exact"] = hand_hand_matrix(
+            model, g.poses, g.jaw + robot.gripper("right").clearance, params.hand_margin)
         return arrays
 
+    keep["clearance"] = robot.gripper("right").clearance
     a, loaded = cached("handover", digest, keep, compute)
     return HandoverSet(position, rotations, direction, a["rotation"], a["arm"], a["grasp"], a["q"], a["q_pre"],
-                       a["hand_hand"], loaded)
+                       a["hand_hand"], a["hand_hand_exact"], loaded)
 
 
 def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,
@@ -305,13 +324,13 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
         ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
         ok &= ik_pre.success & (np.max(np.abs(ik_pre.q - ik.q), axis=1) <= params.max_branch_jump)
-        width = grasps.jaw[grasp_i[cand]] + params.jaw_clearance
+        width = grasps.jaw[grasp_i[cand]] + robot.gripper(arm).clearance
         for q in (ik.q, ik_pre.q):
             sel = np.flatnonzero(ok)
             if len(sel):
                 full = np.tile(HOME, (len(sel), 1))
                 full[:, cols] = q[sel]
-                jaw = np.full((len(sel), 2), 0.085)
+                jaw = np.tile(robot.open_jaws, (len(sel), 1))
                 jaw[:, a] = width[sel]
                 ok[sel[model.collides(full, jaw, obstacles=False)]] = False
         keep = cand[ok]

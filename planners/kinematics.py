@@ -12,9 +12,10 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from .resources import HIRONX_URDF, asset_path
+from .gripper import Gripper
+from .resources import HIRONX_SRDF, HIRONX_URDF, asset_path
 from .transforms import axis_angle_matrix, invert_pose, make_pose
-from .urdf import URDF, load_urdf
+from .urdf import URDF, load_srdf_allowed, load_urdf
 
 WAIST_HEIGHT = 0.97  # the WAIST frame above the floor, metres (hironx.md)
 WAIST_JOINT = "CHEST_JOINT0"
@@ -491,17 +492,17 @@ JOINT_ORDER = ("CHEST_JOINT0", "HEAD_JOINT0", "HEAD_JOINT1",
 HOME = np.deg2rad([0, 0, 0, -15, 0, -143, 0, 0, 0, 15, 0, -143, 0, 0, 0])  # published home pose
 
 
-def gripper_joints(arm: str) -> tuple[str, str]:
-    """The two finger joints of an arm's gripper; each moves its pad by half the jaw width."""
-    p = arm_prefix(arm)
-    return f"{p}_FINGER_JOINT0", f"{p}_FINGER_JOINT1"
-
-
 class RobotModel:
-    """The HiroNX model for the planners: the URDF plus each arm's kinematic chain."""
+    """The HiroNX model for the planners: the URDF and SRDF, each arm's kinematic chain and gripper.
 
-    def __init__(self, urdf: URDF | None = None, base_pose: np.ndarray | None = None):
+    ``allowed`` holds the link pairs that may touch beyond parent and child (the SRDF's
+    ``disable_collisions``).
+    """
+
+    def __init__(self, urdf: URDF | None = None, base_pose: np.ndarray | None = None,
+                 allowed: set | None = None):
         self.urdf = urdf if urdf is not None else load_urdf(asset_path(*HIRONX_URDF))
+        self.allowed = set(allowed) if allowed is not None else load_srdf_allowed(asset_path(*HIRONX_SRDF))
         self.base_pose = default_base_pose() if base_pose is None else np.asarray(base_pose, float)
         self._arms: dict = {}
         missing = [n for n in JOINT_ORDER if n not in self.urdf.joints]
@@ -519,8 +520,9 @@ class RobotModel:
                     frontier.append(j.child)
         self._tree = order
         self._column = {n: i for i, n in enumerate(JOINT_ORDER)}
-        self._finger = {n: a for a in ARMS for n in gripper_joints(a)}
-        revolute = [j for j in order if j.type in ("revolute", "continuous")]
+        self.grippers = {a: Gripper.from_urdf(self.urdf, a) for a in ARMS}
+        self._finger = {n: a for a in ARMS for n in self.grippers[a].joint_values(0.0)}
+        revolute = [j for j in order if j.type in ("revolute", "continuous") and j.name not in self._finger]
         unknown = [j.name for j in revolute if j.name not in self._column]
         if unknown:
             raise ValueError(f"URDF has revolute joints outside JOINT_ORDER: {unknown}")
@@ -537,7 +539,8 @@ class RobotModel:
 
     @cached_property
     def digest(self) -> str:
-        """A SHA-256 of what planning depends on: joints, collision shapes and the base pose (cache keys)."""
+        """A SHA-256 of what planning depends on: joints, collision shapes, allowed pairs, the grippers'
+        clearance and the base pose (cache keys)."""
         import hashlib
 
         h = hashlib.sha256(np.ascontiguousarray(self.base_pose).tobytes())
@@ -548,6 +551,9 @@ class RobotModel:
             for shape in self.urdf.links[name].shapes:
                 h.update(repr((name, shape.kind, tuple(shape.size))).encode())
                 h.update(np.ascontiguousarray(shape.origin).tobytes())
+        h.update(repr(sorted(tuple(sorted(p)) for p in self.allowed)).encode())
+        for arm in ARMS:  # the jaw's approach clearance is the one gripper fact the URDF does not hold
+            h.update(repr(self.grippers[arm].clearance).encode())
         return h.hexdigest()
 
     @cached_property
@@ -596,33 +602,48 @@ class RobotModel:
     def link_poses(self, q, jaw=None) -> dict[str, np.ndarray]:
         """World poses (N, 4, 4) of every link for configurations q (N, 15) in JOINT_ORDER.
 
-        ``jaw`` (N, 2) holds the right and left jaw widths in metres (default: fully open).
+        ``jaw`` (N, 2) holds the right and left jaw widths in metres (default: fully open);
+        the fingers' linkage joints follow from them (see ``Gripper``).
         """
         q, _ = _as_batch(q, len(JOINT_ORDER), "q")
         n = len(q)
         if jaw is None:
-            jaw = np.array([self.jaw_limits[1]] * 2)
+            jaw = self.open_jaws
         jaw = np.broadcast_to(np.asarray(jaw, dtype=float), (n, 2))
         if not np.all(np.isfinite(jaw)):
             raise ValueError("jaw widths contain NaN or infinite values")
-        jaw = np.clip(jaw, *self.jaw_limits)
+        fingers = {}
+        for a, arm in enumerate(ARMS):
+            fingers.update(self.grippers[arm].joint_values(jaw[:, a]))
         out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
         turns = axis_angle_matrix(self._rev_axes, q[:, self._rev_cols])  # (N, J, 3, 3), all at once
         for j in self._tree:
             T = out[j.parent] @ j.origin
-            if j.type in ("revolute", "continuous"):
+            if j.name in fingers:
+                v = fingers[j.name]
+                if j.type == "prismatic":
+                    T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * v[:, None]
+                else:
+                    T[:, :3, :3] = T[:, :3, :3] @ axis_angle_matrix(np.broadcast_to(j.axis, (n, 3)), v)
+            elif j.type in ("revolute", "continuous"):
                 T[:, :3, :3] = T[:, :3, :3] @ turns[:, self._rev_index[j.name]]
-            elif j.type == "prismatic":
-                d = 0.5 * jaw[:, ARMS.index(self._finger[j.name])] if j.name in self._finger else np.zeros(n)
-                T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * d[:, None]
             out[j.child] = T
         return out
 
+    def gripper(self, arm: str = "right") -> Gripper:
+        """An arm's gripper, as the URDF describes it."""
+        arm_prefix(arm)  # validates
+        return self.grippers[arm]
+
+    @property
+    def open_jaws(self) -> np.ndarray:
+        """Both jaws wide open (2,): (right, left) widths in metres."""
+        return np.array([self.grippers[a].stroke for a in ARMS])
+
     @property
     def jaw_limits(self) -> tuple[float, float]:
-        """Smallest and largest jaw width in metres (twice the finger joint range)."""
-        j = self.urdf.joints[gripper_joints("right")[0]]
-        return 2 * j.lower, 2 * j.upper
+        """Smallest and largest jaw width in metres (the right gripper's; the left is its mirror image)."""
+        return self.grippers["right"].limits
 
 
 @lru_cache(maxsize=1)

@@ -286,7 +286,6 @@ def _reach(model: CollisionModel, arm: str) -> np.ndarray:
         far = np.abs(T[:3, :3] @ s.origin[:, :3, 3].T + T[:3, 3:4]).T + np.einsum(
             "ij,sjk,sk->si", np.abs(T[:3, :3]), np.abs(s.origin[:, :3, :3]), s.half)
         size[link] = max(size.get(link, 0.0), float(np.linalg.norm(far, axis=1).max()))
-    stroke = model.robot.jaw_limits[1]
     out = []
     for i in range(6):
         joint = urdf.joints[f"{p}_JOINT{i}"]
@@ -296,7 +295,8 @@ def _reach(model: CollisionModel, arm: str) -> np.ndarray:
             best = max(best, length + size.get(link, 0.0))
             for j in urdf.joints.values():
                 if j.parent == link:
-                    extra = stroke / 2 if j.type == "prismatic" else 0.0
+                    # A revolute joint keeps its child's offset length; a prismatic one adds its travel.
+                    extra = max(abs(j.lower), abs(j.upper)) if j.type == "prismatic" else 0.0
                     stack.append((j.child, length + float(np.linalg.norm(j.origin[:3, 3])) + extra))
         out.append(best)
     return np.array(out)

@@ -25,7 +25,6 @@ class PlacementParams:
     min_stability: float = 0.1  # distance to the facet boundary / centre-of-mass height
     facet_tolerance: float = 1e-3  # radians; hull facets are planar, so merge only coplanar faces
     table_clearance: float = 0.002  # metres the gripper must stay above the table
-    jaw_clearance: float = 0.005  # the jaw opens this much wider than the contacts (m)
 
 
 @dataclass(frozen=True)
@@ -106,19 +105,22 @@ def _placement_pose(n, basis, com, origin) -> np.ndarray:
 
 def gripper_corners(poses: np.ndarray, jaw: np.ndarray, model) -> np.ndarray:
     """Corners (N, 8 * S, 3) of the gripper's box shapes at TCP poses (N, 4, 4) with jaw widths (N,)."""
-    idx, rel, slide = model.gripper_frames("right")
+    idx, local = model.gripper_shapes("right", jaw)
     half = model.robot_shapes.half[idx]  # (S, 3)
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-    local = rel[None].repeat(len(poses), 0)
-    local[:, :, :3, 3] += slide[None] * jaw[:, None, None]
     corners = np.einsum("sk,ck->sck", half, signs)  # (S, 8, 3) in each shape's frame
     shape_poses = poses[:, None] @ local  # (N, S, 4, 4)
     world = np.einsum("nsij,scj->nsci", shape_poses[..., :3, :3], corners) + shape_poses[:, :, None, :3, 3]
     return world.reshape(len(poses), -1, 3)
 
 
-def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams | None = None) -> PlacementSet:
-    """Stable placements, most stable first, each with the grasps that clear the table."""
+def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams | None = None,
+                    robot=None) -> PlacementSet:
+    """Stable placements, most stable first, each with the grasps that clear the table.
+
+    The gripper must clear it both open for the approach (by its clearance) and closed on
+    the object: the linkage carries the fingertips deeper as the jaw closes.
+    """
     params = params or PlacementParams()
     poses, scores, normals = stable_placements(obj, params)
     if not len(scores):
@@ -130,13 +132,14 @@ def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams 
     poses, scores, normals = poses[order], scores[order], normals[order]
     from .collision import CollisionModel
 
-    model = CollisionModel(table=False)
+    model = CollisionModel(robot, table=False)
     usable = []
-    jaw = grasps.jaw + params.jaw_clearance
+    clearance = model.robot.gripper("right").clearance
     for T in poses:
         if not len(grasps):
             usable.append(np.zeros(0, np.int64))
             continue
-        corners = gripper_corners(T @ grasps.poses, jaw, model)
-        usable.append(np.flatnonzero(corners[..., 2].min(1) >= params.table_clearance))
+        low = np.minimum(*(gripper_corners(T @ grasps.poses, grasps.jaw + c, model)[..., 2].min(1)
+                           for c in (clearance, 0.0)))
+        usable.append(np.flatnonzero(low >= params.table_clearance))
     return PlacementSet(poses, scores, normals, tuple(usable))

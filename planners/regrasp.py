@@ -33,7 +33,6 @@ from .tasks import Plan, Step, Task, table_pose
 from .transforms import invert_pose, make_pose
 
 OBJECT = "object"
-OPEN = 0.085  # a free hand's jaw width, metres
 
 
 @dataclass(frozen=True)
@@ -43,7 +42,6 @@ class RegraspParams:
     yaw_bins: int = 8  # intermediate yaws per placement, every 2 pi / yaw_bins
     approach: float = 0.06  # pre-grasp offset back along the approach axis
     lift: float = 0.06  # lift along the table normal after a pick, before a place
-    jaw_clearance: float = 0.005  # the jaw opens this much wider than the grasp
     max_branch_jump: float = 0.8  # largest joint change between a grasp and its pre-grasp/lift IK
     ik_seeds: tuple = (2, 4)  # IK seeds per round for the grasps (see ArmKinematics.ik)
     free_margin: float = 0.0015  # clearance of the open hand on straight approach and retreat
@@ -168,11 +166,11 @@ class RegraspPlanner:
             ok = ik.success & near.success[:A * n] & near.success[A * n:]
             ok &= np.max(np.abs(q_pre - q), axis=1) <= self.params.max_branch_jump
             ok &= np.max(np.abs(q_lift - q), axis=1) <= self.params.max_branch_jump
-            width = np.tile(g.jaw[flat], A) + self.params.jaw_clearance
+            width = np.concatenate([g.jaw[flat] + self.robot.gripper(a).clearance for a in arms])
             for qs, m in ((q, 0.0), (q_pre, ARM_MARGIN), (q_lift, ARM_MARGIN)):
                 sel = np.flatnonzero(ok)
                 if len(sel):
-                    full, jaw = np.tile(HOME, (len(sel), 1)), np.full((len(sel), 2), OPEN)
+                    full, jaw = np.tile(HOME, (len(sel), 1)), np.tile(self.robot.open_jaws, (len(sel), 1))
                     for a in arms:
                         rows = arm_of[sel] == a
                         full[np.ix_(rows, self.columns[a])] = qs[sel[rows]]
@@ -228,7 +226,7 @@ class RegraspPlanner:
 
         P = self.params
         key = {"arm": arm, "wanted": wanted, "spot": [float(x) for x in spot], "robot": self.robot.digest,
-               "approach": P.approach, "lift": P.lift, "jaw_clearance": P.jaw_clearance,
+               "approach": P.approach, "lift": P.lift, "clearance": self.robot.gripper(arm).clearance,
                "max_branch_jump": P.max_branch_jump, "ik_seeds": list(P.ik_seeds),
                "grasps": hashlib.sha256(self.prepared.grasps.poses.tobytes()).hexdigest(),
                "placements": hashlib.sha256(self.prepared.placements.poses.tobytes()).hexdigest()}
@@ -311,7 +309,7 @@ class RegraspPlanner:
         home out of its way. ``memo`` keeps the realised prefixes of earlier paths: after a
         failure the search mostly replans the path's end.
         """
-        state = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
+        state = RobotState(HOME.copy(), self.robot.open_jaws)
         steps = []
         for k, (u, v) in enumerate(zip(path[:-1], path[1:])):
             if v[0] == "hub":
@@ -362,7 +360,7 @@ class RegraspPlanner:
         i = site.slot(arm, grasp)
         width = self._width(grasp)
         self.model.set_obstacle_pose(OBJECT, site.T)
-        reach = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.params.jaw_clearance), rng)
+        reach = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance), rng)
         if reach is None:
             return None
         with self._holding(arm, grasp):
@@ -397,11 +395,11 @@ class RegraspPlanner:
             return None
         self.model.set_obstacle_pose(OBJECT, site.T)
         retreat = self._straight(state, arm, site.q_grasp[arm][i], site.q_pre[arm][i],
-                                 self._with_jaw(state, arm, width + self.params.jaw_clearance))
+                                 self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance))
         if retreat is None:
             return None
         traj = np.concatenate([carry, lower[1:], retreat[1:]])
-        self._commit(state, arm, traj[-1], width + self.params.jaw_clearance, holder=None)
+        self._commit(state, arm, traj[-1], width + self.robot.gripper(arm).clearance, holder=None)
         if home:
             away = self._rrt(state, arm, self.home[arm], state.jaw, rng)
             if away is None:
@@ -431,12 +429,12 @@ class RegraspPlanner:
         i, j = site.slot(arm, grasp), site.slot(giver, given)
         width, given_width = self._width(grasp), self._width(given)
         with self._holding(giver, given):
-            traj = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.params.jaw_clearance), rng)
+            traj = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance), rng)
         if traj is None:
             return None
         after = RobotState(state.q.copy(), state.jaw.copy(), arm)
         self._commit(after, arm, traj[-1], width, holder=arm)
-        after.jaw[ARMS.index(giver)] = given_width + self.params.jaw_clearance
+        after.jaw[ARMS.index(giver)] = given_width + self.robot.gripper(arm).clearance
         with self._holding(arm, grasp):
             back = self._straight(after, giver, site.q_grasp[giver][j], site.q_pre[giver][j], after.jaw)
             if back is None:

@@ -45,6 +45,7 @@ class Joint:
     lower: float = -np.inf
     upper: float = np.inf
     velocity: float = np.inf
+    mimic: tuple | None = None  # (joint name, multiplier, offset): this joint follows another
 
 
 @dataclass(frozen=True)
@@ -134,11 +135,17 @@ def load_urdf(path: str | Path) -> URDF:
             lower = float(lim.get("lower", "-inf"))
             upper = float(lim.get("upper", "inf"))
             vel = float(lim.get("velocity", "inf"))
+        mim = el.find("mimic")
+        mimic = None if mim is None else (mim.get("joint"), float(mim.get("multiplier", "1")),
+                                          float(mim.get("offset", "0")))
         j = Joint(el.get("name"), el.get("type"), el.find("parent").get("link"), el.find("child").get("link"),
-                  _origin(el.find("origin")), axis / np.linalg.norm(axis), lower, upper, vel)
+                  _origin(el.find("origin")), axis / np.linalg.norm(axis), lower, upper, vel, mimic)
         if j.parent not in links or j.child not in links:
             raise URDFError(f"joint {j.name!r} names a missing link")
         joints[j.name] = j
+    for j in joints.values():
+        if j.mimic is not None and j.mimic[0] not in joints:
+            raise URDFError(f"joint {j.name!r} mimics a missing joint {j.mimic[0]!r}")
     children = {j.child for j in joints.values()}
     roots = [n for n in links if n not in children]
     if len(roots) != 1:

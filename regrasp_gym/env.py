@@ -24,11 +24,11 @@ from gymnasium import spaces
 from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
 from planners.objects import load_object
 from planners.prepare import prepare_object
-from planners.regrasp import OPEN, RegraspParams, RegraspPlanner, RobotState
+from planners.regrasp import RegraspParams, RegraspPlanner, RobotState
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
-from .playback import Player
+from .playback import GRASPS, Player
 from .world import Camera, World
 
 POSITION_TOLERANCE = 0.01  # m
@@ -73,7 +73,10 @@ class RegraspEnv(gym.Env):
 
     ``arms`` ('right',), ('left',) or both; with both, hand-overs are actions too.
     ``placements`` 'stable' draws tasks among the ``max_placements`` most stable placements
-    (the paper's comparison grid), 'all' among every one.
+    (the paper's comparison grid), 'all' among every one. With ``execution='physics'``,
+    ``grasp='friction'`` holds the object by the fingers alone (closing under the gripper's
+    grip force, the pads' Coulomb coefficient ``friction``) instead of a fixed constraint;
+    an object that slips from the hand ends the episode with ``info['failure'] == 'dropped'``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
@@ -82,9 +85,13 @@ class RegraspEnv(gym.Env):
                  reward_type: str = "sparse", render_mode: str | None = None, camera_width: int = 320,
                  camera_height: int = 240, yaw_bins: int = 8, handover_subdivisions: int = 1,
                  handover_spins: int = 8, placements: str = "stable", max_placements: int = 4,
-                 failure_penalty: float = 1.0, mass: float = 0.1):
+                 failure_penalty: float = 1.0, mass: float = 0.1, grasp: str = "fixed", friction: float = 0.5):
         if execution not in ("kinematic", "physics"):
             raise ValueError("execution must be 'kinematic' or 'physics'")
+        if grasp not in GRASPS:
+            raise ValueError(f"grasp must be one of {GRASPS}, got {grasp!r}")
+        if grasp == "friction" and execution != "physics":
+            raise ValueError("grasp='friction' needs execution='physics'")
         if reward_type not in ("sparse", "dense"):
             raise ValueError("reward_type must be 'sparse' or 'dense'")
         if render_mode not in (None, "human", "rgb_array"):
@@ -125,8 +132,8 @@ class RegraspEnv(gym.Env):
         # Waypoints 0.04 rad apart are checked for contacts: the planner's own check already
         # keeps every point of the robot 5 mm clear between its waypoints.
         self.player = Player(self.world, self.prepared.grasps, "object", resolution=0.04,
-                             physics=execution == "physics")
-        self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
+                             physics=execution == "physics", grasp=grasp, friction=friction)
+        self._robot = RobotState(HOME.copy(), self.engine.robot.open_jaws)
         self._object = _ObjectState(np.eye(4))
         self._held = -1
         self._goal = (0, 0.0, np.eye(4))
@@ -238,7 +245,7 @@ class RegraspEnv(gym.Env):
         self._episode_sites = {}
         self.world.set_pose("object", T)
         self.player.reset()
-        self._robot = RobotState(HOME.copy(), np.array([OPEN, OPEN]))
+        self._robot = RobotState(HOME.copy(), self.engine.robot.open_jaws)
         self._held = -1
         self._object = self._classify(self.world.pose("object"))
         self._update_mask()
@@ -345,7 +352,9 @@ class RegraspEnv(gym.Env):
         return contacts
 
     def _dropped(self) -> bool:
-        """Whether the object has left the table top (fallen off, or below it)."""
+        """Whether the object has slipped from a friction grasp, or left the table top (fallen off, or below it)."""
+        if self.player.dropped:
+            return True
         if self._robot.holder is not None:
             return False
         x, y, z = self.world.pose("object")[:3, 3]

@@ -3,8 +3,11 @@
 Kinematic playback: the arms follow each step's waypoints (densified so that no joint
 moves more than ``resolution`` between two); while the hand holds the object, the object
 is attached rigidly to the TCP; on each release physics runs until the object settles.
+Physics playback drives the joints by position control instead, and holds the object by a
+fixed constraint (``grasp="fixed"``) or by friction alone (``grasp="friction"``: the
+fingers close under a force limit, and an object that slips from the hand is dropped).
 Every waypoint is checked for contacts that should not happen: robot against table,
-robot against robot, and robot against object other than the holding fingers.
+robot against robot, and robot against object other than the holding gripper.
 """
 
 from __future__ import annotations
@@ -18,7 +21,14 @@ from planners.motion import interpolate
 from planners.tasks import Plan
 from planners.transforms import invert_pose, rotation_angle
 
-from .world import CONTACT_TOLERANCE, Contact, World
+from .world import CONTACT_TOLERANCE, GRIP_FORCE, Contact, World
+
+GRASPS = ("fixed", "friction")
+# An object held by friction has slipped when it is this far from where the grasp holds it
+# (m, rad): more than the goal's tolerance, so that a slip always spoils the task.
+SLIP_DISTANCE = 0.01
+SLIP_ANGLE = np.radians(10.0)
+CLOSE_STEPS = 72  # physics steps (0.3 s) for the fingers to close on the object and settle
 
 
 @dataclass
@@ -29,9 +39,11 @@ class PlaybackReport:
     position_error: float
     rotation_error: float
     contacts: list = field(default_factory=list)  # (step index, waypoint index, Contact)
+    dropped: bool = False  # the object slipped from a friction grasp
 
     def at_goal(self, position_tolerance: float = 0.01, rotation_tolerance: float = np.radians(3)) -> bool:
-        return self.position_error <= position_tolerance and self.rotation_error <= rotation_tolerance
+        return (not self.dropped and self.position_error <= position_tolerance
+                and self.rotation_error <= rotation_tolerance)
 
     @property
     def clean(self) -> bool:
@@ -43,46 +55,81 @@ class Player:
 
     A pick closes the hand at its event waypoint and a place opens it there; a present
     carries the held object; a receive closes the free hand at its last waypoint, then the
-    giving hand opens and follows the step's retreat. A free hand opens ``jaw_clearance``
-    wider than the grasp it goes for, as planned. Waypoints are densified so that no joint
-    moves more than ``resolution`` (rad) between two; every one is checked for contacts
-    that should not happen.
+    giving hand opens and follows the step's retreat. A free hand opens its gripper's
+    clearance wider than the grasp it goes for, as planned. Waypoints are densified so that
+    no joint moves more than ``resolution`` (rad) between two; every one is checked for
+    contacts that should not happen. With ``grasp="friction"`` (physics only) a hand
+    closes with ``grip_force`` (N), its pads grip with Coulomb ``friction``, and ``dropped``
+    tells whether the object has slipped.
     """
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = 0.02, settle_steps: int = 240,
-                 jaw_clearance: float = 0.005, physics: bool = False, speed: float = 0.5):
+                 physics: bool = False, speed: float = 0.5, grasp: str = "fixed", grip_force: float = GRIP_FORCE,
+                 friction: float = 0.5):
+        if grasp not in GRASPS:
+            raise ValueError(f"grasp must be one of {GRASPS}, got {grasp!r}")
+        if grasp == "friction" and not physics:
+            raise ValueError("friction grasps need physics playback (physics=True)")
         self.world, self.grasps, self.object_name = world, grasps, object_name
-        self.resolution, self.settle_steps, self.jaw_clearance = resolution, settle_steps, jaw_clearance
+        self.resolution, self.settle_steps = resolution, settle_steps
         # Physics: position-controlled joints stepping the simulation at ``speed`` rad/s, the held
-        # object on a fixed constraint; otherwise joints and the held object are set directly.
-        self.physics, self.speed = physics, speed
+        # object on a fixed constraint or in a friction grip; otherwise joints and the held
+        # object are set directly.
+        self.physics, self.speed, self.grasp, self.grip_force = physics, speed, grasp, grip_force
+        if grasp == "friction":
+            world.enable_friction_grasps(object_name, friction)
         self.on_waypoint = None  # called after every waypoint (to record frames, say)
         self.reset()
 
     def reset(self) -> None:
         """Both arms home with open hands, nothing held; the object settles where it is."""
         self.q = HOME.copy()
-        self.jaw = np.array([0.085, 0.085])
+        self.jaw = np.array([self.world.gripper(a).stroke for a in ARMS])
+        self.gripping: set[str] = set()
+        self.dropped = False
         self._hold(None, -1)
         self.world.set_joint_positions(self.q, jaw=self.jaw)
         if self.physics:
             self.world.drive(self.q, self.jaw, steps=0)
         self.settle()
 
+    def _clearance(self, arm: str) -> float:
+        return self.world.gripper(arm).clearance
+
+    def _targets(self) -> np.ndarray:
+        """Jaw targets (2,) for driving: NaN for a hand that grips by force."""
+        return np.array([np.nan if a in self.gripping else w for a, w in zip(ARMS, self.jaw)])
+
     def _jaw(self, arm: str, width: float) -> None:
         self.jaw[ARMS.index(arm)] = width
+        self.gripping.discard(arm)
         if not self.physics:
             self.world.set_jaw(arm, width)
         else:
-            self.world.drive(self.q, self.jaw, steps=24)
+            self.world.drive(self.q, self._targets(), steps=24)
 
     def _hold(self, arm: str | None, grasp: int) -> None:
+        """The object is held by ``arm`` at a grasp from now on (None: by no hand)."""
         self.holder, self.held_grasp = arm, grasp
-        if self.physics:
+        if not self.physics:
+            return
+        if self.grasp == "fixed":
             if arm is None:
                 self.world.detach(self.object_name)
             else:
                 self.world.attach(self.object_name, tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
+        elif arm is not None:
+            self.gripping.add(arm)
+            self.world.grip(arm, self.grip_force)
+            self.world.drive(self.q, self._targets(), steps=CLOSE_STEPS)
+
+    def _close(self, arm: str, width: float, grasp: int) -> None:
+        """Close a hand on the object at a grasp of jaw width (m), and hold it."""
+        if self.grasp == "friction":
+            self.jaw[ARMS.index(arm)] = width
+        else:
+            self._jaw(arm, width)
+        self._hold(arm, grasp)
 
     def settle(self) -> None:
         """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps."""
@@ -94,26 +141,31 @@ class Player:
                 break
 
     def execute(self, step, k: int = 0) -> list:
-        """Play one step; the unintended contacts as (k, waypoint index, Contact)."""
+        """Play one step; the unintended contacts as (k, waypoint index, Contact). A step after a
+        drop does nothing."""
         found = []
+        if self.dropped:
+            return found
         if step.kind in ("pick", "receive"):
-            self._jaw(step.arm, step.jaw + self.jaw_clearance)
+            self._jaw(step.arm, step.jaw + self._clearance(step.arm))
         for i in range(len(step.trajectory) - 1):
             if i == step.event and step.kind == "pick":
-                self._jaw(step.arm, step.jaw)
-                self._hold(step.arm, step.grasp)
+                self._close(step.arm, step.jaw, step.grasp)
             elif i == step.event and step.kind == "place":
                 self._hold(None, -1)
-                self._jaw(step.arm, step.jaw + self.jaw_clearance)
+                self._jaw(step.arm, step.jaw + self._clearance(step.arm))
                 self.settle()
             found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
+            if self.dropped:
+                return found
         if step.kind == "receive":
             giver, given = self.holder, self.held_grasp
-            self._jaw(step.arm, step.jaw)
-            self._hold(step.arm, step.grasp)
-            self._jaw(giver, float(self.grasps.jaw[given]) + self.jaw_clearance)
+            self._close(step.arm, step.jaw, step.grasp)
+            self._jaw(giver, float(self.grasps.jaw[given]) + self._clearance(giver))
             for i in range(len(step.retreat) - 1):
                 found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
+                if self.dropped:
+                    return found
         return found
 
     def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> list:
@@ -122,9 +174,9 @@ class Player:
         steps = max(1, int(round(self.resolution / self.speed * 240)))
         for qa in interpolate(a, b, self.resolution)[1:]:
             self.q[cols] = qa
-            hand = set() if self.holder is None else _hand(self.holder)
+            hand = set() if self.holder is None else set(self.world.gripper(self.holder).links)
             if self.physics:
-                self.world.drive(self.q, self.jaw, steps=steps)
+                self.world.drive(self.q, self._targets(), steps=steps)
             else:
                 self.world.set_arm_positions(arm, qa)
                 if self.holder is not None:
@@ -133,7 +185,17 @@ class Player:
             found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
             if self.on_waypoint is not None:
                 self.on_waypoint()
+            if self.holder in self.gripping and self._slipped():
+                self.dropped = True
+                return found
         return found
+
+    def _slipped(self) -> bool:
+        """Whether the object has left its grasp in the holding hand (SLIP_DISTANCE, SLIP_ANGLE)."""
+        expected = self.world.link_pose(tcp_link(self.holder)) @ invert_pose(self.grasps.poses[self.held_grasp])
+        actual = self.world.pose(self.object_name)
+        return bool(np.linalg.norm(actual[:3, 3] - expected[:3, 3]) > SLIP_DISTANCE
+                    or rotation_angle(actual[:3, :3], expected[:3, :3]) > SLIP_ANGLE)
 
 
 def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarray, **kw) -> PlaybackReport:
@@ -145,16 +207,13 @@ def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarr
     player.settle()
     final = world.pose(object_name)
     return PlaybackReport(final, float(np.linalg.norm(final[:3, 3] - goal_pose[:3, 3])),
-                          float(rotation_angle(final[:3, :3], goal_pose[:3, :3])), found)
+                          float(rotation_angle(final[:3, :3], goal_pose[:3, :3])), found, player.dropped)
 
 
-def _hand(arm: str) -> set:
-    p = arm_prefix(arm).lower()
-    return {f"{p}_hand", f"{p}_finger0", f"{p}_finger1"}
+def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1, **kw) -> PlaybackReport:
+    """Play a plan for a task in a fresh world: the object starts at the task's initial pose.
 
-
-def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -> PlaybackReport:
-    """Play a plan for a task in a fresh world: the object starts at the task's initial pose."""
+    Keywords go to the Player (``physics``, ``grasp``, ``resolution``...)."""
     from planners.tasks import table_pose
 
     placements = prepared.placements
@@ -163,7 +222,7 @@ def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1) -
     with World(gui=gui) as world:
         obj = prepared.object
         world.load_object("object", obj.mesh, init, pieces=obj.pieces, mass=mass)
-        return play(world, plan, prepared.grasps, "object", goal)
+        return play(world, plan, prepared.grasps, "object", goal, **kw)
 
 
 def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, default_base_pose, gripper_joints, tcp_link
-from planners.resources import GRIPPER_URDF, HIRONX_SRDF, HIRONX_URDF, TABLE_URDF, asset_path
+from planners.gripper import Gripper
+from planners.kinematics import ARMS, HOME, JOINT_ORDER, default_base_pose, shared_robot, tcp_link
+from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
-from planners.urdf import load_srdf_allowed
+from planners.urdf import load_urdf
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,19 @@ def _pieces_obj(pieces) -> str:
     return "\n".join(lines) + "\n"
 
 
+# A free gripper's mount and the linkage's passive joints are stiff: they hold the hand and
+# the pads' parallel motion against any grip (N and N m).
+MOUNT_FORCE = 2000.0
+MIMIC_FORCE = 100.0
+GRIP_FORCE = 20.0  # N: the 2F-85's lowest grip force, plenty for light parts (see README)
+FRICTION_SOLVER_ITERATIONS = 150
+
+
+def gripper_speed(uid: int, joint: int, client: int) -> float:
+    """A joint's velocity limit from the URDF (rad/s)."""
+    return float(pb.getJointInfo(uid, joint, physicsClientId=client)[11])
+
+
 # Penetration (m) below which a reported contact is numerical noise. Objects collide with no
 # collision margin: pybullet's default pads convex meshes by 1 mm, so that an object put down
 # exactly on the table started inside it, was pushed up and slid by millimetres.
@@ -108,8 +122,11 @@ class World:
         self._closed = False
         self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
         self._bodies: dict[str, _Body] = {}
-        self._gripper_fingers: dict[str, list[int]] = {}
+        # (body, arm) -> (gripper description, its joints' pybullet indices by name)
+        self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
         self._gripper_tcp: dict[str, np.ndarray] = {}
+        self._mounts: dict[str, int] = {}  # free gripper -> the constraint that holds it
+        self._mimic: dict[tuple[str, str], tuple[int, np.ndarray]] = {}  # (body, arm) -> uid, (joint, source, mult, offset)
         self._constraints: dict[str, int] = {}
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
@@ -129,12 +146,37 @@ class World:
         for i in range(pb.getNumJoints(uid, physicsClientId=self._client)):
             info = pb.getJointInfo(uid, i, physicsClientId=self._client)
             self._joint_index[info[1].decode()] = i
-        # The same allowed pairs as the planners' collision model (SRDF).
+        # The same allowed pairs as the planners' collision model (SRDF), and the same grippers.
+        model = shared_robot()
         robot = self._bodies["robot"]
-        for pair in load_srdf_allowed(asset_path(*HIRONX_SRDF)):
+        for pair in model.allowed:
             a, b = sorted(pair)
             pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=self._client)
-        self.set_joint_positions(HOME)
+        for arm in ARMS:
+            self._link_gripper("robot", arm, model.gripper(arm))
+        self.set_joint_positions(HOME, jaw=model.open_jaws)
+
+    def _link_gripper(self, body: str, arm: str, gripper: Gripper) -> None:
+        """Register a body's gripper. pybullet ignores URDF mimic tags, so each passive linkage
+        joint is position-controlled, at every physics step, to follow the joint it mimics."""
+        uid = self.body_id(body)
+        joints = {pb.getJointInfo(uid, i, physicsClientId=self._client)[1].decode(): i
+                  for i in range(pb.getNumJoints(uid, physicsClientId=self._client))}
+        mimic = [(joints[j.name], joints[j.mimic[0]], j.mimic[1], j.mimic[2]) for j in gripper.joints
+                 if j.type != "fixed" and j.mimic is not None]
+        self._hands[(body, arm)] = (gripper, joints)
+        self._mimic[(body, arm)] = (uid, np.array(mimic, dtype=float).reshape(-1, 4))
+
+    def _follow_mimics(self) -> None:
+        """Send every passive linkage joint's motor to where its driven joint puts it."""
+        for uid, m in self._mimic.values():
+            if not len(m):
+                continue
+            src = [s[0] for s in pb.getJointStates(uid, m[:, 1].astype(int).tolist(), physicsClientId=self._client)]
+            target = m[:, 2] * np.array(src) + m[:, 3]
+            pb.setJointMotorControlArray(uid, m[:, 0].astype(int).tolist(), pb.POSITION_CONTROL,
+                                         targetPositions=target.tolist(), forces=[MIMIC_FORCE] * len(m),
+                                         positionGains=[1.0] * len(m), physicsClientId=self._client)
 
     # -- lifecycle ---------------------------------------------------------------------
     @property
@@ -224,18 +266,26 @@ class World:
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
 
-    def load_gripper(self, name: str, tcp_pose=None, jaw: float = 0.085) -> int:
-        """Add a free gripper (the robot's, without the arm) held fixed with its TCP at a pose."""
+    def load_gripper(self, name: str, tcp_pose=None, jaw: float | None = None) -> int:
+        """Add a free gripper (the robot's right one, without the arm) with its TCP at a world pose.
+
+        It is a free body held by a stiff constraint (its mount), so that ``move_gripper``
+        can carry it, and whatever it grips, through the physics; ``jaw`` (m) defaults to open.
+        """
         self._check_open()
         if name in self._bodies:
             raise ValueError(f"a body named {name!r} exists")
-        uid = pb.loadURDF(str(asset_path(*GRIPPER_URDF)), useFixedBase=True, physicsClientId=self._client)
+        path = asset_path(*GRIPPER_URDF)
+        uid = pb.loadURDF(str(path), useFixedBase=False, physicsClientId=self._client)
         self._bodies[name] = _Body(uid, self._link_map(uid))
-        joints = {pb.getJointInfo(uid, i, physicsClientId=self._client)[1].decode(): i
-                  for i in range(pb.getNumJoints(uid, physicsClientId=self._client))}
-        self._gripper_fingers[name] = [joints[j] for j in gripper_joints("right")]
+        gripper = Gripper.from_urdf(load_urdf(path), "right")
+        self._link_gripper(name, "right", gripper)
         self._gripper_tcp[name] = self._tcp_offset(uid)
-        self.set_gripper(name, np.eye(4) if tcp_pose is None else tcp_pose, jaw)
+        com = np.linalg.inv(self._inertial_frame(uid))  # the hand frame in its inertial frame
+        cid = pb.createConstraint(uid, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], com[:3, 3].tolist(), [0, 0, 0],
+                                  matrix_to_quaternion(com[:3, :3]).tolist(), physicsClientId=self._client)
+        self._mounts[name] = cid
+        self.set_gripper(name, np.eye(4) if tcp_pose is None else tcp_pose, gripper.stroke if jaw is None else jaw)
         return uid
 
     def _tcp_offset(self, uid: int) -> np.ndarray:
@@ -250,26 +300,103 @@ class World:
         """Teleport a free gripper so that its TCP is at a world pose, jaw opened to a width (m)."""
         tcp_pose = np.asarray(tcp_pose, dtype=float)
         self.set_pose(name, tcp_pose @ np.linalg.inv(self._gripper_tcp[name]))
-        uid = self.body_id(name)
-        for j in self._gripper_fingers[name]:
-            info = pb.getJointInfo(uid, j, physicsClientId=self._client)
-            pb.resetJointState(uid, j, float(np.clip(jaw / 2, info[8], info[9])), 0.0, physicsClientId=self._client)
+        self.move_gripper(name, tcp_pose)
+        self.set_jaw("right", jaw, body=name)
 
-    def close_gripper(self, name: str, force: float = 20.0, steps: int = 240) -> None:
-        """Drive a free gripper's fingers closed with a force limit (N) for a number of time steps."""
-        uid = self.body_id(name)
-        for j in self._gripper_fingers[name]:
-            pb.setJointMotorControl2(uid, j, pb.POSITION_CONTROL, targetPosition=0.0, force=force,
-                                     maxVelocity=0.05, physicsClientId=self._client)
+    def move_gripper(self, name: str, tcp_pose) -> None:
+        """Send a free gripper's mount to a TCP world pose; the physics carries it there as it steps."""
+        hand = np.asarray(tcp_pose, dtype=float) @ np.linalg.inv(self._gripper_tcp[name])
+        pb.changeConstraint(self._mounts[name], hand[:3, 3].tolist(), matrix_to_quaternion(hand[:3, :3]).tolist(),
+                            maxForce=MOUNT_FORCE, physicsClientId=self._client)
+
+    def close_gripper(self, name: str, force: float = GRIP_FORCE, steps: int = 240) -> None:
+        """Close a free gripper's fingers under a grip force limit (N) for a number of time steps."""
+        self.grip("right", force, body=name)
         self.step(steps)
+
+    # -- grippers ----------------------------------------------------------------------
+    def gripper(self, arm: str, body: str = "robot") -> Gripper:
+        """The description of a body's gripper (the robot's right or left one, or a free gripper's 'right')."""
+        if (body, arm) not in self._hands:
+            raise KeyError(f"no {arm} gripper on body {body!r}")
+        return self._hands[(body, arm)][0]
+
+    def set_jaw(self, arm: str, width: float, body: str = "robot") -> None:
+        """Open a gripper to a jaw width in metres (clipped to its stroke), its linkage set exactly, and hold it."""
+        if not np.isfinite(width):
+            raise ValueError("jaw width must be finite")
+        gripper, joints = self._hands[(body, arm)]
+        uid = self.body_id(body)
+        for name, v in gripper.joint_values(width).items():
+            pb.resetJointState(uid, joints[name], float(v[0]), 0.0, physicsClientId=self._client)
+        self._drive_jaw(body, arm, width)
+
+    def _drive_jaw(self, body: str, arm: str, width: float, torque: float | None = None) -> None:
+        """Position control of a gripper's driven joints towards a jaw width, up to a torque (N m) each."""
+        gripper, joints = self._hands[(body, arm)]
+        uid = self.body_id(body)
+        a = float(gripper.angle(width))
+        for d in gripper.drives:
+            limit = pb.getJointInfo(uid, joints[d], physicsClientId=self._client)[10] if torque is None else torque
+            pb.setJointMotorControl2(uid, joints[d], pb.POSITION_CONTROL, targetPosition=a, force=limit,
+                                     maxVelocity=gripper_speed(uid, joints[d], self._client),
+                                     physicsClientId=self._client)
+
+    def grip(self, arm: str, force: float = GRIP_FORCE, body: str = "robot") -> None:
+        """Close a gripper until its pads press with ``force`` (N): the driven joints' torque is
+        limited to what gives that pad force through the linkage at the current opening."""
+        gripper, _ = self._hands[(body, arm)]
+        self._drive_jaw(body, arm, 0.0, torque=float(gripper.torque(force, self.jaw_width(arm, body))))
+
+    def set_friction(self, body: str, friction: float, links=None, **dynamics) -> None:
+        """Coulomb friction coefficient of a body's links (all, or those named), and other
+        ``changeDynamics`` settings. pybullet multiplies the coefficients of two touching
+        links, so a pad of mu on a link of 1 grips with mu."""
+        if not (np.isfinite(friction) and friction >= 0):
+            raise ValueError(f"friction must be a non-negative number, got {friction}")
+        if body not in self._bodies:
+            raise KeyError(f"no body {body!r}; bodies are {self.bodies}")
+        b = self._bodies[body]
+        for name, index in b.links.items():
+            if links is None or name in links:
+                pb.changeDynamics(b.uid, index, lateralFriction=float(friction), physicsClientId=self._client,
+                                  **dynamics)
+
+    def enable_friction_grasps(self, body: str, friction: float = 0.5) -> None:
+        """Let every gripper hold ``body`` by friction alone, with Coulomb coefficient ``friction``.
+
+        The pads get the coefficient and the body 1 (pybullet multiplies them). Each pad also
+        resists twisting about its contact normal as a line contact across its width does
+        (uniform pressure along a line of length w: up to friction * w / 4 times the normal
+        force); pybullet's few contact points would not. Friction anchors stop the contacts'
+        drift, and the solver gets the iterations that static friction needs to hold: at
+        pybullet's default 50, parts held well within their friction limits crept by degrees
+        per second (measured on the built-in objects' grasps).
+        """
+        self.set_friction(body, 1.0, frictionAnchor=1)
+        for (owner, _), (gripper, _) in self._hands.items():
+            self.set_friction(owner, friction, list(gripper.pads), frictionAnchor=1,
+                              spinningFriction=friction * gripper.pad_width / 4)
+        pb.setPhysicsEngineParameter(numSolverIterations=FRICTION_SOLVER_ITERATIONS, physicsClientId=self._client)
+
+    def jaw_width(self, arm: str, body: str = "robot") -> float:
+        """A gripper's current jaw width (m): the mean of what its two driven joints' angles give."""
+        gripper, joints = self._hands[(body, arm)]
+        uid = self.body_id(body)
+        angles = [pb.getJointState(uid, joints[d], physicsClientId=self._client)[0] for d in gripper.drives]
+        return float(np.mean(gripper.width_at(np.array(angles))))
 
     def remove(self, name: str) -> None:
         """Remove a body other than the robot."""
         if name == "robot":
             raise ValueError("the robot cannot be removed")
+        cid = self._mounts.pop(name, None)
+        if cid is not None:
+            pb.removeConstraint(cid, physicsClientId=self._client)
         pb.removeBody(self.body_id(name), physicsClientId=self._client)
         del self._bodies[name]
-        self._gripper_fingers.pop(name, None)
+        self._hands = {k: v for k, v in self._hands.items() if k[0] != name}
+        self._mimic = {k: v for k, v in self._mimic.items() if k[0] != name}
         self._gripper_tcp.pop(name, None)
 
     def set_pose(self, name: str, pose) -> None:
@@ -336,29 +463,19 @@ class World:
         for i, v in enumerate(q):
             pb.resetJointState(uid, self._joint_index[f"{p}_JOINT{i}"], float(v), 0.0, physicsClientId=self._client)
 
-    def set_jaw(self, arm: str, width: float) -> None:
-        """Open one gripper to a jaw width in metres (clipped to the stroke)."""
-        uid = self.body_id("robot")
-        if not np.isfinite(width):
-            raise ValueError("jaw width must be finite")
-        for j in gripper_joints(arm):
-            info = pb.getJointInfo(uid, self._joint_index[j], physicsClientId=self._client)
-            v = float(np.clip(width / 2, info[8], info[9]))
-            pb.resetJointState(uid, self._joint_index[j], v, 0.0, physicsClientId=self._client)
-
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
-        """Drive the joints towards q (15,) (and jaws (2,), m) by position control for some physics steps."""
+        """Drive the joints towards q (15,) (and jaws (2,), m; NaN: leave that gripper) by position control
+        for some physics steps."""
         q = np.asarray(q, dtype=float)
         if q.shape != (len(JOINT_ORDER),) or not np.all(np.isfinite(q)):
             raise ValueError(f"q must be a finite array of {len(JOINT_ORDER)} joint values")
         uid = self.body_id("robot")
-        names, targets = list(JOINT_ORDER), list(q)
         if jaw is not None:
             for arm, w in zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))):
-                names += list(gripper_joints(arm))
-                targets += [float(w) / 2] * 2
-        idx = [self._joint_index[n] for n in names]
-        pb.setJointMotorControlArray(uid, idx, pb.POSITION_CONTROL, targetPositions=targets,
+                if np.isfinite(w):  # NaN leaves that gripper's motors as they are (a grip, say)
+                    self._drive_jaw("robot", arm, float(w))
+        idx = [self._joint_index[n] for n in JOINT_ORDER]
+        pb.setJointMotorControlArray(uid, idx, pb.POSITION_CONTROL, targetPositions=list(q),
                                      forces=[force] * len(idx), physicsClientId=self._client)
         self.step(steps)
 
@@ -458,6 +575,7 @@ class World:
         """Advance the physics by n time steps."""
         self._check_open()
         for _ in range(int(n)):
+            self._follow_mimics()
             pb.stepSimulation(physicsClientId=self._client)
 
     # -- rendering ---------------------------------------------------------------------

@@ -56,18 +56,46 @@ RIGHT_ARM_BOXES = {
     "RARM_JOINT5_Link": ([(-0.053, 0.038, -0.055, 0.055, -0.094, 0.035)], 0.4),
 }
 
-# Gripper (2F-85 class). The hand frame sits on the flange, 0.053 m beyond JOINT5 along
-# the tool axis (-x of JOINT5_Link). Hand and TCP frames: x along the approach, y along
-# the finger closing direction. That is JOINT5_Link turned by pi about its y axis.
+# Gripper: a Robotiq 2F-85 on each wrist. The hand frame sits on the flange (the gripper's
+# base), 0.053 m beyond JOINT5 along the tool axis (-x of JOINT5_Link): x along the approach,
+# y along the finger closing direction. That is JOINT5_Link turned by pi about its y axis.
+# The linkage below is the public robotiq_arg2f_85 description's, in the hand frame (its
+# base z is our x, its y our y); every finger part is as wide as the pad (along z).
 FLANGE_OFFSET = 0.053
-TCP_OFFSET = 0.145  # flange to grasp centre, along the approach
-STROKE = 0.085  # jaw opening, 0 .. STROKE between the finger pads
-HAND_BOX = (0.0, 0.10, -0.045, 0.045, -0.03, 0.03)  # 0.10 along x, 0.09 across, 0.06 thick
+TCP_OFFSET = 0.145  # flange to grasp centre, along the approach (the published planners' value)
+STROKE = 0.085  # largest jaw width between the pad faces
+PALM_BOX = (0.0, 0.061, -0.045, 0.045, -0.03, 0.03)  # flange to the knuckle pivots, 0.09 across, 0.06 thick
 HAND_MASS = 0.9
-PAD_LENGTH = 0.04  # along the approach, centred on the TCP
-PAD_WIDTH = 0.022  # along the hand's z
-FINGER_THICKNESS = 0.01  # along the closing direction, outward of the pad face
+KNUCKLE_PIVOT = (0.054904, 0.0306011)  # the driven (outer) knuckle's pivot: (along the approach, across)
+INNER_KNUCKLE_PIVOT = (0.06142, 0.0127)  # the parallel (inner) knuckle's pivot
+BAR = (0.043, 0.0376)  # knuckle pivot to fingertip-joint pivot with the jaw open at joint angle 0
+BAR_THICKNESS = 0.010
+PAD_CENTRE = (0.03242, -0.0220203)  # the pad's centre from the fingertip joint, parallel to the hand
+PAD_LENGTH, PAD_WIDTH, PAD_THICKNESS = 0.0375, 0.022, 0.00635
+FINGER_BACKING = 0.008  # the finger body behind the pad, across
 FINGER_MASS = 0.05
+PART_WIDTH = PAD_WIDTH
+GRIP_FORCE_MAX = 235.0  # N, the 2F-85's largest grip force
+FINGER_EFFORT = round(GRIP_FORCE_MAX * math.hypot(*BAR), 1)  # N m at the knuckle: that force on the bar's arm
+FINGER_SPEED = 1.3  # rad/s at the knuckle: the 2F-85's 150 mm/s of jaw closing, shared by two bars
+
+
+def pad_half_width(angle: float) -> float:
+    """Distance (m) of a pad's face from the hand's centre plane at knuckle angle (rad); 0 is open wide."""
+    bar_y = -BAR[0] * math.sin(angle) + BAR[1] * math.cos(angle)
+    return KNUCKLE_PIVOT[1] + bar_y + PAD_CENTRE[1] - PAD_THICKNESS / 2
+
+
+def knuckle_angle(width: float) -> float:
+    """The knuckle angle (rad) at which the jaw is ``width`` wide, by bisection (monotone)."""
+    lo, hi = 0.0, 1.2
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if 2 * pad_half_width(mid) > width else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+ANGLE_OPEN, ANGLE_CLOSED = knuckle_angle(STROKE), knuckle_angle(0.0)
 
 
 def mirror_joint(j: tuple) -> tuple:
@@ -82,8 +110,9 @@ def mirror_joint(j: tuple) -> tuple:
 
 
 def mirror_box(b: tuple) -> tuple:
-    x0, x1, y0, y1, z0, z1 = b
-    return (x0, x1, -y1, -y0, z0, z1)
+    """A box's mirror image in y: (x0, x1, y0, y1, z0, z1), or with a yaw about z as a 7th entry."""
+    x0, x1, y0, y1, z0, z1, *yaw = b
+    return (x0, x1, -y1, -y0, z0, z1, *(-y for y in yaw))
 
 
 def fmt(v) -> str:
@@ -95,38 +124,58 @@ def box_inertia(size, mass):
     return (mass * (b * b + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b * b) / 12)
 
 
+def _box_frame(b: tuple):
+    """Centre (3,), size (3,) and yaw of a box (x0, x1, y0, y1, z0, z1[, yaw]).
+
+    With a yaw the extents are in the link frame turned by yaw about its z axis.
+    """
+    x0, x1, y0, y1, z0, z1, *yaw = b
+    a = yaw[0] if yaw else 0.0
+    c = ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2)
+    centre = (c[0] * math.cos(a) - c[1] * math.sin(a), c[0] * math.sin(a) + c[1] * math.cos(a), c[2])
+    return centre, (x1 - x0, y1 - y0, z1 - z0), a
+
+
 def link_xml(name: str, boxes: list, mass: float, rgba: str = "0.85 0.85 0.88 1") -> str:
     """A link with one box per collision shape; inertia from the volume-weighted boxes."""
-    vols = [(b[1] - b[0]) * (b[3] - b[2]) * (b[5] - b[4]) for b in boxes]
-    centres = [((b[0] + b[1]) / 2, (b[2] + b[3]) / 2, (b[4] + b[5]) / 2) for b in boxes]
+    frames = [_box_frame(b) for b in boxes]
+    vols = [s[0] * s[1] * s[2] for _, s, _ in frames]
     total = sum(vols)
-    com = [sum(v * c[i] for v, c in zip(vols, centres)) / total for i in range(3)]
-    ixx = iyy = izz = 0.0
-    for b, v, c in zip(boxes, vols, centres):
+    com = [sum(v * c[i] for v, (c, _, _) in zip(vols, frames)) / total for i in range(3)]
+    inertia = [[0.0] * 3 for _ in range(3)]
+    for v, (c, size, a) in zip(vols, frames):
         m = mass * v / total
-        size = (b[1] - b[0], b[3] - b[2], b[5] - b[4])
-        i = box_inertia(size, m)
+        local = box_inertia(size, m)
+        R = [[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]]
         d = [c[k] - com[k] for k in range(3)]
-        ixx += i[0] + m * (d[1] ** 2 + d[2] ** 2)
-        iyy += i[1] + m * (d[0] ** 2 + d[2] ** 2)
-        izz += i[2] + m * (d[0] ** 2 + d[1] ** 2)
+        dd = sum(x * x for x in d)
+        for i in range(3):
+            for j in range(3):
+                rot = sum(R[i][k] * local[k] * R[j][k] for k in range(3))  # R diag(local) R^T
+                inertia[i][j] += rot + m * ((dd if i == j else 0.0) - d[i] * d[j])
+    (ixx, ixy, ixz), (_, iyy, iyz), (_, _, izz) = inertia
     out = [f'  <link name="{name}">',
            "    <inertial>",
            f'      <origin xyz="{fmt(com)}" rpy="0 0 0"/>',
            f'      <mass value="{mass:.6g}"/>',
-           f'      <inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz:.6g}"/>',
+           f'      <inertia ixx="{ixx:.6g}" ixy="{_tiny(ixy):.6g}" ixz="{_tiny(ixz):.6g}" iyy="{iyy:.6g}" '
+           f'iyz="{_tiny(iyz):.6g}" izz="{izz:.6g}"/>',
            "    </inertial>"]
     for tag in ("visual", "collision"):
-        for b, c in zip(boxes, centres):
-            size = (b[1] - b[0], b[3] - b[2], b[5] - b[4])
+        for c, size, a in frames:
             out += [f"    <{tag}>",
-                    f'      <origin xyz="{fmt(c)}" rpy="0 0 0"/>',
+                    f'      <origin xyz="{fmt(c)}" rpy="{fmt((0, 0, a))}"/>',
                     f'      <geometry><box size="{fmt(size)}"/></geometry>']
             if tag == "visual":
                 out.append(f'      <material name="{name}_color"><color rgba="{rgba}"/></material>')
             out.append(f"    </{tag}>")
     out.append("  </link>")
     return "\n".join(out)
+
+
+def _tiny(x: float) -> float:
+    """Products of inertia below rounding noise as exact zeros."""
+    return 0.0 if abs(x) < 1e-15 else x
 
 
 def frame_link_xml(name: str) -> str:
@@ -163,37 +212,67 @@ def fixed_xml(name: str, parent: str, child: str, xyz, rpy) -> str:
         "  </joint>"])
 
 
-def gripper_xml(side: str, mounted: bool = True) -> list[str]:
-    """Hand, two prismatic fingers and the TCP frame on one wrist (symmetric in y).
+def gripper_joint_xml(name: str, parent: str, child: str, xyz, axis, lo: float, hi: float,
+                      mimic: tuple | None = None) -> str:
+    """A revolute joint of the gripper's linkage; ``mimic`` (joint, multiplier) for the passive ones."""
+    lines = [f'  <joint name="{name}" type="revolute">',
+             f'    <parent link="{parent}"/>',
+             f'    <child link="{child}"/>',
+             f'    <origin xyz="{fmt(xyz)}" rpy="0 0 0"/>',
+             f'    <axis xyz="{fmt(axis)}"/>',
+             f'    <limit lower="{lo!r}" upper="{hi!r}" effort="{FINGER_EFFORT:g}" velocity="{FINGER_SPEED:g}"/>']
+    if mimic is not None:
+        lines.append(f'    <mimic joint="{mimic[0]}" multiplier="{mimic[1]:g}" offset="0"/>')
+    lines.append("  </joint>")
+    return "\n".join(lines)
 
+
+def gripper_xml(side: str, mounted: bool = True) -> list[str]:
+    """A 2F-85 on one wrist: palm, TCP frame and two four-bar fingers (symmetric in y).
+
+    Each finger is a knuckle (``*_FINGER_JOINT<i>``, 0 rad is wide open, positive closes), a
+    parallel inner knuckle that turns with it, and a fingertip that turns back by the same
+    angle so that the pad stays parallel to the palm; the pad is a link of its own. One
+    actuator drives both fingers: every joint but ``*_FINGER_JOINT0`` mimics that one.
     ``mounted=False`` leaves out the joint to the wrist: the gripper alone, hand as root.
     """
     p = side.upper()  # RARM / LARM
     s = side.lower()
     mount = [fixed_xml(f"{p}_HAND_JOINT", f"{p}_JOINT5_Link", f"{s}_hand", (-FLANGE_OFFSET, 0, 0), (0, math.pi, 0))]
     parts = [
-        link_xml(f"{s}_hand", [HAND_BOX], HAND_MASS, "0.2 0.2 0.22 1"),
+        link_xml(f"{s}_hand", [PALM_BOX], HAND_MASS, "0.2 0.2 0.22 1"),
         *(mount if mounted else []),
         frame_link_xml(f"{s}_tcp"),
         fixed_xml(f"{p}_TCP_JOINT", f"{s}_hand", f"{s}_tcp", (TCP_OFFSET, 0, 0), (0, 0, 0)),
     ]
-    # Finger i moves along +-y of the hand; its joint value is its pad's distance from the
-    # TCP plane, so the jaw width is the sum of the two joint values.
-    x0, x1 = HAND_BOX[1] - TCP_OFFSET, PAD_LENGTH / 2  # finger spans from hand body to pad tip
+    length = math.hypot(*BAR)
+    t, w = BAR_THICKNESS / 2, PART_WIDTH / 2
+    bar = (-t, length + t, -t, t, -w, w, math.atan2(BAR[1], BAR[0]))  # along the bar, in its own turn
+    pad_x0, pad_x1 = PAD_CENTRE[0] - PAD_LENGTH / 2, PAD_CENTRE[0] + PAD_LENGTH / 2
+    face, back = PAD_CENTRE[1] - PAD_THICKNESS / 2, PAD_CENTRE[1] + PAD_THICKNESS / 2
+    # The fingertip link: the body from its pivot down to the pad's top, and behind the pad.
+    tip = [(-0.006, pad_x0, face, 0.006, -w, w), (pad_x0, pad_x1, back, back + FINGER_BACKING, -w, w)]
+    pad = (-PAD_LENGTH / 2, PAD_LENGTH / 2, -PAD_THICKNESS / 2, PAD_THICKNESS / 2, -PAD_WIDTH / 2, PAD_WIDTH / 2)
+    drive = f"{p}_FINGER_JOINT0"  # one actuator drives both fingers, symmetrically
     for i, sign in enumerate((1, -1)):
-        box = (x0, x1, 0.0, FINGER_THICKNESS, -PAD_WIDTH / 2, PAD_WIDTH / 2)
-        if sign < 0:
-            box = mirror_box(box)
-        name = f"{p}_FINGER_JOINT{i}"
-        parts.append(link_xml(f"{s}_finger{i}", [box], FINGER_MASS, "0.1 0.1 0.1 1"))
-        parts.append("\n".join([
-            f'  <joint name="{name}" type="prismatic">',
-            f'    <parent link="{s}_hand"/>',
-            f'    <child link="{s}_finger{i}"/>',
-            f'    <origin xyz="{fmt((TCP_OFFSET, 0, 0))}" rpy="0 0 0"/>',
-            f'    <axis xyz="0 {sign} 0"/>',
-            f'    <limit lower="0" upper="{STROKE / 2!r}" effort="50" velocity="0.1"/>',
-            "  </joint>"]))
+        mirror = (lambda b: b) if sign > 0 else mirror_box
+        axis = (0, 0, -sign)  # a positive angle turns the finger inwards
+        parts += [
+            link_xml(f"{s}_knuckle{i}", [mirror(bar)], 0.02, "0.1 0.1 0.1 1"),
+            gripper_joint_xml(f"{p}_FINGER_JOINT{i}", f"{s}_hand", f"{s}_knuckle{i}",
+                              (KNUCKLE_PIVOT[0], sign * KNUCKLE_PIVOT[1], 0), axis, ANGLE_OPEN, ANGLE_CLOSED,
+                              mimic=None if i == 0 else (drive, 1)),
+            link_xml(f"{s}_inner_knuckle{i}", [mirror(bar)], 0.02, "0.1 0.1 0.1 1"),
+            gripper_joint_xml(f"{p}_INNER_KNUCKLE_JOINT{i}", f"{s}_hand", f"{s}_inner_knuckle{i}",
+                              (INNER_KNUCKLE_PIVOT[0], sign * INNER_KNUCKLE_PIVOT[1], 0), axis, ANGLE_OPEN,
+                              ANGLE_CLOSED, mimic=(drive, 1)),
+            link_xml(f"{s}_finger{i}", [mirror(b) for b in tip], FINGER_MASS, "0.1 0.1 0.1 1"),
+            gripper_joint_xml(f"{p}_FINGERTIP_JOINT{i}", f"{s}_knuckle{i}", f"{s}_finger{i}",
+                              (BAR[0], sign * BAR[1], 0), axis, -ANGLE_CLOSED, -ANGLE_OPEN, mimic=(drive, -1)),
+            link_xml(f"{s}_pad{i}", [pad], 0.01, "0.35 0.35 0.35 1"),
+            fixed_xml(f"{p}_PAD_JOINT{i}", f"{s}_finger{i}", f"{s}_pad{i}", (PAD_CENTRE[0], sign * PAD_CENTRE[1], 0),
+                      (0, 0, 0)),
+        ]
     return parts
 
 
@@ -220,13 +299,18 @@ def urdf_text() -> str:
 # Link pairs allowed to touch beyond parent-child pairs (which always are). Found by
 # sampling 20,000 random configurations: the head sits on the chest (overlap in 100% of
 # samples), the upper arm turns inside the chest's shoulder housing (96%), and the forearm
-# box reaches past the compact wrist into the flange (70%); closed fingers touch.
+# box reaches past the compact wrist into the flange (70%).
 EXTRA_ALLOWED = [
     ("CHEST_JOINT0_Link", "HEAD_JOINT1_Link"),
     ("CHEST_JOINT0_Link", "RARM_JOINT1_Link"),
     ("RARM_JOINT3_Link", "RARM_JOINT5_Link"),
-    ("rarm_finger0", "rarm_finger1"),
 ]
+# The gripper is one mechanism: its linkage's parts touch each other by design (the inner
+# knuckle ends in the fingertip's second pivot, a closed jaw's pads meet), so no pair of
+# its links is checked, in planning or in pybullet.
+GRIPPER_LINKS = ["rarm_hand", "rarm_tcp"] + [f"rarm_{part}{i}" for i in (0, 1)
+                                             for part in ("knuckle", "inner_knuckle", "finger", "pad")]
+EXTRA_ALLOWED += [(a, b) for k, a in enumerate(GRIPPER_LINKS) for b in GRIPPER_LINKS[k + 1:]]
 
 
 def srdf_text() -> str:

@@ -5,7 +5,7 @@
     <inertial>
       <origin xyz="-0.1315978024785997 0 -0.6781103871215025" rpy="0 0 0"/>
       <mass value="30"/>
-      <inertia ixx="4.25189" ixy="0" ixz="0" iyy="4.41279" iyz="0" izz="1.24488"/>
+      <inertia ixx="4.25189" ixy="0" ixz="-0.56765" iyy="4.41279" iyz="0" izz="1.24488"/>
     </inertial>
     <visual>
       <origin xyz="-0.05 0 0.065" rpy="0 0 0"/>
@@ -39,7 +39,7 @@
     <inertial>
       <origin xyz="-0.051 0.0003039563558946157 0.4134818593098554" rpy="0 0 0"/>
       <mass value="12"/>
-      <inertia ixx="0.247701" ixy="0" ixz="0" iyy="0.174797" iyz="0" izz="0.220872"/>
+      <inertia ixx="0.247701" ixy="0" ixz="0" iyy="0.174797" iyz="-0.000231681" izz="0.220872"/>
     </inertial>
     <visual>
       <origin xyz="-0.051 0 0.315" rpy="0 0 0"/>
@@ -253,18 +253,18 @@
   </joint>
   <link name="rarm_hand">
     <inertial>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
+      <origin xyz="0.030500000000000003 0 0" rpy="0 0 0"/>
       <mass value="0.9"/>
-      <inertia ixx="0.0008775" ixy="0" ixz="0" iyy="0.00102" iyz="0" izz="0.0013575"/>
+      <inertia ixx="0.0008775" ixy="0" ixz="0" iyy="0.000549075" iyz="0" izz="0.000886575"/>
     </inertial>
     <visual>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.1 0.09 0.06"/></geometry>
+      <origin xyz="0.0305 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.061 0.09 0.06"/></geometry>
       <material name="rarm_hand_color"><color rgba="0.2 0.2 0.22 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.1 0.09 0.06"/></geometry>
+      <origin xyz="0.0305 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.061 0.09 0.06"/></geometry>
     </collision>
   </link>
   <joint name="RARM_HAND_JOINT" type="fixed">
@@ -284,51 +284,208 @@
     <child link="rarm_tcp"/>
     <origin xyz="0.145 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="rarm_finger0">
+  <link name="rarm_knuckle0">
     <inertial>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <mass value="0.05"/>
-      <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="-3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
     </inertial>
     <visual>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="rarm_knuckle0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_FINGER_JOINT0" type="revolute">
+    <parent link="rarm_hand"/>
+    <child link="rarm_knuckle0"/>
+    <origin xyz="0.054904 0.0306011 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+  </joint>
+  <link name="rarm_inner_knuckle0">
+    <inertial>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="-3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="rarm_inner_knuckle0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_INNER_KNUCKLE_JOINT0" type="revolute">
+    <parent link="rarm_hand"/>
+    <child link="rarm_inner_knuckle0"/>
+    <origin xyz="0.06142 0.0127 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="RARM_FINGER_JOINT0" multiplier="1" offset="0"/>
+  </joint>
+  <link name="rarm_finger0">
+    <inertial>
+      <origin xyz="0.013221374319166196 -0.011320805752876419 0" rpy="0 0 0"/>
+      <mass value="0.05"/>
+      <inertia ixx="5.13122e-06" ixy="1.65411e-06" ixz="0" iyy="1.40337e-05" iyz="0" izz="1.51316e-05"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.003834999999999999 -0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+      <material name="rarm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.03242 -0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
       <material name="rarm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 -0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.03242 -0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
     </collision>
   </link>
-  <joint name="RARM_FINGER_JOINT0" type="prismatic">
-    <parent link="rarm_hand"/>
+  <joint name="RARM_FINGERTIP_JOINT0" type="revolute">
+    <parent link="rarm_knuckle0"/>
     <child link="rarm_finger0"/>
-    <origin xyz="0.145 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0.0425" effort="50" velocity="0.1"/>
+    <origin xyz="0.043 0.0376 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.813280865977424" upper="-0.011703176449190566" effort="13.4" velocity="1.3"/>
+    <mimic joint="RARM_FINGER_JOINT0" multiplier="-1" offset="0"/>
+  </joint>
+  <link name="rarm_pad0">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="4.36935e-07" ixy="0" ixz="0" iyy="1.57521e-06" iyz="0" izz="1.20548e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+      <material name="rarm_pad0_color"><color rgba="0.35 0.35 0.35 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_PAD_JOINT0" type="fixed">
+    <parent link="rarm_finger0"/>
+    <child link="rarm_pad0"/>
+    <origin xyz="0.03242 -0.0220203 0" rpy="0 0 0"/>
+  </joint>
+  <link name="rarm_knuckle1">
+    <inertial>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="rarm_knuckle1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_FINGER_JOINT1" type="revolute">
+    <parent link="rarm_hand"/>
+    <child link="rarm_knuckle1"/>
+    <origin xyz="0.054904 -0.0306011 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="RARM_FINGER_JOINT0" multiplier="1" offset="0"/>
+  </joint>
+  <link name="rarm_inner_knuckle1">
+    <inertial>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="rarm_inner_knuckle1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_INNER_KNUCKLE_JOINT1" type="revolute">
+    <parent link="rarm_hand"/>
+    <child link="rarm_inner_knuckle1"/>
+    <origin xyz="0.06142 -0.0127 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="RARM_FINGER_JOINT0" multiplier="1" offset="0"/>
   </joint>
   <link name="rarm_finger1">
     <inertial>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <origin xyz="0.013221374319166196 0.011320805752876419 0" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
+      <inertia ixx="5.13122e-06" ixy="-1.65411e-06" ixz="0" iyy="1.40337e-05" iyz="0" izz="1.51316e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+      <material name="rarm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.03242 0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
       <material name="rarm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.03242 0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
     </collision>
   </link>
-  <joint name="RARM_FINGER_JOINT1" type="prismatic">
-    <parent link="rarm_hand"/>
+  <joint name="RARM_FINGERTIP_JOINT1" type="revolute">
+    <parent link="rarm_knuckle1"/>
     <child link="rarm_finger1"/>
-    <origin xyz="0.145 0 0" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="0.0425" effort="50" velocity="0.1"/>
+    <origin xyz="0.043 -0.0376 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.813280865977424" upper="-0.011703176449190566" effort="13.4" velocity="1.3"/>
+    <mimic joint="RARM_FINGER_JOINT0" multiplier="-1" offset="0"/>
+  </joint>
+  <link name="rarm_pad1">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="4.36935e-07" ixy="0" ixz="0" iyy="1.57521e-06" iyz="0" izz="1.20548e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+      <material name="rarm_pad1_color"><color rgba="0.35 0.35 0.35 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="RARM_PAD_JOINT1" type="fixed">
+    <parent link="rarm_finger1"/>
+    <child link="rarm_pad1"/>
+    <origin xyz="0.03242 0.0220203 0" rpy="0 0 0"/>
   </joint>
   <link name="LARM_JOINT0_Link">
     <inertial>
@@ -470,18 +627,18 @@
   </joint>
   <link name="larm_hand">
     <inertial>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
+      <origin xyz="0.030500000000000003 0 0" rpy="0 0 0"/>
       <mass value="0.9"/>
-      <inertia ixx="0.0008775" ixy="0" ixz="0" iyy="0.00102" iyz="0" izz="0.0013575"/>
+      <inertia ixx="0.0008775" ixy="0" ixz="0" iyy="0.000549075" iyz="0" izz="0.000886575"/>
     </inertial>
     <visual>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.1 0.09 0.06"/></geometry>
+      <origin xyz="0.0305 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.061 0.09 0.06"/></geometry>
       <material name="larm_hand_color"><color rgba="0.2 0.2 0.22 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.05 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.1 0.09 0.06"/></geometry>
+      <origin xyz="0.0305 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.061 0.09 0.06"/></geometry>
     </collision>
   </link>
   <joint name="LARM_HAND_JOINT" type="fixed">
@@ -501,50 +658,207 @@
     <child link="larm_tcp"/>
     <origin xyz="0.145 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="larm_finger0">
+  <link name="larm_knuckle0">
     <inertial>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <mass value="0.05"/>
-      <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="-3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
     </inertial>
     <visual>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="larm_knuckle0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_FINGER_JOINT0" type="revolute">
+    <parent link="larm_hand"/>
+    <child link="larm_knuckle0"/>
+    <origin xyz="0.054904 0.0306011 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+  </joint>
+  <link name="larm_inner_knuckle0">
+    <inertial>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="-3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="larm_inner_knuckle0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 0.0188 0" rpy="0 0 0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_INNER_KNUCKLE_JOINT0" type="revolute">
+    <parent link="larm_hand"/>
+    <child link="larm_inner_knuckle0"/>
+    <origin xyz="0.06142 0.0127 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="LARM_FINGER_JOINT0" multiplier="1" offset="0"/>
+  </joint>
+  <link name="larm_finger0">
+    <inertial>
+      <origin xyz="0.013221374319166196 -0.011320805752876419 0" rpy="0 0 0"/>
+      <mass value="0.05"/>
+      <inertia ixx="5.13122e-06" ixy="1.65411e-06" ixz="0" iyy="1.40337e-05" iyz="0" izz="1.51316e-05"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.003834999999999999 -0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+      <material name="larm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.03242 -0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
       <material name="larm_finger0_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.012499999999999992 0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 -0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.03242 -0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
     </collision>
   </link>
-  <joint name="LARM_FINGER_JOINT0" type="prismatic">
-    <parent link="larm_hand"/>
+  <joint name="LARM_FINGERTIP_JOINT0" type="revolute">
+    <parent link="larm_knuckle0"/>
     <child link="larm_finger0"/>
-    <origin xyz="0.145 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0.0425" effort="50" velocity="0.1"/>
+    <origin xyz="0.043 0.0376 0" rpy="0 0 0"/>
+    <axis xyz="0 0 -1.0"/>
+    <limit lower="-0.813280865977424" upper="-0.011703176449190566" effort="13.4" velocity="1.3"/>
+    <mimic joint="LARM_FINGER_JOINT0" multiplier="-1" offset="0"/>
+  </joint>
+  <link name="larm_pad0">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="4.36935e-07" ixy="0" ixz="0" iyy="1.57521e-06" iyz="0" izz="1.20548e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+      <material name="larm_pad0_color"><color rgba="0.35 0.35 0.35 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_PAD_JOINT0" type="fixed">
+    <parent link="larm_finger0"/>
+    <child link="larm_pad0"/>
+    <origin xyz="0.03242 -0.0220203 0" rpy="0 0 0"/>
+  </joint>
+  <link name="larm_knuckle1">
+    <inertial>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="larm_knuckle1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_FINGER_JOINT1" type="revolute">
+    <parent link="larm_hand"/>
+    <child link="larm_knuckle1"/>
+    <origin xyz="0.054904 -0.0306011 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="LARM_FINGER_JOINT0" multiplier="1" offset="0"/>
+  </joint>
+  <link name="larm_inner_knuckle1">
+    <inertial>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 0"/>
+      <mass value="0.02"/>
+      <inertia ixx="4.15462e-06" ixy="3.63817e-06" ixz="0" iyy="5.134e-06" iyz="0" izz="7.67529e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+      <material name="larm_inner_knuckle1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.0215 -0.0188 0" rpy="0 0 -0.7185006188693729"/>
+      <geometry><box size="0.06712057422680552 0.01 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_INNER_KNUCKLE_JOINT1" type="revolute">
+    <parent link="larm_hand"/>
+    <child link="larm_inner_knuckle1"/>
+    <origin xyz="0.06142 -0.0127 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="0.011703176449190566" upper="0.813280865977424" effort="13.4" velocity="1.3"/>
+    <mimic joint="LARM_FINGER_JOINT0" multiplier="1" offset="0"/>
   </joint>
   <link name="larm_finger1">
     <inertial>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
+      <origin xyz="0.013221374319166196 0.011320805752876419 0" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="2.43333e-06" ixy="0" ixz="0" iyy="1.96208e-05" iyz="0" izz="1.80208e-05"/>
+      <inertia ixx="5.13122e-06" ixy="-1.65411e-06" ixz="0" iyy="1.40337e-05" iyz="0" izz="1.51316e-05"/>
     </inertial>
     <visual>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+      <material name="larm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
+    </visual>
+    <visual>
+      <origin xyz="0.03242 0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
       <material name="larm_finger1_color"><color rgba="0.1 0.1 0.1 1"/></material>
     </visual>
     <collision>
-      <origin xyz="-0.012499999999999992 -0.005 0" rpy="0 0 0"/>
-      <geometry><box size="0.06499999999999999 0.01 0.022"/></geometry>
+      <origin xyz="0.003834999999999999 0.00959765 0" rpy="0 0 0"/>
+      <geometry><box size="0.01967 0.031195300000000002 0.022"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.03242 0.014845299999999999 0" rpy="0 0 0"/>
+      <geometry><box size="0.03749999999999999 0.008 0.022"/></geometry>
     </collision>
   </link>
-  <joint name="LARM_FINGER_JOINT1" type="prismatic">
-    <parent link="larm_hand"/>
+  <joint name="LARM_FINGERTIP_JOINT1" type="revolute">
+    <parent link="larm_knuckle1"/>
     <child link="larm_finger1"/>
-    <origin xyz="0.145 0 0" rpy="0 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="0.0425" effort="50" velocity="0.1"/>
+    <origin xyz="0.043 -0.0376 0" rpy="0 0 0"/>
+    <axis xyz="0 0 1.0"/>
+    <limit lower="-0.813280865977424" upper="-0.011703176449190566" effort="13.4" velocity="1.3"/>
+    <mimic joint="LARM_FINGER_JOINT0" multiplier="-1" offset="0"/>
+  </joint>
+  <link name="larm_pad1">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.01"/>
+      <inertia ixx="4.36935e-07" ixy="0" ixz="0" iyy="1.57521e-06" iyz="0" izz="1.20548e-06"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+      <material name="larm_pad1_color"><color rgba="0.35 0.35 0.35 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><box size="0.0375 0.00635 0.022"/></geometry>
+    </collision>
+  </link>
+  <joint name="LARM_PAD_JOINT1" type="fixed">
+    <parent link="larm_finger1"/>
+    <child link="larm_pad1"/>
+    <origin xyz="0.03242 0.0220203 0" rpy="0 0 0"/>
   </joint>
 </robot>
