@@ -29,7 +29,7 @@ def configurations(robot: RobotModel, n: int, seed: int):
     q = np.tile(HOME, (n, 1))
     q[:, 0] = rng.uniform(-0.5, 0.5, n)
     q[:, 3:] = rng.uniform(robot.lower[3:], robot.upper[3:], size=(n, 12))
-    return q, rng.uniform(0.0, 0.085, size=(n, 2))
+    return q, rng.uniform(*robot.jaw_limits, size=(n, 2))
 
 
 def main() -> None:

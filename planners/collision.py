@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import fcl
 import numpy as np
 
-from .kinematics import ARMS, JOINT_ORDER, RobotModel, arm_prefix, tcp_link
+from .kinematics import ARMS, RobotModel, arm_prefix
 from .resources import TABLE_URDF, asset_path
 from .urdf import Shape, load_urdf
 
@@ -324,20 +324,26 @@ class CollisionModel:
         return L @ self.robot_shapes.origin[None]
 
     def check(self, q, jaw=None, *, self_collision: bool = True, table: bool = True,
-              obstacles: bool | list[str] = True, return_pairs: bool = False, margin: float = 0.0) -> CollisionResult:
+              obstacles: bool | list[str] = True, return_pairs: bool = False, margin: float = 0.0,
+              moving: str | None = None) -> CollisionResult:
         """Which configurations (N, 15) collide: self (incl. arm vs arm), table, obstacles.
 
         ``margin`` (m) grows the robot's boxes on every side, to demand a clearance.
+        ``moving`` ('right' or 'left') says that only that arm's joints differ between the
+        configurations and a state already checked: then only the pairs with a shape of that
+        arm (or of an object it holds) are tested, since the others cannot have changed.
         """
+        if moving is not None:
+            arm_prefix(moving)  # validates
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q2 = q[None] if single else q
         names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
         static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
         static += [self._obstacles[name] for name in names]
-        pairs = self._pairs(self_collision, table, tuple(names))
+        pairs = self._pairs(self_collision, table, tuple(names), moving)
         if margin:
-            key = ("grown", self_collision, table, tuple(names), margin)
+            key = ("grown", self_collision, table, tuple(names), margin, moving)
             if key not in self._pair_cache:
                 grown = _grown(pairs.shapes, margin, len(self.robot_shapes.link))
                 self._pair_cache[key] = _Pairs(grown, *(getattr(pairs, f) for f in
@@ -367,15 +373,15 @@ class CollisionModel:
             return CollisionResult(collides[:1], out_pairs[:1] if return_pairs else None)
         return CollisionResult(collides, out_pairs)
 
-    def _pairs(self, self_collision: bool, table: bool, names: tuple) -> _Pairs:
-        """All shapes (robot, then held objects, the table and the named obstacles) and the pairs to test."""
-        key = (self_collision, table, names)
+    def _pairs(self, self_collision: bool, table: bool, names: tuple, moving: str | None = None) -> _Pairs:
+        """All shapes (robot, then held objects, the table and the named obstacles) and the pairs to test
+        (with ``moving``, only those with a shape that moves with that arm)."""
+        key = (self_collision, table, names, moving)
         if key not in self._pair_cache:
             held = list(self._attached.values())
             static = ([self.table_shapes] if table and len(self.table_shapes.link) else [])
             static += [self._obstacles[name][0] for name in names]
-            moving = [self.robot_shapes] + [s for s, _, _ in held]
-            shapes = _concat(moving + static)
+            shapes = _concat([self.robot_shapes] + [s for s, _, _ in held] + static)
             S = len(self.robot_shapes.link)
             # Each robot shape is a group of its own, but for each gripper's shapes, which form one
             # group; so is each shape of a body of few shapes (the table), where testing the body
@@ -399,6 +405,13 @@ class CollisionModel:
                 ib += list(start + np.tile(np.arange(O), M))
                 starts += _body_groups(start, O)
                 start += O
+            if moving is not None:
+                owner = list(self.robot_shapes.link) + [link for s, link, _ in held for _ in s.link]
+                moves = np.zeros(len(shapes.link), bool)
+                moves[:M] = [self.groups[o] == moving for o in owner]
+                ia, ib = np.asarray(ia, dtype=int), np.asarray(ib, dtype=int)
+                keep = moves[ia] | moves[ib]
+                ia, ib = ia[keep], ib[keep]
             self._pair_cache[key] = _group_pairs(shapes, ia, ib, starts)
         return self._pair_cache[key]
 

@@ -61,8 +61,7 @@ class HandoverPlanner(RegraspPlanner):
         if len(i):
             qr, ql = site.q_grasp["right"], site.q_grasp["left"]
             pr, pl = site.q_pre["right"], site.q_pre["left"]
-            jaw = np.stack([self.prepared.grasps.jaw[r[i]], self.prepared.grasps.jaw[l[j]]], axis=1)
-            jaw += [self.robot.gripper(a).clearance for a in ARMS]
+            jaw = np.stack([self.prepared.grasps.opening[r[i]], self.prepared.grasps.opening[l[j]]], axis=1)
             bad = np.zeros(len(i), bool)
             for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], ARM_MARGIN), (qr[i], pl[j], ARM_MARGIN)):
                 bad |= self.model.collides(self._full("left", b, self._full("right", a)), jaw, obstacles=False, margin=m)

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .kinematics import shared_robot
 from .objects import ObjectModel, load_object, write_pieces
 
 KINDS = ("l_shape", "t_shape", "u_channel", "box", "open_box", "tube", "cylinder", "prism", "box_union")
-STROKE = 0.085  # the 2F-85-class gripper's widest jaw opening (hironx.md), metres
 
 
 @dataclass(frozen=True)
@@ -150,10 +150,12 @@ def _draw(kind: str, rng: np.random.Generator):
     return box_union_mesh(boxes), [_box(lo, hi) for lo, hi in boxes]
 
 
-def _fits_some_but_not_all(mesh: trimesh.Trimesh, stroke: float = STROKE) -> bool:
-    """Whether some but not all of the object's box-aligned widths fit the stroke (with 5 mm to spare)."""
+def _fits_some_but_not_all(mesh: trimesh.Trimesh) -> bool:
+    """Whether some but not all of the object's box-aligned widths fit the gripper's stroke (with its
+    approach clearance to spare)."""
+    gripper = shared_robot().gripper("right")
     w = mesh.bounding_box_oriented.primitive.extents
-    return bool(np.any(w <= stroke - 0.005) and np.any(w > stroke))
+    return bool(np.any(w <= gripper.stroke - gripper.clearance) and np.any(w > gripper.stroke))
 
 
 def generate(kind: str, seed: int) -> FamilyObject:

@@ -40,7 +40,7 @@ class GraspParams:
     min_quality: float = 0.02  # smallest epsilon quality kept
     max_torque_ratio: float = 0.6  # contact axis to centre of mass, over the object's radius
     rotations: int = 8  # hands about each contact axis, evenly spaced (the paper's)
-    depths: int = 3  # contact positions along the pads, from their palm end to their fingertip end
+    depths: tuple = (0.0, 1.0)  # where on the pads the contacts go: -1 palm end, 0 centre, 1 fingertip end
     collision_margin: float = 0.002  # the open hand must stay this far from the object
     patch_radius: float = 0.004  # radius of each finger's contact patch, for the quality; it stays on the pad
     cone_edges: int = 4  # friction cone discretisation (edges per cone)
@@ -48,46 +48,50 @@ class GraspParams:
     same_angle: float = 0.05  # ... and turned less than this (rad) from each other are one hand
 
     def __post_init__(self):
-        positive = ("step", "rotations", "cone_edges", "friction", "depths", "same_position", "same_angle")
+        positive = ("step", "rotations", "cone_edges", "friction", "same_position", "same_angle")
         for k, v in asdict(self).items():
-            if not np.isfinite(v) or v < 0 or (k in positive and v <= 0):
+            if k == "depths":
+                d = np.asarray(v, dtype=float)
+                if d.ndim != 1 or not len(d) or not np.all(np.isfinite(d)) or np.any(np.abs(d) > 1):
+                    raise ValueError(f"grasp parameter depths must be numbers in [-1, 1], got {v}")
+            elif not np.isfinite(v) or v < 0 or (k in positive and v <= 0):
                 raise ValueError(f"grasp parameter {k} must be a positive number, got {v}")
 
 
 @dataclass(frozen=True)
 class GraspSet:
-    """Grasps in the object frame, as arrays over N grasps.
+    """Grasps in the object frame, as arrays over N grasps, the best quality first.
 
     ``poses`` are TCP poses (x: approach, y: closing direction), ``jaw`` the contact widths
-    (m), ``contacts`` and ``normals`` the two contact points and their outward surface
-    normals, ``quality`` the epsilon quality of the contact pair, ``pair`` its index.
+    (m), ``opening`` the width the jaw opens to while the hand approaches or leaves (m),
+    ``contacts`` and ``normals`` the two contact points and their outward surface normals,
+    ``quality`` the epsilon quality of the contact pair, ``pair`` its index.
     """
 
     poses: np.ndarray  # (N, 4, 4)
     jaw: np.ndarray  # (N,)
+    opening: np.ndarray  # (N,)
     contacts: np.ndarray  # (N, 2, 3)
     normals: np.ndarray  # (N, 2, 3)
     quality: np.ndarray  # (N,)
     pair: np.ndarray  # (N,)
 
+    FIELDS = ("poses", "jaw", "opening", "contacts", "normals", "quality", "pair")
+
     def __len__(self) -> int:
         return len(self.jaw)
 
-    def subset(self, idx) -> GraspSet:
-        """The grasps at indices idx."""
-        return GraspSet(*(getattr(self, f)[idx] for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")))
-
     def to_arrays(self) -> dict[str, np.ndarray]:
-        return {f: getattr(self, f) for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")}
+        return {f: getattr(self, f) for f in self.FIELDS}
 
     @classmethod
     def from_arrays(cls, a) -> GraspSet:
-        return cls(*(np.asarray(a[f]) for f in ("poses", "jaw", "contacts", "normals", "quality", "pair")))
+        return cls(*(np.asarray(a[f]) for f in cls.FIELDS))
 
     @classmethod
     def empty(cls) -> GraspSet:
-        return cls(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0),
-                   np.zeros(0, int))
+        return cls(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)),
+                   np.zeros(0), np.zeros(0, int))
 
 
 # -- sampling -------------------------------------------------------------------------------
@@ -305,10 +309,10 @@ def hand_poses(contacts: np.ndarray, rotations: int) -> np.ndarray:
 def pad_offsets(gripper: Gripper, params: GraspParams) -> np.ndarray:
     """Where on the pads the contacts go (D,): metres from the pad centre towards the fingertip.
 
-    Evenly from the pad's palm end to its fingertip end, so that the contact patch stays on the pad.
+    ``params.depths`` are fractions of the farthest a contact patch can go and stay on the pad.
     """
     reach = max(0.5 * gripper.pad_length - params.patch_radius, 0.0)
-    return np.linspace(-reach, reach, params.depths) if params.depths > 1 else np.zeros(1)
+    return reach * np.asarray(params.depths, dtype=float)
 
 
 def deepen(poses: np.ndarray, width: np.ndarray, gripper: Gripper, offsets: np.ndarray) -> np.ndarray:
@@ -321,6 +325,22 @@ def deepen(poses: np.ndarray, width: np.ndarray, gripper: Gripper, offsets: np.n
     out = np.repeat(poses[:, None], len(offsets), axis=1)
     out[..., :3, 3] -= shift[..., None] * poses[:, None, :3, 0]
     return out
+
+
+def openings(width: np.ndarray, contacts: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+             gripper: Gripper) -> np.ndarray:
+    """How wide (N, D) the jaw opens to pass contact pairs (N,) of width (N,) m, with the contacts at pad offsets (D,).
+
+    The gripper's clearance beyond the contacts, and on a face at an angle to the closing
+    axis (a drafted side) as much again as the face rises under the pad: up to the pad's
+    far end it gains its distance times the tangent of that angle. At most the stroke.
+    """
+    axis = contacts[:, 1] - contacts[:, 0]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    cos = np.abs(np.einsum("nck,nk->nc", normals, axis)).clip(1e-9, 1.0)
+    rise = (np.sqrt(1.0 - cos ** 2) / cos).sum(axis=1)  # tan of each face's angle, both faces
+    reach = 0.5 * gripper.pad_length + np.abs(offsets)  # from the contact to the pad's farther end
+    return np.minimum(width[:, None] + gripper.clearance + rise[:, None] * reach[None], gripper.stroke)
 
 
 def distinct(poses: np.ndarray, params: GraspParams) -> np.ndarray:
@@ -373,14 +393,14 @@ def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=N
     centred = hand_poses(contacts, R).reshape(-1, 4, 4)
     pair = np.repeat(np.arange(len(width)), R * len(offsets))
     poses = deepen(centred, np.repeat(width, R), gripper, offsets).reshape(-1, 4, 4)
+    opening = np.repeat(openings(width, contacts, nrm, offsets, gripper), R, axis=0).reshape(-1)
     # Equal hands come from both ends of one pair (or from pairs a grid step apart); they
     # have the same contacts and quality, so keeping the first loses nothing.
     first = distinct(poses, params)
-    poses, pair = poses[first], pair[first]
+    poses, pair, opening = poses[first], pair[first], opening[first]
     model.add_obstacle("_grasp_object", list(obj.pieces))
     try:
-        free = ~model.gripper_collides(poses, width[pair] + gripper.clearance, "_grasp_object",
-                                       margin=params.collision_margin)
+        free = ~model.gripper_collides(poses, opening, "_grasp_object", margin=params.collision_margin)
     finally:
         model.remove_obstacle("_grasp_object")
     live = np.unique(pair[free])
@@ -390,7 +410,7 @@ def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=N
     idx = idx[np.argsort(-quality[pair[idx]], kind="stable")]  # ranked: the best first
     if not len(idx):
         return GraspSet.empty()
-    poses, pair = poses[idx], pair[idx]
+    poses, pair, opening = poses[idx], pair[idx], opening[idx]
     # Renumber pairs so that they index the surviving ones only.
     _, p = np.unique(pair, return_inverse=True)
-    return GraspSet(poses, width[pair], contacts[pair], nrm[pair], quality[pair], p)
+    return GraspSet(poses, width[pair], opening, contacts[pair], nrm[pair], quality[pair], p)

@@ -64,7 +64,7 @@ class Gripper:
 
     @classmethod
     def from_urdf(cls, urdf: URDF, arm: str = "right", clearance: float = APPROACH_CLEARANCE,
-                  samples: int = 401) -> Gripper:
+                  samples: int = 2001) -> Gripper:
         """The gripper of an arm from a URDF: links ``<p>_hand``, ``<p>_tcp``, ``<p>_pad0/1`` (p: rarm, larm).
 
         The driven joints are the gripper's movable joints that mimic no other (they share

@@ -291,10 +291,9 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
         arrays = _reach(prepared.grasps, robot, model, position, rotations, params, np.random.default_rng(seed))
         g = prepared.grasps
         arrays["hand_hand"], arrays["hand_hand_exact"] = hand_hand_matrix(
-            model, g.poses, g.jaw + robot.gripper("right").clearance, params.hand_margin)
+            model, g.poses, g.opening, params.hand_margin)
         return arrays
 
-    keep["clearance"] = robot.gripper("right").clearance
     a, loaded = cached("handover", digest, keep, compute)
     return HandoverSet(position, rotations, direction, a["rotation"], a["arm"], a["grasp"], a["q"], a["q_pre"],
                        a["hand_hand"], a["hand_hand_exact"], loaded)
@@ -324,7 +323,7 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
         ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
         ok &= ik_pre.success & (np.max(np.abs(ik_pre.q - ik.q), axis=1) <= params.max_branch_jump)
-        width = grasps.jaw[grasp_i[cand]] + robot.gripper(arm).clearance
+        width = grasps.opening[grasp_i[cand]]
         for q in (ik.q, ik_pre.q):
             sel = np.flatnonzero(ok)
             if len(sel):
@@ -332,7 +331,7 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
                 full[:, cols] = q[sel]
                 jaw = np.tile(robot.open_jaws, (len(sel), 1))
                 jaw[:, a] = width[sel]
-                ok[sel[model.collides(full, jaw, obstacles=False)]] = False
+                ok[sel[model.collides(full, jaw, obstacles=False, moving=arm)]] = False
         keep = cand[ok]
         out["rotation"].append(rot_i[keep])
         out["arm"].append(np.full(len(keep), a))

@@ -258,7 +258,7 @@ class ArmChecker:
     def __call__(self, q: np.ndarray) -> np.ndarray:
         full = np.broadcast_to(self.base, (len(q), len(self.base))).copy()
         full[:, self.columns] = q
-        return ~self.model.collides(full, self.jaw, margin=self.margin)
+        return ~self.model.collides(full, self.jaw, margin=self.margin, moving=self.arm)
 
     def waypoints(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Waypoints (K, 6) from a to b, both included, with no point moving over 2 * margin between two."""

@@ -9,6 +9,7 @@ and simulation use; the mesh itself is what grasp planning samples.
 from __future__ import annotations
 
 import hashlib
+import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -59,11 +60,16 @@ class ObjectModel:
     @cached_property
     def digest(self) -> str:
         """SHA-256 of the mesh and pieces (vertices and faces bytes): the cache identity."""
-        h = hashlib.sha256()
-        for m in (self.mesh, *self.pieces):
-            h.update(np.ascontiguousarray(m.vertices, dtype="<f8").tobytes())
-            h.update(np.ascontiguousarray(m.faces, dtype="<i8").tobytes())
-        return h.hexdigest()
+        return mesh_digest(self.mesh, *self.pieces)
+
+
+def mesh_digest(*meshes) -> str:
+    """SHA-256 of meshes' vertices and faces, in order."""
+    h = hashlib.sha256()
+    for m in meshes:
+        h.update(np.ascontiguousarray(m.vertices, dtype="<f8").tobytes())
+        h.update(np.ascontiguousarray(m.faces, dtype="<i8").tobytes())
+    return h.hexdigest()
 
 
 def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=None) -> ObjectModel:
@@ -99,7 +105,7 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
         pieces = [p.copy().apply_scale(scale) for p in pieces] if pieces is not None else None
     mesh, repairs = validate_mesh(mesh, label)
     if pieces is None:
-        pieces = [mesh] if _is_convex(mesh) else decompose(mesh)
+        pieces = [mesh] if _is_convex(mesh) else decompose(mesh, label=label)
     pieces = tuple(_check_piece(p, label, i) for i, p in enumerate(pieces))
     return ObjectModel(label, mesh, pieces, tuple(repairs))
 
@@ -181,16 +187,65 @@ def write_pieces(pieces, path) -> None:
     Path(path).write_text("\n".join(lines) + "\n")
 
 
-def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0) -> list[trimesh.Trimesh]:
-    """Convex pieces of a non-convex mesh by approximate convex decomposition (coacd).
+def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0, label: str = "mesh") -> list[trimesh.Trimesh]:
+    """Convex pieces of a non-convex mesh by approximate convex decomposition (coacd), cached on disk.
 
-    ``threshold`` is coacd's concavity tolerance, relative to the object's size.
+    ``threshold`` is coacd's concavity tolerance, relative to the object's size. The pieces
+    are stored in the disk cache under the mesh's digest, the parameters and coacd's version,
+    so that only the first load of a mesh waits for coacd (tens of seconds on a fine CAD
+    export); while it runs, a line on stderr counts the seconds.
     """
+    from .cache import cached
+
     try:
         import coacd
     except ImportError as e:  # an optional dependency
         raise MeshError("this mesh is not convex; install coacd (pip install coacd) to decompose it, "
                         "or pass its convex pieces with pieces=[...]") from e
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=seed)
-    return [trimesh.Trimesh(v, f, process=False).convex_hull for v, f in parts]
+    version = getattr(coacd, "__version__", "")
+
+    def compute() -> dict:
+        coacd.set_log_level("error")
+        with _ticking(f"{label}: decomposing {len(mesh.faces):,} triangles into convex pieces (coacd, once per mesh)"):
+            parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=seed)
+        hulls = [trimesh.Trimesh(v, f, process=False).convex_hull for v, f in parts]
+        return {"vertices": np.concatenate([h.vertices for h in hulls]),
+                "faces": np.concatenate([h.faces for h in hulls]),
+                "vertex_counts": np.array([len(h.vertices) for h in hulls]),
+                "face_counts": np.array([len(h.faces) for h in hulls])}
+
+    a, _ = cached("decomposition", mesh_digest(mesh), {"threshold": threshold, "seed": seed, "coacd": version},
+                  compute)
+    v_split = np.cumsum(a["vertex_counts"])[:-1]
+    f_split = np.cumsum(a["face_counts"])[:-1]
+    return [trimesh.Trimesh(v, f, process=False)
+            for v, f in zip(np.split(a["vertices"], v_split), np.split(a["faces"], f_split))]
+
+
+class _ticking:
+    """A context that shows a message and the seconds spent on stderr (a tqdm line) while it lasts."""
+
+    def __init__(self, message: str):
+        self.message = message
+
+    def __enter__(self):
+        import threading
+
+        from tqdm import tqdm
+
+        self._bar = tqdm(desc=self.message, bar_format="{desc}: {elapsed}", file=sys.stderr, leave=True)
+        self._stop = threading.Event()
+
+        def tick():
+            while not self._stop.wait(1.0):
+                self._bar.refresh()
+
+        self._thread = threading.Thread(target=tick, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self._bar.refresh()
+        self._bar.close()

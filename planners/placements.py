@@ -118,7 +118,7 @@ def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams 
                     robot=None) -> PlacementSet:
     """Stable placements, most stable first, each with the grasps that clear the table.
 
-    The gripper must clear it both open for the approach (by its clearance) and closed on
+    The gripper must clear it both open for the approach (the grasp's opening) and closed on
     the object: the linkage carries the fingertips deeper as the jaw closes.
     """
     params = params or PlacementParams()
@@ -134,12 +134,11 @@ def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams 
 
     model = CollisionModel(robot, table=False)
     usable = []
-    clearance = model.robot.gripper("right").clearance
     for T in poses:
         if not len(grasps):
             usable.append(np.zeros(0, np.int64))
             continue
-        low = np.minimum(*(gripper_corners(T @ grasps.poses, grasps.jaw + c, model)[..., 2].min(1)
-                           for c in (clearance, 0.0)))
+        low = np.minimum(*(gripper_corners(T @ grasps.poses, jaw, model)[..., 2].min(1)
+                           for jaw in (grasps.opening, grasps.jaw)))
         usable.append(np.flatnonzero(low >= params.table_clearance))
     return PlacementSet(poses, scores, normals, tuple(usable))

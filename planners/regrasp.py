@@ -166,16 +166,15 @@ class RegraspPlanner:
             ok = ik.success & near.success[:A * n] & near.success[A * n:]
             ok &= np.max(np.abs(q_pre - q), axis=1) <= self.params.max_branch_jump
             ok &= np.max(np.abs(q_lift - q), axis=1) <= self.params.max_branch_jump
-            width = np.concatenate([g.jaw[flat] + self.robot.gripper(a).clearance for a in arms])
+            width = np.tile(g.opening[flat], A)
             for qs, m in ((q, 0.0), (q_pre, ARM_MARGIN), (q_lift, ARM_MARGIN)):
-                sel = np.flatnonzero(ok)
-                if len(sel):
-                    full, jaw = np.tile(HOME, (len(sel), 1)), np.tile(self.robot.open_jaws, (len(sel), 1))
-                    for a in arms:
-                        rows = arm_of[sel] == a
-                        full[np.ix_(rows, self.columns[a])] = qs[sel[rows]]
-                        jaw[rows, ARMS.index(a)] = width[sel[rows]]
-                    ok[sel[self.model.collides(full, jaw, obstacles=False, margin=m)]] = False
+                for a in arms:  # one arm moves from HOME in each row
+                    sel = np.flatnonzero(ok & (arm_of == a))
+                    if len(sel):
+                        jaw = np.tile(self.robot.open_jaws, (len(sel), 1))
+                        jaw[:, ARMS.index(a)] = width[sel]
+                        ok[sel[self.model.collides(self._full(a, qs[sel]), jaw, obstacles=False, margin=m,
+                                                   moving=a)]] = False
         for k, a in enumerate(arms):
             rows = slice(k * n, (k + 1) * n)
             for s, site in enumerate(sites):
@@ -226,7 +225,7 @@ class RegraspPlanner:
 
         P = self.params
         key = {"arm": arm, "wanted": wanted, "spot": [float(x) for x in spot], "robot": self.robot.digest,
-               "approach": P.approach, "lift": P.lift, "clearance": self.robot.gripper(arm).clearance,
+               "approach": P.approach, "lift": P.lift,
                "max_branch_jump": P.max_branch_jump, "ik_seeds": list(P.ik_seeds),
                "grasps": hashlib.sha256(self.prepared.grasps.poses.tobytes()).hexdigest(),
                "placements": hashlib.sha256(self.prepared.placements.poses.tobytes()).hexdigest()}
@@ -355,12 +354,15 @@ class RegraspPlanner:
     def _width(self, grasp: int) -> float:
         return float(self.prepared.grasps.jaw[grasp])
 
+    def _opening(self, grasp: int) -> float:
+        return float(self.prepared.grasps.opening[grasp])
+
     def pick(self, state: RobotState, arm: str, site: Site, grasp: int, rng) -> Step | None:
         """From the arm's joints to the pre-grasp, down the approach, close, and up the lift with the object."""
         i = site.slot(arm, grasp)
         width = self._width(grasp)
         self.model.set_obstacle_pose(OBJECT, site.T)
-        reach = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance), rng)
+        reach = self._reach(state, arm, site, i, self._with_jaw(state, arm, self._opening(grasp)), rng)
         if reach is None:
             return None
         with self._holding(arm, grasp):
@@ -395,11 +397,11 @@ class RegraspPlanner:
             return None
         self.model.set_obstacle_pose(OBJECT, site.T)
         retreat = self._straight(state, arm, site.q_grasp[arm][i], site.q_pre[arm][i],
-                                 self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance))
+                                 self._with_jaw(state, arm, self._opening(grasp)))
         if retreat is None:
             return None
         traj = np.concatenate([carry, lower[1:], retreat[1:]])
-        self._commit(state, arm, traj[-1], width + self.robot.gripper(arm).clearance, holder=None)
+        self._commit(state, arm, traj[-1], self._opening(grasp), holder=None)
         if home:
             away = self._rrt(state, arm, self.home[arm], state.jaw, rng)
             if away is None:
@@ -427,14 +429,14 @@ class RegraspPlanner:
         """
         giver = state.holder
         i, j = site.slot(arm, grasp), site.slot(giver, given)
-        width, given_width = self._width(grasp), self._width(given)
+        width = self._width(grasp)
         with self._holding(giver, given):
-            traj = self._reach(state, arm, site, i, self._with_jaw(state, arm, width + self.robot.gripper(arm).clearance), rng)
+            traj = self._reach(state, arm, site, i, self._with_jaw(state, arm, self._opening(grasp)), rng)
         if traj is None:
             return None
         after = RobotState(state.q.copy(), state.jaw.copy(), arm)
         self._commit(after, arm, traj[-1], width, holder=arm)
-        after.jaw[ARMS.index(giver)] = given_width + self.robot.gripper(arm).clearance
+        after.jaw[ARMS.index(giver)] = self._opening(given)
         with self._holding(arm, grasp):
             back = self._straight(after, giver, site.q_grasp[giver][j], site.q_pre[giver][j], after.jaw)
             if back is None:
@@ -495,7 +497,7 @@ class RegraspPlanner:
         path = np.concatenate([[q_from], ik.q[1:-1], [q_to]])
         check = path[int(skip_start): len(path) - int(skip_end)]
         margin = 0.0 if (skip_start or skip_end) else self.params.free_margin
-        if self.model.collides(self._full(arm, check, state.q), jaw, margin=margin).any():
+        if self.model.collides(self._full(arm, check, state.q), jaw, margin=margin, moving=arm).any():
             self.failure = "collision"
             return None
         return path

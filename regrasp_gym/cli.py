@@ -7,6 +7,7 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -76,6 +77,7 @@ def _info(args: argparse.Namespace) -> int:
     from planners.facets import cluster_facets
     from planners.grasps import GraspParams
     from planners.objects import MeshError, load_object
+    from planners.kinematics import shared_robot
     from planners.prepare import prepare_object
 
     try:
@@ -114,7 +116,8 @@ def _info(args: argparse.Namespace) -> int:
     if obj.repairs:
         print(f"  repaired: {', '.join(obj.repairs)}")
     if not len(prep.grasps):
-        print("  no grasps: no pair of opposite faces fits the 0.085 m jaw with force closure")
+        stroke = shared_robot().gripper("right").stroke
+        print(f"  no grasps: no pair of opposite faces fits the {stroke:.3f} m jaw with force closure")
     else:
         print(f"  {report['grasps']} grasps on {report['contact_pairs']} contact pairs")
     print(f"  {len(prep.placements)} stable placements ({'cached' if prep.loaded else 'planned'} in {seconds:.2f} s):")
@@ -263,8 +266,17 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _objects(args: argparse.Namespace) -> int:
-    """Write a procedural family of objects as STL files (and their convex pieces as OBJ)."""
+    """Write a procedural family of objects as STL files (and their convex pieces as OBJ), or the CAD-like part."""
     from planners.family import KINDS, family, generate, write_family
+
+    if args.cad_part:
+        from planners.cad_part import drafted_box, write_cad_part
+
+        path = write_cad_part(Path(args.out) / "cad_box.stl")
+        mesh = drafted_box()
+        print(f"{path}  a moulded open box, 5 degrees of draft, {len(mesh.faces):,} triangles, in millimetres: "
+              f"load it with --scale 0.001")
+        return 0
 
     try:
         objects = ([generate(k, args.seed + i) for i in range(args.family) for k in args.kinds]
@@ -365,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     objs.add_argument("--seed", type=int, default=0)
     objs.add_argument("--out", default="objects", help="folder for the STL and convex-piece OBJ files")
     objs.add_argument("--json", action="store_true", help="print JSON")
+    objs.add_argument("--cad-part", action="store_true",
+                      help="write the CAD-like part instead: cad_box.stl, in millimetres, with draft and fillets")
     objs.set_defaults(func=_objects)
     choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer")
     choose.add_argument("object", help="a built-in object or a mesh file")

@@ -55,8 +55,8 @@ class Player:
 
     A pick closes the hand at its event waypoint and a place opens it there; a present
     carries the held object; a receive closes the free hand at its last waypoint, then the
-    giving hand opens and follows the step's retreat. A free hand opens its gripper's
-    clearance wider than the grasp it goes for, as planned. Waypoints are densified so that
+    giving hand opens and follows the step's retreat. A free hand opens to the opening of
+    the grasp it goes for, as planned. Waypoints are densified so that
     no joint moves more than ``resolution`` (rad) between two; every one is checked for
     contacts that should not happen. With ``grasp="friction"`` (physics only) a hand
     closes with ``grip_force`` (N), its pads grip with Coulomb ``friction``, and ``dropped``
@@ -92,9 +92,6 @@ class Player:
         if self.physics:
             self.world.drive(self.q, self.jaw, steps=0)
         self.settle()
-
-    def _clearance(self, arm: str) -> float:
-        return self.world.gripper(arm).clearance
 
     def _targets(self) -> np.ndarray:
         """Jaw targets (2,) for driving: NaN for a hand that grips by force."""
@@ -147,13 +144,13 @@ class Player:
         if self.dropped:
             return found
         if step.kind in ("pick", "receive"):
-            self._jaw(step.arm, step.jaw + self._clearance(step.arm))
+            self._jaw(step.arm, float(self.grasps.opening[step.grasp]))
         for i in range(len(step.trajectory) - 1):
             if i == step.event and step.kind == "pick":
                 self._close(step.arm, step.jaw, step.grasp)
             elif i == step.event and step.kind == "place":
                 self._hold(None, -1)
-                self._jaw(step.arm, step.jaw + self._clearance(step.arm))
+                self._jaw(step.arm, float(self.grasps.opening[step.grasp]))
                 self.settle()
             found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
             if self.dropped:
@@ -161,7 +158,7 @@ class Player:
         if step.kind == "receive":
             giver, given = self.holder, self.held_grasp
             self._close(step.arm, step.jaw, step.grasp)
-            self._jaw(giver, float(self.grasps.jaw[given]) + self._clearance(giver))
+            self._jaw(giver, float(self.grasps.opening[given]))
             for i in range(len(step.retreat) - 1):
                 found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
                 if self.dropped:

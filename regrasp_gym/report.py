@@ -25,15 +25,21 @@ PAPER_CLAIMS = (
 )
 
 
-def grasp_overlap(prepared, handovers, i: int, j: int) -> float:
+# The cells the paper names as worse for dual-arm regrasp (its purple shade), numbered from 1
+# in its own placement order, which it does not list; we read them in ours (most stable first).
+PAPER_WORSE = {"l_block": ((1, 1), (4, 4)), "box_part": ((1, 1),), "t_tube": ((2, 2), (2, 3), (2, 4))}
+
+
+def grasp_overlap(prepared, handovers, i: int, j: int, grown: bool = True) -> float:
     """Share of (initial-placement grasp, goal-placement grasp) pairs whose hands collide at a hand-over.
 
     The paper's explanation of where dual-arm regrasp fails: the master holds a grasp usable
     at the initial placement, the slave must take one usable at the goal placement, and the
-    two grippers cannot be on the object together. NaN where a placement has no grasp.
+    two grippers cannot be on the object together. ``grown``: with the clearance the hands
+    keep in planning, else the real shapes touching. NaN where a placement has no grasp.
     """
     gi, gj = prepared.placements.grasps[i], prepared.placements.grasps[j]
-    return handovers.overlap(gi, gj) if len(gi) and len(gj) else float("nan")
+    return handovers.overlap(gi, gj, grown) if len(gi) and len(gj) else float("nan")
 
 
 def _cell(s: CellStats | None) -> str:
@@ -139,20 +145,22 @@ def _summary(rows: list, planners) -> list[str]:
 def _object_section(lines: list, name, stem, prepared, handovers, grid, stats, planners) -> dict:
     lines += [f"## {name}", "", f"![{name}]({stem}.png)", "",
               "Each cell: success rate [95% Wilson interval] · mean planning time of the successful trials.", ""]
-    head = "| initial → goal | " + " | ".join(planners) + " | dual vs single | grasp overlap |"
+    head = ("| initial → goal | " + " | ".join(planners) + " | dual vs single | grasp overlap: with the hands' "
+            "clearance / touching |")
     lines += [head, "|---|" + "---|" * len(planners) + "---|---:|"]
     worse, better, even = [], [], []
     for i in grid:
         for j in grid:
             single, dual = stats.get((name, i, j, "single")), stats.get((name, i, j, "dual"))
             ov = grasp_overlap(prepared, handovers, i, j) if handovers is not None else float("nan")
+            touch = grasp_overlap(prepared, handovers, i, j, False) if handovers is not None else float("nan")
             v = verdict(dual, single) if single is not None and dual is not None else None
             mark = {1: "better", -1: "**worse**", 0: "even", None: ""}[v]
             if v is not None and significant(dual, single):
                 mark += " (significant)"
             (worse if v == -1 else better if v == 1 else even).append((i, j, ov))
             lines.append(f"| {i} → {j} | " + " | ".join(_cell(stats.get((name, i, j, p))) for p in planners)
-                         + f" | {mark} | {'' if np.isnan(ov) else f'{100 * ov:.0f}%'} |")
+                         + f" | {mark} | {'' if np.isnan(ov) else f'{100 * ov:.0f}% / {100 * touch:.0f}%'} |")
     lines.append("")
     if "single" in planners and "dual" in planners:
         lines += [f"Dual-arm regrasp is better than single-arm in {len(better)} cells, worse in {len(worse)}, "
@@ -179,6 +187,24 @@ def _hands_share(stats: dict, found: dict, kind: str) -> float:
             both += d.rejected["hands"] + d.rejected["arms"] + d.searched
             hands += d.rejected["hands"]
     return 100 * hands / both if both else float("nan")
+
+
+def _named_cells(found: dict, stats: dict) -> list[str]:
+    """The paper's named worse cells, as they come out here."""
+    out = []
+    for name, cells in PAPER_WORSE.items():
+        if name not in found:
+            continue
+        for r, c in cells:
+            s, d = stats.get((name, r - 1, c - 1, "single")), stats.get((name, r - 1, c - 1, "dual"))
+            if s is None or d is None:
+                out.append(f"{name} ({r}, {c}): not in the grid")
+                continue
+            v = verdict(d, s)
+            word = {1: "dual better", -1: "dual worse, as the paper found", 0: "even"}[v]
+            out.append(f"{name} ({r}, {c}) = {r - 1} → {c - 1}: single {100 * s.rate:.0f}%, dual {100 * d.rate:.0f}%, "
+                       f"{word}")
+    return out
 
 
 def _claims(found: dict, stats: dict, rows: list, planners) -> list[str]:
@@ -210,6 +236,10 @@ def _claims(found: dict, stats: dict, rows: list, planners) -> list[str]:
                    f"better and {_hands_share(stats, found, 'even'):.0f}% where even).")
     else:
         out.append(f"2. *\"{PAPER_CLAIMS[1]}\"*. No cell has dual-arm regrasp worse than single-arm here.")
+    named = _named_cells(found, stats)
+    if named:
+        out.append("   The cells the paper names as worse (its numbering from 1, read in our placement order, "
+                   "most stable first: its (r, c) is our r - 1 → c - 1): " + "; ".join(named) + ".")
     times = {p: [r["planning_time"] for r in rows if r["planner"] == p] for p in planners}
     out.append(f"3. *\"{PAPER_CLAIMS[2]}\"*. Here the whole plan (IK, graph, search and motion planning) takes "
                + "; ".join(f"{p} {np.mean(t):.2f} s on average and {np.max(t):.2f} s at most" for p, t in times.items())

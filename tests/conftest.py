@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
-import pytest
+import os
 
-from planners.kinematics import RobotModel
-from regrasp_gym.world import World
+# Parallel workers each get one core: numpy's and torch's own threads would only contend.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+import pytest  # noqa: E402
+
+from planners.kinematics import RobotModel  # noqa: E402
+from regrasp_gym.world import World  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -15,9 +22,18 @@ def robot() -> RobotModel:
 
 @pytest.fixture(scope="session")
 def cache(tmp_path_factory):
-    """A fresh disk cache for the whole session, so that nothing is read from the user's."""
+    """A fresh disk cache for the whole session, so that nothing is read from the user's.
+
+    Parallel workers (pytest-xdist) share one, so that what one computes the others load
+    (the cache writes each entry atomically).
+    """
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent
+    folder = root / "cache"
+    folder.mkdir(exist_ok=True)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("REGRASP_GYM_CACHE", str(tmp_path_factory.mktemp("cache")))
+        mp.setenv("REGRASP_GYM_CACHE", str(folder))
         yield
 
 

@@ -92,8 +92,7 @@ def test_free_gripper_matches_the_gripper_on_the_robot(robot, scene):
         hits, names = model.gripper_collides(kin.fk(ik.q[ik.success]), jaw[:, k], "object", arm=arm,
                                              return_pairs=True)
         full = model.check(q, jaw, return_pairs=True)
-        p = arm[0] + "arm_"
-        grip = (p + "hand", p + "finger0", p + "finger1")
+        grip = robot.gripper(arm).links
         expected = np.array([any("object" in pair and set(pair) & set(grip) for pair in pairs)
                              for pairs in full.pairs])
         np.testing.assert_array_equal(hits, expected)

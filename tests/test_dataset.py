@@ -90,10 +90,9 @@ def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(pre
     assert [near[k] for k in looked_up] == [at[k] for k in looked_up]
     assert at["direct_right"] == at["init_right"] == ctx.reach[0, 3, 7].sum() / G > 0
     assert at["direct_left"] == at["init_left"] == ctx.reach[1, 3, 7].sum() / G
-    # Lying on its side the tube has no grasp (issue 7): nothing is reached, no hand-over can start.
+    # Lying on its side the tube is grasped near the fingertips: each arm reaches some grasps there.
     lying = f(0, 3, 0.0, 0.0)
-    assert lying["init_right"] == lying["init_left"] == lying["via_one_right"] == 0.0
-    assert lying["handover_right"] == lying["handover_left"] == 0.0 and lying["first_handover"] == 1.0
+    assert lying["init_right"] > 0 and lying["init_left"] > 0
     # At the table's own yaws a hand-over feature of 0 is exact: the dual planner then has no path, and where it
     # plans one the feature says some hand-over fits.
     from planners.dual import DualArmPlanner

@@ -5,9 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.family import KINDS, STROKE, box_union_mesh, family, generate
+from planners.family import KINDS, box_union_mesh, family, generate
+from planners.kinematics import shared_robot
 from planners.objects import load_object
 from regrasp_gym.cli import main
+
+GRIPPER = shared_robot().gripper("right")
 
 
 def test_box_unions_have_known_volumes_and_close():
@@ -41,7 +44,7 @@ def test_every_generated_mesh_is_a_valid_object(kind):
         np.testing.assert_allclose(o.mesh.bounds.mean(axis=0), 0, atol=1e-12)
         # Some of its sides fit the gripper's stroke, some do not.
         w = o.mesh.bounding_box_oriented.primitive.extents
-        assert (w <= STROKE - 0.005).any() and (w > STROKE).any(), (o.name, w)
+        assert (w <= GRIPPER.stroke - GRIPPER.clearance).any() and (w > GRIPPER.stroke).any(), (o.name, w)
         # The convex pieces make up exactly the solid: points inside one are inside the other.
         pts = np.random.default_rng(seed).uniform(*o.mesh.bounds, size=(3000, 3))
         inside = o.mesh.contains(pts)
@@ -57,7 +60,7 @@ def test_family_objects_plan_grasps_and_placements(cache):
     for o in family(9, seed=1):
         p = prepare_object(o.model())
         assert len(p.grasps) > 0 and len(p.placements) > 0, o.name
-        assert np.all(p.grasps.jaw <= STROKE)
+        assert np.all(p.grasps.opening <= GRIPPER.stroke)
 
 
 def test_the_objects_command_writes_stl_that_load(tmp_path, capsys):

@@ -103,7 +103,10 @@ def test_order_is_nearest_first_round_robin_over_directions(l_block_handovers):
 
 def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handovers):
     grasps = prepared["l_block"].grasps
-    M = l_block_handovers.hand_hand  # margin 5 mm, jaw open 5 mm wider than the grasp
+    M = l_block_handovers.hand_hand  # boxes grown by the hands' margin, jaws open for the grasps
+    E = l_block_handovers.hand_hand_exact
+    margin = HandoverParams().hand_margin
+    assert np.all(M >= E) and 0 < E.sum() < M.sum()
     rng = np.random.default_rng(0)
     pairs = np.concatenate([np.argwhere(M)[rng.choice(M.sum(), 150, replace=False)],
                             np.argwhere(~M)[rng.choice((~M).sum(), 150, replace=False)]])
@@ -111,13 +114,17 @@ def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handover
         world.load_gripper("right")
         world.load_gripper("left")
         for i, j in pairs:
-            world.set_gripper("right", grasps.poses[i], grasps.jaw[i] + 0.005)
-            world.set_gripper("left", grasps.poses[j], grasps.jaw[j] + 0.005)
+            world.set_gripper("right", grasps.poses[i], grasps.opening[i])
+            world.set_gripper("left", grasps.poses[j], grasps.opening[j])
             near = world.contacts("right", "left", max_distance=0.02)
-            # Boxes grown by 5 mm per side overlap when the true gap is under 10 mm face to
-            # face, and up to 10 sqrt(3) mm corner to corner; untouched ones never touch.
+            # Boxes grown by the margin per side overlap when the true gap is under twice it
+            # face to face, and up to 2 sqrt(3) times it corner to corner; untouched ones never
+            # touch; the real shapes' matrix is what pybullet sees.
             gap = min((c.distance for c in near), default=np.inf)
             if M[i, j]:
-                assert gap <= 2 * 0.005 * np.sqrt(3) + 1e-4, (i, j, gap)
+                assert gap <= 2 * margin * np.sqrt(3) + 1e-4, (i, j, gap)
             else:
                 assert gap > 0.0, (i, j, gap)
+            # bullet rounds a box's edges and corners by its 1 mm collision margin: boxes whose
+            # edges or corners just meet are up to (sqrt(3) - 1) mm apart there.
+            assert (gap <= (np.sqrt(3) - 1) * 1e-3 + 1e-4) if E[i, j] else (gap > -1e-4), (i, j, gap)

@@ -71,8 +71,7 @@ def test_builtin_placements_are_physically_stable(builtin):
 
 
 def test_builtin_placement_grasps_clear_the_table_in_pybullet(builtin):
-    obj, g, p = builtin.object, builtin.grasps, builtin.placements
-    clearance = PlacementParams().jaw_clearance
+    g, p = builtin.grasps, builtin.placements
     with World() as w:
         w.load_gripper("gripper")
         assert sum(len(idx) for idx in p.grasps) > 0
@@ -80,10 +79,17 @@ def test_builtin_placement_grasps_clear_the_table_in_pybullet(builtin):
             idx = p.grasps[k]
             poses = SPOT @ p.grasp_poses(k, g)
             for i, T in zip(idx, poses):
-                w.set_gripper("gripper", T, g.jaw[i] + clearance)
-                assert not w.contacts("gripper", "table"), (k, i)
+                for jaw in (g.opening[i], g.jaw[i]):  # open for the approach, and closed on the object
+                    w.set_gripper("gripper", T, jaw)
+                    assert not w.contacts("gripper", "table"), (k, i, jaw)
             # And the ones dropped do touch the table, or come within its clearance.
             dropped = np.setdiff1d(np.arange(len(g)), idx)
             for i in dropped[:: max(1, len(dropped) // 20)]:
-                w.set_gripper("gripper", SPOT @ p.poses[k] @ g.poses[i], g.jaw[i] + clearance)
-                assert w.contacts("gripper", "table", max_distance=PlacementParams().table_clearance + 1e-6), (k, i)
+                near = False
+                for jaw in (g.opening[i], g.jaw[i]):
+                    w.set_gripper("gripper", SPOT @ p.poses[k] @ g.poses[i], jaw)
+                    # bullet rounds a box's edges and corners by its 1 mm collision margin, so
+                    # they come up to (sqrt(3) - 1) mm farther than the exact boxes' corners.
+                    near |= bool(w.contacts("gripper", "table", max_distance=PlacementParams().table_clearance
+                                            + (np.sqrt(3) - 1) * 1e-3 + 1e-6))
+                assert near, (k, i)

@@ -57,7 +57,9 @@ def test_generated_files_match_the_generator():
 
 
 def test_joints_equal_the_hironx_table(urdf):
-    revolute = {n: j for n, j in urdf.joints.items() if j.type == "revolute"}
+    # Every revolute joint but the grippers' linkages is tabulated.
+    revolute = {n: j for n, j in urdf.joints.items() if j.type == "revolute" and "FINGER" not in n
+                and "KNUCKLE" not in n}
     assert sorted(revolute) == sorted(row[0] for row in _table())
     for name, parent, child, xyz, rpy, axis, lower, upper in _table():
         j = urdf.joints[name]
@@ -123,7 +125,8 @@ def test_links_have_convex_primitive_shapes_and_plausible_inertia(urdf):
         for i in range(6):
             assert urdf.links[f"{side}_JOINT{i}_Link"].shapes
         s = side.lower()
-        for part in ("hand", "finger0", "finger1"):
+        for part in ("hand", "knuckle0", "knuckle1", "inner_knuckle0", "inner_knuckle1", "finger0", "finger1",
+                     "pad0", "pad1"):
             assert urdf.links[f"{s}_{part}"].shapes
 
 
@@ -139,14 +142,14 @@ def test_gripper_stroke_and_tcp_convention(robot):
             # and its x axis (approach) is that tool axis.
             np.testing.assert_allclose(tcp[:3, 3], j5[:3, 3] - 0.198 * j5[:3, 0], atol=1e-12)
             np.testing.assert_allclose(tcp[:3, 0], -j5[:3, 0], atol=1e-12)
-            # The finger pads face each other across the TCP along its y axis, jaw apart.
+            # The pads stay parallel to the palm and face each other across the TCP's y axis, jaw apart.
             inner = []
             for k in (0, 1):
-                f = L[f"{p}arm_finger{k}"][0]
-                local = np.linalg.inv(tcp) @ f
-                np.testing.assert_allclose(local[:3, :3], np.eye(3), atol=1e-12)
-                inner.append(local[1, 3])
-            assert sorted(inner) == pytest.approx([-jaw / 2, jaw / 2], abs=1e-12)
+                pad = np.linalg.inv(tcp) @ L[f"{p}arm_pad{k}"][0]
+                np.testing.assert_allclose(pad[:3, :3], np.eye(3), atol=1e-12)
+                half = 0.5 * robot.urdf.links[f"{p}arm_pad{k}"].shapes[0].size[1]
+                inner.append(pad[1, 3] - half if pad[1, 3] > 0 else pad[1, 3] + half)
+            assert sorted(inner) == pytest.approx([-jaw / 2, jaw / 2], abs=1e-9)
 
 
 def test_bad_urdf_is_reported(tmp_path):

@@ -97,6 +97,8 @@ def test_jaw_and_tcp(world, robot):
     world.set_joint_positions(HOME, jaw=[0.02, 0.085])
     for arm, width in (("right", 0.02), ("left", 0.085)):
         tcp = world.tcp_pose(arm)
-        f0, f1 = (np.linalg.inv(tcp) @ world.link_pose(f"{arm[0]}arm_finger{k}") for k in (0, 1))
-        assert f0[1, 3] - f1[1, 3] == pytest.approx(width, abs=1e-6)
+        p0, p1 = (np.linalg.inv(tcp) @ world.link_pose(pad) for pad in robot.gripper(arm).pads)
+        thickness = robot.urdf.links[robot.gripper(arm).pads[0]].shapes[0].size[1]
+        assert p0[1, 3] - p1[1, 3] - thickness == pytest.approx(width, abs=1e-6)  # between the pads' faces
+        assert world.jaw_width(arm) == pytest.approx(width, abs=1e-9)
     world.set_joint_positions(HOME, jaw=[0.085, 0.085])

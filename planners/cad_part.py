@@ -1,0 +1,81 @@
+"""A CAD-like part: an injection-moulded open box, as a real part's STL export would give it.
+
+Moulded parts have draft on the faces that slide out of the mould (a few degrees from
+parallel), rounded corners, and their CAD exports are finely tessellated and in
+millimetres. This one has all of that, so that the whole pipeline (loading with a scale,
+the convex decomposition and its cache, grasps across drafted faces, placements, plans)
+can be tried on it: ``drafted_box()`` returns the watertight mesh and ``write_cad_part``
+writes it as an STL file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+
+def rounded_rectangle(length: float, width: float, radius: float, per_corner: int) -> np.ndarray:
+    """Points (4 * per_corner, 2) around a rectangle with rounded corners, counter-clockwise, centred."""
+    radius = min(radius, 0.5 * min(length, width) - 1e-9)
+    cx, cy = 0.5 * length - radius, 0.5 * width - radius
+    out = []
+    for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        a = 0.5 * np.pi * (k + np.linspace(0.0, 1.0, per_corner))
+        out.append(np.stack([sx * cx + radius * np.cos(a), sy * cy + radius * np.sin(a)], axis=1))
+    return np.concatenate(out)
+
+
+def drafted_box(length: float = 70.0, width: float = 50.0, height: float = 35.0, wall: float = 4.0,
+                floor: float = 4.0, draft: float = np.radians(5.0), fillet: float = 6.0, per_corner: int = 96,
+                rings: int = 24) -> trimesh.Trimesh:
+    """An open-top box (millimetres by default) whose walls have ``draft`` (rad) on both faces.
+
+    The outer walls widen towards the rim and the pocket narrows towards its floor, as a
+    part that leaves its mould upwards; ``length`` and ``width`` are the outer size at the
+    floor, corners are rounded by ``fillet``. ``per_corner`` points per corner and ``rings``
+    rings up each wall set the tessellation (the defaults give about 37,000 triangles).
+    """
+    if not 0 <= draft < np.radians(30) or min(length, width, height, wall, floor) <= 0 or floor >= height \
+            or fillet <= wall:
+        raise ValueError("the box needs positive sizes, a floor below its rim, corners rounder than its wall "
+                         "is thick and a draft under 30 degrees")
+    grow = np.tan(draft)
+
+    def loop(z: float, inset: float) -> np.ndarray:
+        d = 2 * (z * grow - inset)
+        ring = rounded_rectangle(length + d, width + d, max(fillet + d / 2, 0.5), per_corner)
+        return np.column_stack([ring, np.full(len(ring), z)])
+
+    n = 4 * per_corner
+    # Outer wall from the floor up, rim, pocket wall from the rim down, pocket floor. Both
+    # faces of a wall lean out by the draft, so that the part leaves the mould and its core:
+    # the wall keeps its thickness.
+    outer = [loop(z, 0.0) for z in np.linspace(0.0, height, rings + 1)]
+    inner = [loop(z, wall) for z in np.linspace(height, floor, rings + 1)]
+    loops = outer + inner
+    vertices = [np.concatenate(loops)]
+    faces = []
+    for k in range(len(loops) - 1):
+        a, b = k * n, (k + 1) * n
+        i = np.arange(n)
+        j = (i + 1) % n
+        faces += [np.stack([a + i, a + j, b + j], 1), np.stack([a + i, b + j, b + i], 1)]
+    # The two flat ends: the outer floor (facing down) and the pocket floor (facing up).
+    base = len(loops) * n
+    vertices.append([[0.0, 0.0, 0.0], [0.0, 0.0, floor]])
+    i = np.arange(n)
+    j = (i + 1) % n
+    faces.append(np.stack([np.full(n, base), j, i], 1))
+    last = (len(loops) - 1) * n
+    faces.append(np.stack([np.full(n, base + 1), last + i, last + j], 1))
+    return trimesh.Trimesh(np.concatenate(vertices), np.concatenate(faces), process=True)
+
+
+def write_cad_part(path, **kw) -> Path:
+    """Write ``drafted_box(**kw)`` (millimetres) as a binary STL file; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    drafted_box(**kw).export(path)
+    return path
