@@ -14,6 +14,7 @@ import os
 import tempfile
 import zipfile
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -45,14 +46,38 @@ def cached(kind: str, digest: str, params: dict, compute: Callable[[], dict]) ->
     key = cache_key(kind, digest, params)
     folder = cache_dir()
     path = folder / f"{kind}-{key[:32]}.npz" if folder else None
-    if path is not None and path.exists():
-        arrays = _read(path, key)
+    if path is None:
+        return compute(), False
+    arrays = _read(path, key) if path.exists() else None
+    if arrays is not None:
+        return arrays, True
+    # One process computes an entry while the others that want it wait and then load it
+    # (parallel test workers, or comparison workers, on a new object).
+    with _lock(path):
+        arrays = _read(path, key) if path.exists() else None
         if arrays is not None:
             return arrays, True
-    arrays = compute()
-    if path is not None:
+        arrays = compute()
         _write(path, key, arrays)
     return arrays, False
+
+
+@contextmanager
+def _lock(path: Path):
+    """An exclusive lock on an entry while it is computed, or no lock where the folder cannot hold one."""
+    from filelock import FileLock, Timeout
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(path) + ".lock", timeout=1800)
+        lock.acquire()
+    except (OSError, Timeout):
+        yield
+        return
+    try:
+        yield
+    finally:
+        lock.release()
 
 
 def _read(path: Path, key: str) -> dict | None:

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 
@@ -26,6 +27,7 @@ import trimesh
 from .cache import cached
 from .collision import CollisionModel, obb_overlap
 from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot
+from .progress import ticking
 from .transforms import make_pose, rotation_angle
 
 # The hand's approach axis (TCP x) along a rotation's z axis: the hand frame is R @ HAND_AXES.
@@ -164,30 +166,32 @@ def handover_position(robot: RobotModel | None = None, params: HandoverParams | 
 
 # -- hand-hand ------------------------------------------------------------------------------
 def gripper_boxes(model: CollisionModel, arm: str, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
-    """The gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes."""
+    """The gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes
+    (grown by ``margin``)."""
     idx, local = model.gripper_shapes(arm, jaw)
     P = tcp_poses[:, None] @ local
     return P[..., :3, 3], P[..., :3, :3], model.robot_shapes.half[idx] + margin
 
 
 def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.ndarray,
-                     margin: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+                     margin: float = 0.002, rows=None) -> tuple[np.ndarray, np.ndarray]:
     """(G, G) booleans, object frame: [i, j] when the right hand at grasp i and the left at grasp j collide.
 
     Both jaws open at ``jaw`` (G,) (m). Returns the matrix with every box grown by
     ``margin`` (what planning uses: the hands keep that clearance) and the one of the real
     shapes. Bounding spheres of the whole hands, then of each box pair, prune the pairs;
-    the rest go through the exact box test in batches.
+    the rest go through the exact box test in batches. ``rows`` (indices of right-hand
+    grasps) computes only those rows, (R, G).
     """
     G = len(grasp_poses)
-    grown, exact = np.zeros((G, G), bool), np.zeros((G, G), bool)
-    if not G:
+    rows = np.arange(G) if rows is None else np.asarray(rows, dtype=int)
+    grown, exact = np.zeros((len(rows), G), bool), np.zeros((len(rows), G), bool)
+    if not G or not len(rows):
         return grown, exact
-    boxes = [gripper_boxes(model, arm, grasp_poses, jaw) for arm in ARMS]
-    ci, Ri, hi = boxes[0]
-    cj, Rj, hj = boxes[1]
+    ci, Ri, hi = gripper_boxes(model, "right", grasp_poses[rows], jaw[rows])
+    cj, Rj, hj = gripper_boxes(model, "left", grasp_poses, jaw)
     K = ci.shape[1]
-    radius = [np.linalg.norm(h, axis=1) + margin for _, _, h in boxes]  # (K,) per arm
+    radius = [np.linalg.norm(h, axis=1) + margin for h in (hi, hj)]  # (K,) per arm
     # Whole hands: a sphere about each hand's mean box centre holding all its (grown) boxes.
     mi, mj = ci.mean(axis=1), cj.mean(axis=1)
     ri = (np.linalg.norm(ci - mi[:, None], axis=-1) + radius[0]).max(axis=1)
@@ -275,8 +279,13 @@ class HandoverSet:
 
 
 def handover_set(prepared, robot: RobotModel | None = None, params: HandoverParams | None = None,
-                 model: CollisionModel | None = None, seed: int = 0) -> HandoverSet:
-    """An object's hand-over configurations and hand-hand matrix, cached on disk per object."""
+                 model: CollisionModel | None = None, seed: int = 0, workers: int | None = None) -> HandoverSet:
+    """An object's hand-over configurations and hand-hand matrix, cached on disk per object.
+
+    Computing them (tens of seconds, once per object) runs in ``workers`` processes (default:
+    one per core, at most 4); the result does not depend on how many.
+    """
+    workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
     robot = robot or shared_robot()
     params = params or HandoverParams()
     model = model or CollisionModel(robot)
@@ -288,15 +297,73 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
     digest = prepared.object.digest + hashlib.sha256(prepared.grasps.poses.tobytes()).hexdigest()[:16]
 
     def compute() -> dict:
-        arrays = _reach(prepared.grasps, robot, model, position, rotations, params, np.random.default_rng(seed))
         g = prepared.grasps
-        arrays["hand_hand"], arrays["hand_hand_exact"] = hand_hand_matrix(
-            model, g.poses, g.opening, params.hand_margin)
-        return arrays
+        with ticking(f"{prepared.object.name}: hand-over tables ({len(rotations)} rotations x {len(g)} grasps x 2 "
+                     f"arms, and the hand-hand matrix, {workers or 1} process(es); cached once done)"):
+            return _tables(g, robot, model, position, rotations, params, seed, workers)
 
     a, loaded = cached("handover", digest, keep, compute)
     return HandoverSet(position, rotations, direction, a["rotation"], a["arm"], a["grasp"], a["q"], a["q_pre"],
                        a["hand_hand"], a["hand_hand_exact"], loaded)
+
+
+CHUNKS = 8  # the rotations are solved in this many parts, in any number of processes
+_JOB: tuple = ()  # what forked workers compute from (it holds FCL objects, which do not pickle)
+
+
+def _tables(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,
+            seed: int, workers: int) -> dict:
+    """The reachable (rotation, arm, grasp) triples and the hand-hand matrices, in parts, in parallel if asked.
+
+    Each part has its own seed from (seed, part), so the result is the same in any number of processes.
+    """
+    global _JOB
+    G = len(grasps.poses)
+    parts = [("reach", k, rows) for k, rows in enumerate(np.array_split(np.arange(len(rotations)), CHUNKS))]
+    parts += [("hands", k, rows) for k, rows in enumerate(np.array_split(np.arange(G), CHUNKS))]
+    _JOB = (grasps, robot, model, position, rotations, params, seed)
+    try:
+        context = _fork_context() if workers > 1 else None
+        if context is None:
+            done = [_part(p) for p in parts]
+        else:
+            for arm in ARMS:  # build the IK seed tables once, before the workers inherit them
+                robot.arm(arm).ik(np.eye(4)[None], seeds_per_round=(1,))
+            with context.Pool(workers) as pool:
+                done = pool.map(_part, parts, chunksize=1)
+    finally:
+        _JOB = ()
+    reach = [d for p, d in zip(parts, done) if p[0] == "reach"]
+    out = {k: np.concatenate([r[k] for r in reach]) for k in ("rotation", "arm", "grasp", "q", "q_pre")}
+    order = np.lexsort((out["grasp"], out["rotation"], out["arm"]))  # arm, then rotation, then grasp
+    out = {k: v[order] for k, v in out.items()}
+    hands = [d for p, d in zip(parts, done) if p[0] == "hands"]
+    out["hand_hand"] = np.concatenate([h[0] for h in hands]) if hands else np.zeros((0, 0), bool)
+    out["hand_hand_exact"] = np.concatenate([h[1] for h in hands]) if hands else np.zeros((0, 0), bool)
+    return out
+
+
+def _fork_context():
+    """A process context that forks (the workers then share the robot and the collision model), or None
+    where this process may not (no fork on the platform, or a daemonic pool worker itself)."""
+    import multiprocessing
+
+    if multiprocessing.current_process().daemon:
+        return None
+    try:
+        return multiprocessing.get_context("fork")
+    except ValueError:
+        return None
+
+
+def _part(part) -> object:
+    kind, k, rows = part
+    grasps, robot, model, position, rotations, params, seed = _JOB
+    if kind == "hands":
+        return hand_hand_matrix(model, grasps.poses, grasps.opening, params.hand_margin, rows=rows)
+    out = _reach(grasps, robot, model, position, rotations[rows], params, np.random.default_rng([seed, k]))
+    out["rotation"] = rows[out["rotation"]] if len(rows) else out["rotation"]
+    return out
 
 
 def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,

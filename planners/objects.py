@@ -9,7 +9,6 @@ and simulation use; the mesh itself is what grasp planning samples.
 from __future__ import annotations
 
 import hashlib
-import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -196,6 +195,7 @@ def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0, lab
     export); while it runs, a line on stderr counts the seconds.
     """
     from .cache import cached
+    from .progress import ticking
 
     try:
         import coacd
@@ -206,7 +206,7 @@ def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0, lab
 
     def compute() -> dict:
         coacd.set_log_level("error")
-        with _ticking(f"{label}: decomposing {len(mesh.faces):,} triangles into convex pieces (coacd, once per mesh)"):
+        with ticking(f"{label}: decomposing {len(mesh.faces):,} triangles into convex pieces (coacd, once per mesh)"):
             parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=seed)
         hulls = [trimesh.Trimesh(v, f, process=False).convex_hull for v, f in parts]
         return {"vertices": np.concatenate([h.vertices for h in hulls]),
@@ -220,32 +220,3 @@ def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0, lab
     f_split = np.cumsum(a["face_counts"])[:-1]
     return [trimesh.Trimesh(v, f, process=False)
             for v, f in zip(np.split(a["vertices"], v_split), np.split(a["faces"], f_split))]
-
-
-class _ticking:
-    """A context that shows a message and the seconds spent on stderr (a tqdm line) while it lasts."""
-
-    def __init__(self, message: str):
-        self.message = message
-
-    def __enter__(self):
-        import threading
-
-        from tqdm import tqdm
-
-        self._bar = tqdm(desc=self.message, bar_format="{desc}: {elapsed}", file=sys.stderr, leave=True)
-        self._stop = threading.Event()
-
-        def tick():
-            while not self._stop.wait(1.0):
-                self._bar.refresh()
-
-        self._thread = threading.Thread(target=tick, daemon=True)
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join()
-        self._bar.refresh()
-        self._bar.close()

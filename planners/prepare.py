@@ -9,6 +9,7 @@ from .grasps import GraspParams, GraspSet, plan_grasps
 from .kinematics import RobotModel, shared_robot
 from .objects import ObjectModel, load_object
 from .placements import PlacementParams, PlacementSet, plan_placements
+from .progress import ticking
 
 
 @dataclass(frozen=True)
@@ -35,8 +36,13 @@ def prepare_object(obj: ObjectModel | str, grasp_params: GraspParams | None = No
     gp = grasp_params or GraspParams()
     pp = placement_params or PlacementParams()
     key = {**asdict(gp), "robot": robot.digest}
-    g_arrays, g_loaded = cached("grasps", obj.digest, key,
-                                lambda: plan_grasps(obj, gp, CollisionModel(robot, table=False)).to_arrays())
+
+    def grasps_of() -> dict:
+        with ticking(f"{obj.name}: planning grasps ({len(obj.mesh.faces):,} triangles, {len(obj.pieces)} convex "
+                     "pieces; cached once done)"):
+            return plan_grasps(obj, gp, CollisionModel(robot, table=False)).to_arrays()
+
+    g_arrays, g_loaded = cached("grasps", obj.digest, key, grasps_of)
     grasps = GraspSet.from_arrays(g_arrays)
     p_arrays, p_loaded = cached("placements", obj.digest, {**asdict(pp), **key},
                                 lambda: plan_placements(obj, grasps, pp, robot).to_arrays())

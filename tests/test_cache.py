@@ -58,3 +58,36 @@ def test_cache_can_be_turned_off(tmp_path, monkeypatch):
     _, loaded = cached("t", "m", {}, lambda: {"x": np.zeros(2)})
     _, loaded2 = cached("t", "m", {}, lambda: {"x": np.zeros(2)})
     assert not loaded and not loaded2
+
+
+def _compute_once(folder: str, log: str, out: str) -> None:
+    import os
+    import time
+
+    os.environ["REGRASP_GYM_CACHE"] = folder
+
+    def compute():
+        with open(log, "a") as f:
+            f.write("computed\n")
+        time.sleep(0.5)  # long enough for the other process to arrive meanwhile
+        return {"x": np.arange(5)}
+
+    arrays, _ = cached("demo", "digest", {"p": 1}, compute)
+    np.save(out, arrays["x"])
+
+
+def test_two_processes_compute_an_entry_once(tmp_path):
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    log = tmp_path / "log.txt"
+    procs = [ctx.Process(target=_compute_once, args=(str(tmp_path / "cache"), str(log), str(tmp_path / f"{k}.npy")))
+             for k in range(2)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+    assert all(p.exitcode == 0 for p in procs)
+    assert log.read_text() == "computed\n"  # the second waited on the lock, then loaded
+    for k in range(2):
+        np.testing.assert_array_equal(np.load(tmp_path / f"{k}.npy"), np.arange(5))

@@ -128,3 +128,13 @@ def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handover
             # bullet rounds a box's edges and corners by its 1 mm collision margin: boxes whose
             # edges or corners just meet are up to (sqrt(3) - 1) mm apart there.
             assert (gap <= (np.sqrt(3) - 1) * 1e-3 + 1e-4) if E[i, j] else (gap > -1e-4), (i, j, gap)
+
+
+def test_the_tables_are_the_same_in_any_number_of_processes(robot, prepared, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", "off")
+    params = HandoverParams(subdivisions=0, spins=2)  # 24 rotations: quick
+    one = handover_set(prepared["t_tube"], robot, params, workers=1)
+    two = handover_set(prepared["t_tube"], robot, params, workers=2)
+    assert len(one.q) > 0
+    for f in ("rotation", "arm", "grasp", "q", "q_pre", "hand_hand", "hand_hand_exact"):
+        np.testing.assert_array_equal(getattr(one, f), getattr(two, f), err_msg=f)
