@@ -76,18 +76,22 @@ def test_reachable_grasps_reach_without_crossing_or_collision(robot, prepared, l
         assert np.all((1.0 if arm == "right" else -1.0) * target[:, 1, 0] >= 0)
         full = np.tile(HOME, (len(sel), 1))
         full[:, [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]] = hs.q[sel]
-        jaw = np.full((len(sel), 2), 0.085)
-        jaw[:, a] = grasps.jaw[hs.grasp[sel]] + 0.005
+        jaw = np.tile(robot.open_jaws, (len(sel), 1))
+        jaw[:, a] = grasps.opening[hs.grasp[sel]]
         assert not model.collides(full, jaw).any()
     # Every configuration has grasps for both hands.
     for k in range(len(hs.rotations)):
         assert len(hs.reachable(k, "right")) and len(hs.reachable(k, "left"))
 
 
-def test_handover_set_is_cached(robot, prepared, l_block_handovers):
-    again = handover_set(prepared["l_block"], robot)
-    assert again.loaded and not l_block_handovers.loaded
-    np.testing.assert_array_equal(again.q, l_block_handovers.q)
+def test_handover_set_is_cached(robot, prepared, tmp_path, monkeypatch):
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))
+    params = HandoverParams(subdivisions=0, spins=2)  # 24 rotations: quick
+    first = handover_set(prepared["l_block"], robot, params)
+    again = handover_set(prepared["l_block"], robot, params)
+    assert again.loaded and not first.loaded
+    np.testing.assert_array_equal(again.q, first.q)
+    np.testing.assert_array_equal(again.hand_hand_exact, first.hand_hand_exact)
 
 
 def test_order_is_nearest_first_round_robin_over_directions(l_block_handovers):
