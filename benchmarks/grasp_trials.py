@@ -36,7 +36,7 @@ def main() -> None:
         with tqdm(total=len(trials), desc=f"{name}: grasps tried") as bar:
             out = try_grasps(p, trials, rng, friction=args.friction, progress=bar.update)
         rows.append((name, out, time.perf_counter() - t))
-    print("| object | grasps tried | " + " | ".join(CAUSES) + " | held | largest slip of the held (mm, deg) "
+    print("| object | grasps tried | " + " | ".join(CAUSES) + " | share held | largest slip of the held (mm, deg) "
           "| seconds |")
     print("|---|---:|" + "---:|" * len(CAUSES) + "---:|---|---:|")
     for name, out, s in rows:

@@ -12,6 +12,9 @@ from regrasp_gym.experiment import (CONFIG, KEY, RESULTS, TIMES, CompareConfig, 
                                     run_compare)
 from regrasp_gym.stats import wilson_interval
 
+# Its module fixture is costly: the whole module runs on one test worker.
+pytestmark = pytest.mark.xdist_group("test_compare")
+
 
 MEASURED = ("position_error", "rotation_error", "execution_time")
 

@@ -11,6 +11,9 @@ from planners.regrasp import SingleArmPlanner
 from planners.tasks import FAILURES, Task
 from regrasp_gym.playback import validate
 
+# Its module fixture is costly: the whole module runs on one test worker.
+pytestmark = pytest.mark.xdist_group("test_dual_arm")
+
 
 def _tasks(n: int):
     for i in range(n):

@@ -15,6 +15,9 @@ import pytest
 import regrasp_gym  # noqa: F401  (registers the environments)
 from regrasp_gym.env import goal_distances, pose_goal
 
+# Its module fixture is costly: the whole module runs on one test worker.
+pytestmark = pytest.mark.xdist_group("test_env")
+
 ENVS = ("SingleArmRegrasp-v0", "DualArmRegrasp-v0")
 TIMES = ("planning_time", "execution_time")  # wall-clock seconds: the only info that may differ between runs
 
