@@ -93,11 +93,6 @@ GRIP_FORCE = 20.0  # N: the 2F-85's lowest grip force, plenty for light parts (s
 FRICTION_SOLVER_ITERATIONS = 150
 
 
-def gripper_speed(uid: int, joint: int, client: int) -> float:
-    """A joint's velocity limit from the URDF (rad/s)."""
-    return float(pb.getJointInfo(uid, joint, physicsClientId=client)[11])
-
-
 # Penetration (m) below which a reported contact is numerical noise. Objects collide with no
 # collision margin: pybullet's default pads convex meshes by 1 mm, so that an object put down
 # exactly on the table started inside it, was pushed up and slid by millimetres.
@@ -337,9 +332,9 @@ class World:
         uid = self.body_id(body)
         a = float(gripper.angle(width))
         for d in gripper.drives:
-            limit = pb.getJointInfo(uid, joints[d], physicsClientId=self._client)[10] if torque is None else torque
-            pb.setJointMotorControl2(uid, joints[d], pb.POSITION_CONTROL, targetPosition=a, force=limit,
-                                     maxVelocity=gripper_speed(uid, joints[d], self._client),
+            info = pb.getJointInfo(uid, joints[d], physicsClientId=self._client)  # [10] effort, [11] speed limit
+            pb.setJointMotorControl2(uid, joints[d], pb.POSITION_CONTROL, targetPosition=a,
+                                     force=info[10] if torque is None else torque, maxVelocity=info[11],
                                      physicsClientId=self._client)
 
     def grip(self, arm: str, force: float = GRIP_FORCE, body: str = "robot") -> None:
@@ -380,7 +375,7 @@ class World:
         pb.setPhysicsEngineParameter(numSolverIterations=FRICTION_SOLVER_ITERATIONS, physicsClientId=self._client)
 
     def jaw_width(self, arm: str, body: str = "robot") -> float:
-        """A gripper's current jaw width (m): the mean of what its two driven joints' angles give."""
+        """A gripper's current jaw width (m): the mean of what its driven joints' angles give."""
         gripper, joints = self._hands[(body, arm)]
         uid = self.body_id(body)
         angles = [pb.getJointState(uid, joints[d], physicsClientId=self._client)[0] for d in gripper.drives]

@@ -12,8 +12,8 @@ from regrasp_gym.experiment import (CONFIG, KEY, RESULTS, TIMES, CompareConfig, 
                                     run_compare)
 from regrasp_gym.stats import wilson_interval
 
-# Its module fixture is costly: the whole module runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_compare")
+# Its module fixture is costly: the whole module runs on one test worker (and in the slow tier).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_compare")]
 
 
 MEASURED = ("position_error", "rotation_error", "execution_time")

@@ -15,8 +15,8 @@ from agents.dataset import load_dataset  # noqa: E402
 from agents.features import FEATURES  # noqa: E402
 from regrasp_gym.experiment import RESULTS, read_results  # noqa: E402
 
-# Its module fixture is costly: the whole module runs on one test worker.
-pytestmark = pytest.mark.xdist_group("test_dataset")
+# Its module fixture is costly: the whole module runs on one test worker (and in the slow tier).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_dataset")]
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,8 @@ import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 from planners.objects import BUILTIN_OBJECTS
 
+pytestmark = pytest.mark.slow  # minutes of expert episodes
+
 EPISODES = 30
 CASES = [("SingleArmRegrasp-v0", SingleArmExpert), ("DualArmRegrasp-v0", DualArmExpert),
          ("DualArmRegrasp-v0", MixedExpert)]

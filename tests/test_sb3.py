@@ -13,6 +13,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
 
 from agents.sb3 import ModelPolicy, load_model  # noqa: E402
 
+pytestmark = pytest.mark.slow  # minutes of episodes and training
+
 
 @pytest.mark.parametrize("env_id", ["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
 @pytest.mark.parametrize("algo", ["maskable_ppo", "ppo", "dqn"])
