@@ -617,14 +617,16 @@ class RobotModel:
             fingers.update(self.grippers[arm].joint_values(jaw[:, a]))
         out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
         turns = axis_angle_matrix(self._rev_axes, q[:, self._rev_cols])  # (N, J, 3, 3), all at once
+        # The fingers' revolute joints (four per finger with the linkage) likewise in one call.
+        bends = [j for j in self._tree if j.name in fingers and j.type != "prismatic"]
+        bend = dict(zip((j.name for j in bends), np.moveaxis(axis_angle_matrix(
+            np.array([j.axis for j in bends]), np.stack([fingers[j.name] for j in bends], axis=1)), 1, 0)))
         for j in self._tree:
             T = out[j.parent] @ j.origin
-            if j.name in fingers:
-                v = fingers[j.name]
-                if j.type == "prismatic":
-                    T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * v[:, None]
-                else:
-                    T[:, :3, :3] = T[:, :3, :3] @ axis_angle_matrix(np.broadcast_to(j.axis, (n, 3)), v)
+            if j.name in bend:
+                T[:, :3, :3] = T[:, :3, :3] @ bend[j.name]
+            elif j.name in fingers:  # a prismatic finger
+                T[:, :3, 3] += (T[:, :3, :3] @ j.axis) * fingers[j.name][:, None]
             elif j.type in ("revolute", "continuous"):
                 T[:, :3, :3] = T[:, :3, :3] @ turns[:, self._rev_index[j.name]]
             out[j.child] = T

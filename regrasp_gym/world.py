@@ -320,11 +320,18 @@ class World:
         """Open a gripper to a jaw width in metres (clipped to its stroke), its linkage set exactly, and hold it."""
         if not np.isfinite(width):
             raise ValueError("jaw width must be finite")
-        gripper, joints = self._hands[(body, arm)]
-        uid = self.body_id(body)
-        for name, v in gripper.joint_values(width).items():
-            pb.resetJointState(uid, joints[name], float(v[0]), 0.0, physicsClientId=self._client)
+        self._reset_joints(body, self._jaw_joints(body, arm, width))
         self._drive_jaw(body, arm, width)
+
+    def _jaw_joints(self, body: str, arm: str, width: float) -> dict[int, float]:
+        """A gripper's joint indices and values (rad) at a jaw width (m)."""
+        gripper, joints = self._hands[(body, arm)]
+        return {joints[name]: float(v[0]) for name, v in gripper.joint_values(width).items()}
+
+    def _reset_joints(self, body: str, values: dict[int, float]) -> None:
+        """Teleport joints (index: value) of a body at rest, in one pybullet call."""
+        pb.resetJointStatesMultiDof(self.body_id(body), list(values), targetValues=[[v] for v in values.values()],
+                                    targetVelocities=[[0.0]] * len(values), physicsClientId=self._client)
 
     def _drive_jaw(self, body: str, arm: str, width: float, torque: float | None = None) -> None:
         """Position control of a gripper's driven joints towards a jaw width, up to a torque (N m) each."""
@@ -441,22 +448,23 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (len(JOINT_ORDER),) or not np.all(np.isfinite(q)):
             raise ValueError(f"q must be a finite array of {len(JOINT_ORDER)} joint values")
-        uid = self.body_id("robot")
-        for name, v in zip(JOINT_ORDER, q):
-            pb.resetJointState(uid, self._joint_index[name], float(v), 0.0, physicsClientId=self._client)
-        if jaw is not None:
-            for arm, w in zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))):
-                self.set_jaw(arm, w)
+        values = {self._joint_index[name]: float(v) for name, v in zip(JOINT_ORDER, q)}
+        jaws = () if jaw is None else tuple(zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))))
+        if not all(np.isfinite(w) for _, w in jaws):
+            raise ValueError("jaw widths must be finite")
+        for arm, w in jaws:
+            values.update(self._jaw_joints("robot", arm, w))
+        self._reset_joints("robot", values)
+        for arm, w in jaws:
+            self._drive_jaw("robot", arm, w)
 
     def set_arm_positions(self, arm: str, q) -> None:
         """Teleport one arm's six joints to q (6,), radians."""
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise ValueError("q must be 6 finite joint values")
-        uid = self.body_id("robot")
         p = "RARM" if arm == "right" else "LARM"
-        for i, v in enumerate(q):
-            pb.resetJointState(uid, self._joint_index[f"{p}_JOINT{i}"], float(v), 0.0, physicsClientId=self._client)
+        self._reset_joints("robot", {self._joint_index[f"{p}_JOINT{i}"]: float(v) for i, v in enumerate(q)})
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
         """Drive the joints towards q (15,) (and jaws (2,), m; NaN: leave that gripper) by position control
