@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 ENV = "REGRASP_GYM_CACHE"
 
 
@@ -72,12 +72,12 @@ def _lock(path: Path):
         lock = FileLock(str(path) + ".lock", timeout=1800)
         lock.acquire()
     except (OSError, Timeout):
-        yield
-        return
+        lock = None  # computed unlocked; errors in the body then read as their own
     try:
         yield
     finally:
-        lock.release()
+        if lock is not None:
+            lock.release()
 
 
 def _read(path: Path, key: str) -> dict | None:

@@ -171,15 +171,24 @@ def _boundary_edges(mesh, faces: np.ndarray) -> np.ndarray:
     return mesh.vertices[uniq[count == 1]]
 
 
-def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    """Smallest distance (M,) from 2D points (M, 2) to 2D segments (E, 2, 2)."""
+def _segment_distance(p: np.ndarray, seg: np.ndarray, block: int = 1 << 20) -> np.ndarray:
+    """Smallest distance (M,) from 2D points (M, 2) to 2D segments (E, 2, 2), same units.
+
+    Points go in chunks of about ``block`` point-segment pairs, so that a finely tessellated
+    facet (tens of thousands of triangles and edges) stays within tens of megabytes.
+    """
     if len(seg) == 0:
         return np.full(len(p), np.inf)
     a, b = seg[:, 0], seg[:, 1]
     ab = b - a
-    t = np.clip(np.einsum("med,ed->me", p[:, None] - a, ab) / np.maximum((ab * ab).sum(1), 1e-18), 0, 1)
-    closest = a + t[..., None] * ab
-    return np.sqrt(((p[:, None] - closest) ** 2).sum(-1)).min(1)
+    den = np.maximum((ab * ab).sum(1), 1e-18)
+    out = np.empty(len(p))
+    step = max(1, block // len(seg))
+    for s in range(0, len(p), step):
+        m = p[s:s + step, None]  # (m, 1, 2)
+        t = np.clip(np.einsum("med,ed->me", m - a, ab) / den, 0, 1)
+        out[s:s + step] = np.sqrt(((m - (a + t[..., None] * ab)) ** 2).sum(-1)).min(1)
+    return out
 
 
 def cast_rays(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray, chunk: int = 256):
@@ -369,7 +378,7 @@ def plan_grasps(obj: ObjectModel, params: GraspParams | None = None, collision=N
                 gripper: Gripper | None = None) -> GraspSet:
     """Collision-free, force-closure grasps of an object, in its frame, best first (see the module doc).
 
-    ``gripper`` defaults to the collision model's right gripper (the left is its mirror image).
+    ``gripper`` defaults to the collision model's right gripper (the left one is the same hand).
     """
     from .collision import CollisionModel
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .transforms import axis_angle_matrix
 from .urdf import URDF, Joint
@@ -123,31 +124,31 @@ class Gripper:
         """Smallest and largest jaw width (m)."""
         return float(self.widths[-1]), float(self.widths[0])
 
-    def angle(self, width) -> np.ndarray:
+    def angle(self, width: ArrayLike) -> np.ndarray:
         """The driven joints' angle (rad) at jaw widths (m), clipped to the stroke."""
         return np.interp(np.asarray(width, dtype=float), self.widths[::-1], self.angles[::-1])
 
-    def width_at(self, angle) -> np.ndarray:
+    def width_at(self, angle: ArrayLike) -> np.ndarray:
         """The jaw width (m) at driven-joint angles (rad)."""
         return np.interp(np.asarray(angle, dtype=float), self.angles, self.widths)
 
-    def torque(self, force, width) -> np.ndarray:
+    def torque(self, force: ArrayLike, width: ArrayLike) -> np.ndarray:
         """The torque (N m) on each driven joint with which its pad presses with ``force`` (N) at jaw
         widths (m): by virtual work, the force times the pad's travel across per radian there."""
         lever = -0.5 * np.gradient(self.widths, self.angles)
         return np.asarray(force, dtype=float) * np.interp(np.asarray(width, dtype=float), self.widths[::-1],
                                                           lever[::-1])
 
-    def pad_centre(self, width) -> np.ndarray:
+    def pad_centre(self, width: ArrayLike) -> np.ndarray:
         """Depth (m) of the pads' centre along the TCP's x axis at jaw widths (m)."""
         return np.interp(np.asarray(width, dtype=float), self.widths[::-1], self.pad_depth[::-1])
 
-    def fingertip(self, width) -> np.ndarray:
+    def fingertip(self, width: ArrayLike) -> np.ndarray:
         """Depth (m) of the fingertips (the pads' far ends) along the TCP's x axis at jaw widths (m)."""
         return self.pad_centre(width) + 0.5 * self.pad_length
 
-    def joint_values(self, width) -> dict[str, np.ndarray]:
-        """Every movable gripper joint's value (N,) at jaw widths (N,) (m): drives, then mimics."""
+    def joint_values(self, width: ArrayLike) -> dict[str, np.ndarray]:
+        """Every movable gripper joint's value (N,) (rad, or m for a prismatic one) at jaw widths (N,) (m): drives, then mimics."""
         a = self.angle(np.atleast_1d(width))
         out = {}
         for j in self.joints:
@@ -160,7 +161,7 @@ class Gripper:
                 out[j.name] = mult * out[src] + offset
         return out
 
-    def link_poses(self, width) -> dict[str, np.ndarray]:
+    def link_poses(self, width: ArrayLike) -> dict[str, np.ndarray]:
         """Poses (N, 4, 4) of every gripper link in the TCP frame at jaw widths (N,) (m)."""
         width = np.atleast_1d(np.asarray(width, dtype=float))
         values = self.joint_values(width)

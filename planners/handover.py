@@ -191,7 +191,7 @@ def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.nda
     ci, Ri, hi = gripper_boxes(model, "right", grasp_poses[rows], jaw[rows])
     cj, Rj, hj = gripper_boxes(model, "left", grasp_poses, jaw)
     K = ci.shape[1]
-    radius = [np.linalg.norm(h, axis=1) + margin for h in (hi, hj)]  # (K,) per arm
+    radius = [np.linalg.norm(h + margin, axis=1) for h in (hi, hj)]  # (K,) per arm, of the grown boxes
     # Whole hands: a sphere about each hand's mean box centre holding all its (grown) boxes.
     mi, mj = ci.mean(axis=1), cj.mean(axis=1)
     ri = (np.linalg.norm(ci - mi[:, None], axis=-1) + radius[0]).max(axis=1)
@@ -283,9 +283,12 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
     """An object's hand-over configurations and hand-hand matrix, cached on disk per object.
 
     Computing them (tens of seconds, once per object) runs in ``workers`` processes (default:
-    one per core, at most 4); the result does not depend on how many.
+    one per core this process may use, at most 4); the result does not depend on how many.
     """
-    workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
+    if workers is None:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = min(4, cores)
+    workers = max(1, int(workers))
     robot = robot or shared_robot()
     params = params or HandoverParams()
     model = model or CollisionModel(robot)
@@ -299,7 +302,7 @@ def handover_set(prepared, robot: RobotModel | None = None, params: HandoverPara
     def compute() -> dict:
         g = prepared.grasps
         with ticking(f"{prepared.object.name}: hand-over tables ({len(rotations)} rotations x {len(g)} grasps x 2 "
-                     f"arms, and the hand-hand matrix, {workers or 1} process(es); cached once done)"):
+                     f"arms, and the hand-hand matrix, {workers} process(es); cached once done)"):
             return _tables(g, robot, model, position, rotations, params, seed, workers)
 
     a, loaded = cached("handover", digest, keep, compute)

@@ -545,7 +545,7 @@ class RobotModel:
 
         h = hashlib.sha256(np.ascontiguousarray(self.base_pose).tobytes())
         for j in sorted(self.urdf.joints.values(), key=lambda j: j.name):
-            h.update(repr((j.name, j.type, j.parent, j.child, j.lower, j.upper, j.velocity)).encode())
+            h.update(repr((j.name, j.type, j.parent, j.child, j.lower, j.upper, j.velocity, j.mimic)).encode())
             h.update(np.ascontiguousarray(j.origin).tobytes() + np.ascontiguousarray(j.axis).tobytes())
         for name in sorted(self.urdf.links):
             for shape in self.urdf.links[name].shapes:
@@ -644,7 +644,7 @@ class RobotModel:
 
     @property
     def jaw_limits(self) -> tuple[float, float]:
-        """Smallest and largest jaw width in metres (the right gripper's; the left is its mirror image)."""
+        """Smallest and largest jaw width in metres (the right gripper's; the left one is the same hand)."""
         return self.grippers["right"].limits
 
 

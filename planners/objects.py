@@ -208,6 +208,8 @@ def decompose(mesh: trimesh.Trimesh, threshold: float = 0.02, seed: int = 0, lab
         coacd.set_log_level("error")
         with ticking(f"{label}: decomposing {len(mesh.faces):,} triangles into convex pieces (coacd, once per mesh)"):
             parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=seed)
+        if not parts:
+            raise MeshError(f"{label}: coacd returned no convex pieces; pass them with pieces=[...]")
         hulls = [trimesh.Trimesh(v, f, process=False).convex_hull for v, f in parts]
         return {"vertices": np.concatenate([h.vertices for h in hulls]),
                 "faces": np.concatenate([h.faces for h in hulls]),

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.regrasp import RegraspParams
 from planners.tasks import WORK_SPOT, table_pose
 from planners.transforms import invert_pose, make_pose, rotation_angle
 
@@ -22,7 +23,7 @@ from .world import GRIP_FORCE, World
 
 CAUSES = ("held", "touches_table", "touches_object", "pads_miss", "slipped", "fell")
 LIFT = 0.10  # m
-APPROACH = 0.06  # m, the planners' pre-grasp distance
+APPROACH = RegraspParams().approach  # m, the planners' pre-grasp distance
 
 
 @dataclass(frozen=True)
@@ -92,12 +93,12 @@ def _trial(w: World, g, i: int, pre: np.ndarray, grasp: np.ndarray, grip_force: 
             return "touches_object", np.nan, np.nan
     start = w.pose("object")
     w.forget_contacts("object")
-    w.grip("right", grip_force, body="gripper")
+    w.grip("right", grip_force, body="gripper", width=float(g.jaw[i]))
     w.step(CLOSE_STEPS)
     pads = set(w.gripper("right", "gripper").pads)
     if not pads <= {c.link_a for c in w.contacts("gripper", "object", max_distance=1e-3)}:
         return "pads_miss", np.nan, np.nan
-    held = invert_pose(w.link_pose("rarm_tcp", "gripper")) @ w.pose("object")
+    held = invert_pose(w.link_pose(w.gripper("right", "gripper").tcp, "gripper")) @ w.pose("object")
     lift_steps = 120  # 0.2 m/s
     for t in np.arange(1, lift_steps + 1) / lift_steps:
         up = grasp.copy()
@@ -105,7 +106,7 @@ def _trial(w: World, g, i: int, pre: np.ndarray, grasp: np.ndarray, grip_force: 
         w.move_gripper("gripper", up)
         w.step(1)
     w.step(240)
-    now = invert_pose(w.link_pose("rarm_tcp", "gripper")) @ w.pose("object")
+    now = invert_pose(w.link_pose(w.gripper("right", "gripper").tcp, "gripper")) @ w.pose("object")
     slip = float(np.linalg.norm(now[:3, 3] - held[:3, 3]))
     turn = float(rotation_angle(now[:3, :3], held[:3, :3]))
     if w.pose("object")[2, 3] - start[2, 3] < 0.5 * LIFT:

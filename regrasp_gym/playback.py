@@ -117,7 +117,7 @@ class Player:
                 self.world.attach(self.object_name, tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
         elif arm is not None:
             self.gripping.add(arm)
-            self.world.grip(arm, self.grip_force)
+            self.world.grip(arm, self.grip_force, width=float(self.grasps.jaw[grasp]))
             self.world.drive(self.q, self._targets(), steps=CLOSE_STEPS)
 
     def _close(self, arm: str, width: float, grasp: int) -> None:

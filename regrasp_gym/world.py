@@ -275,21 +275,13 @@ class World:
         self._bodies[name] = _Body(uid, self._link_map(uid))
         gripper = Gripper.from_urdf(load_urdf(path), "right")
         self._link_gripper(name, "right", gripper)
-        self._gripper_tcp[name] = self._tcp_offset(uid)
+        self._gripper_tcp[name] = gripper.hand_to_tcp  # the URDF's root link is the hand
         com = np.linalg.inv(self._inertial_frame(uid))  # the hand frame in its inertial frame
         cid = pb.createConstraint(uid, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], com[:3, 3].tolist(), [0, 0, 0],
                                   matrix_to_quaternion(com[:3, :3]).tolist(), physicsClientId=self._client)
         self._mounts[name] = cid
         self.set_gripper(name, np.eye(4) if tcp_pose is None else tcp_pose, gripper.stroke if jaw is None else jaw)
         return uid
-
-    def _tcp_offset(self, uid: int) -> np.ndarray:
-        """The TCP's pose in the gripper's base (hand) frame."""
-        links = self._link_map(uid)
-        s = pb.getLinkState(uid, links["rarm_tcp"], computeForwardKinematics=True, physicsClientId=self._client)
-        pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
-        base = make_pose(quaternion_to_matrix(orn), pos) @ np.linalg.inv(self._inertial_frame(uid))
-        return np.linalg.inv(base) @ make_pose(quaternion_to_matrix(s[5]), s[4])
 
     def set_gripper(self, name: str, tcp_pose, jaw: float) -> None:
         """Teleport a free gripper so that its TCP is at a world pose, jaw opened to a width (m)."""
@@ -304,9 +296,11 @@ class World:
         pb.changeConstraint(self._mounts[name], hand[:3, 3].tolist(), matrix_to_quaternion(hand[:3, :3]).tolist(),
                             maxForce=MOUNT_FORCE, physicsClientId=self._client)
 
-    def close_gripper(self, name: str, force: float = GRIP_FORCE, steps: int = 240) -> None:
-        """Close a free gripper's fingers under a grip force limit (N) for a number of time steps."""
-        self.grip("right", force, body=name)
+    def close_gripper(self, name: str, force: float = GRIP_FORCE, steps: int = 240,
+                      width: float | None = None) -> None:
+        """Close a free gripper's fingers under a grip force limit (N), reached at jaw width ``width``
+        (m; see ``grip``), for a number of time steps."""
+        self.grip("right", force, body=name, width=width)
         self.step(steps)
 
     # -- grippers ----------------------------------------------------------------------
@@ -344,11 +338,13 @@ class World:
                                      force=info[10] if torque is None else torque, maxVelocity=info[11],
                                      physicsClientId=self._client)
 
-    def grip(self, arm: str, force: float = GRIP_FORCE, body: str = "robot") -> None:
+    def grip(self, arm: str, force: float = GRIP_FORCE, body: str = "robot", width: float | None = None) -> None:
         """Close a gripper until its pads press with ``force`` (N): the driven joints' torque is
-        limited to what gives that pad force through the linkage at the current opening."""
+        limited to what gives that pad force through the linkage where the pads meet the object,
+        at jaw width ``width`` (m; default: the current opening)."""
         gripper, _ = self._hands[(body, arm)]
-        self._drive_jaw(body, arm, 0.0, torque=float(gripper.torque(force, self.jaw_width(arm, body))))
+        at = self.jaw_width(arm, body) if width is None else float(width)
+        self._drive_jaw(body, arm, 0.0, torque=float(gripper.torque(force, at)))
 
     def set_friction(self, body: str, friction: float, links=None, **dynamics) -> None:
         """Coulomb friction coefficient of a body's links (all, or those named), and other

@@ -60,7 +60,7 @@ def test_cache_can_be_turned_off(tmp_path, monkeypatch):
     assert not loaded and not loaded2
 
 
-def _compute_once(folder: str, log: str, out: str) -> None:
+def _compute_once(folder: str, log: str, out: str, start) -> None:
     import os
     import time
 
@@ -69,9 +69,10 @@ def _compute_once(folder: str, log: str, out: str) -> None:
     def compute():
         with open(log, "a") as f:
             f.write("computed\n")
-        time.sleep(0.5)  # long enough for the other process to arrive meanwhile
+        time.sleep(0.5)  # the other process, started together, asks meanwhile
         return {"x": np.arange(5)}
 
+    start.wait()  # both ask for the entry at once
     arrays, _ = cached("demo", "digest", {"p": 1}, compute)
     np.save(out, arrays["x"])
 
@@ -81,7 +82,9 @@ def test_two_processes_compute_an_entry_once(tmp_path):
 
     ctx = multiprocessing.get_context("fork")
     log = tmp_path / "log.txt"
-    procs = [ctx.Process(target=_compute_once, args=(str(tmp_path / "cache"), str(log), str(tmp_path / f"{k}.npy")))
+    start = ctx.Barrier(2)
+    procs = [ctx.Process(target=_compute_once,
+                         args=(str(tmp_path / "cache"), str(log), str(tmp_path / f"{k}.npy"), start))
              for k in range(2)]
     for p in procs:
         p.start()

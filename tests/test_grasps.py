@@ -72,7 +72,7 @@ def test_grasp_frames_put_the_contacts_on_the_pads():
     np.testing.assert_allclose(local[:, 1:], 0.0, atol=1e-12)
     offset = local[:, 0] - GRIPPER.pad_centre(g.jaw)
     reach = 0.5 * GRIPPER.pad_length - PARAMS.patch_radius
-    assert set(np.round(offset / reach, 9)) == {0.0, 1.0}
+    assert set(np.round(offset / reach, 9)) == set(PARAMS.depths)
     # Eight hands about each contact axis at most per depth, 45 degrees apart; no two alike.
     assert np.bincount(g.pair).max() <= PARAMS.rotations * len(PARAMS.depths)
     assert len(distinct(g.poses, PARAMS)) == len(g)

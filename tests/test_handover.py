@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planners.collision import CollisionModel
-from planners.handover import (HandoverParams, handover_map, handover_rotations, handover_set,
+from planners.handover import (HandoverParams, _fork_context, handover_map, handover_rotations, handover_set,
                                point_manipulability)
 from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
 from planners.transforms import rotation_angle
@@ -137,6 +137,7 @@ def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handover
 def test_the_tables_are_the_same_in_any_number_of_processes(robot, prepared, monkeypatch):
     monkeypatch.setenv("REGRASP_GYM_CACHE", "off")
     params = HandoverParams(subdivisions=0, spins=2)  # 24 rotations: quick
+    assert _fork_context() is not None  # so that two workers do run in two processes
     one = handover_set(prepared["t_tube"], robot, params, workers=1)
     two = handover_set(prepared["t_tube"], robot, params, workers=2)
     assert len(one.q) > 0
