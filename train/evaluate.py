@@ -43,8 +43,8 @@ def summarise(records: list[dict]) -> dict:
     n, k = len(records), int(sum(r["success"] for r in records))
     low, high = wilson_interval(k, n)
 
-    def mean(key, rows=records):
-        return float(np.mean([r[key] for r in rows])) if rows else float("nan")
+    def mean(key, rows=records):  # None (JSON null) where there is nothing to average
+        return float(np.mean([r[key] for r in rows])) if rows else None
 
     won = [r for r in records if r["success"]]
     cells: dict[str, list] = {}
@@ -52,7 +52,7 @@ def summarise(records: list[dict]) -> dict:
         c = cells.setdefault(f"{r['init_placement']}->{r['goal_placement']}", [0, 0])
         c[0] += int(r["success"])
         c[1] += 1
-    return {"episodes": n, "successes": k, "success": k / n if n else float("nan"), "low": low, "high": high,
+    return {"episodes": n, "successes": k, "success": k / n if n else None, "low": low, "high": high,
             "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time"),
             "success_steps": mean("steps", won), "success_execution_time": mean("execution_time", won),
             "cells": dict(sorted(cells.items()))}
@@ -80,10 +80,14 @@ def print_table(table: dict) -> None:
     print("| policy | success [95% CI] | steps | planning (s) | robot time (s) | steps, successes | "
           "robot time, successes (s) |")
     print("|---|---:|---:|---:|---:|---:|---:|")
+    def num(x, spec: str) -> str:
+        return "-" if x is None else format(x, spec)
+
     for name, s in table.items():
-        print(f"| {name} | {100 * s['success']:.0f}% [{100 * s['low']:.0f}, {100 * s['high']:.0f}] | "
-              f"{s['steps']:.1f} | {s['planning_time']:.2f} | {s['execution_time']:.1f} | {s['success_steps']:.1f} | "
-              f"{s['success_execution_time']:.1f} |")
+        print(f"| {name} | {num(None if s['success'] is None else 100 * s['success'], '.0f')}% [{100 * s['low']:.0f}, "
+              f"{100 * s['high']:.0f}] | {num(s['steps'], '.1f')} | {num(s['planning_time'], '.2f')} | "
+              f"{num(s['execution_time'], '.1f')} | {num(s['success_steps'], '.1f')} | "
+              f"{num(s['success_execution_time'], '.1f')} |")
 
 
 def plot(table: dict, path, title: str = "") -> None:
