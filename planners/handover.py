@@ -332,7 +332,7 @@ def _tables(grasps, robot: RobotModel, model: CollisionModel, position, rotation
         else:
             for arm in ARMS:  # build the IK seed tables once, before the workers inherit them
                 robot.arm(arm).ik(np.eye(4)[None], seeds_per_round=(1,))
-            with context.Pool(workers) as pool:
+            with context.Pool(workers, initializer=_own_stderr) as pool:
                 done = pool.map(_part, parts, chunksize=1)
     finally:
         _JOB = ()
@@ -344,6 +344,14 @@ def _tables(grasps, robot: RobotModel, model: CollisionModel, position, rotation
     out["hand_hand"] = np.concatenate([h[0] for h in hands]) if hands else np.zeros((0, 0), bool)
     out["hand_hand_exact"] = np.concatenate([h[1] for h in hands]) if hands else np.zeros((0, 0), bool)
     return out
+
+
+def _own_stderr() -> None:
+    """A forked worker's own stderr: the parent's progress thread may have held the old one's
+    lock at the fork, and no thread of the child would ever release it."""
+    import sys
+
+    sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115 - lives as long as the worker
 
 
 def _fork_context():
