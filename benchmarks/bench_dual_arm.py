@@ -1,11 +1,12 @@
 """Dual-arm and mixed regrasp: offline precomputation per object, and online planning per task.
 
     python benchmarks/bench_dual_arm.py [--yaws 20] [--seed 0] [--objects t_tube l_block box_part]
-                                        [--planners single dual mixed]
+                                        [--planners single dual mixed] [--offline]
 
 Offline, per object, in a fresh cache: grasps, placements and hand-over configurations
 (the robot-wide hand-over position map is timed once, first), then the same again from the
-disk cache. Online, for each (initial placement, goal placement) pair, ``--yaws`` tasks with
+disk cache, with the share of (right-hand grasp, left-hand grasp) pairs whose hands collide,
+grown by the hand margin and as they are (``--offline``: this table only). Online, for each (initial placement, goal placement) pair, ``--yaws`` tasks with
 random initial and goal yaws at the work spot, the same tasks for every planner; planning
 time includes IK at the two ends, graph building, search and motion planning. The paper
 reports up to 10 s for IK and collision at the initial and goal placements and up to 3
@@ -56,12 +57,17 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--objects", nargs="+", default=list(BUILTIN_OBJECTS))
     ap.add_argument("--planners", nargs="+", default=["single", "dual", "mixed"])
+    ap.add_argument("--offline", action="store_true", help="the offline table only")
     args = ap.parse_args()
     pre = offline(args.objects)
-    print("\n| object | grasps | hand-over (rotation, arm, grasp) reachable | offline cold (s) | offline cached (s) |")
-    print("|---|---:|---:|---:|---:|")
+    print("\n| object | grasps | hand-over (rotation, arm, grasp) reachable | hand pairs colliding: grown / exact "
+          "| offline cold (s) | offline cached (s) |")
+    print("|---|---:|---:|---|---:|---:|")
     for name, ((cold, warm), prepared, hs) in pre.items():
-        print(f"| {name} | {len(prepared.grasps)} | {len(hs.rotation)} | {cold:.1f} | {warm:.3f} |")
+        print(f"| {name} | {len(prepared.grasps)} | {len(hs.rotation)} | {hs.hand_hand.mean():.1%} / "
+              f"{hs.hand_hand_exact.mean():.1%} | {cold:.1f} | {warm:.3f} |")
+    if args.offline:
+        return
     print("\n| object | planner | tasks | solved | median (s) | p95 (s) | median motion (s) | hand-overs tried (mean) | failures |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---|")
     overall: dict = {p: [] for p in args.planners}
