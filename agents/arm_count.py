@@ -14,6 +14,7 @@ the metrics below compare choices with it.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,9 +98,10 @@ class ArmCountPredictor:
 
     def __init__(self, hidden: int = 64, mean=None, std=None, seed: int = 0):
         torch = _torch()
-        torch.manual_seed(seed)
         self.hidden = hidden
-        self.net = _network(len(FEATURES), hidden).double()
+        with torch.random.fork_rng(devices=[]):  # seeded weights; the caller's torch RNG is left as it was
+            torch.manual_seed(seed)
+            self.net = _network(len(FEATURES), hidden).double()
         self.mean = np.zeros(len(FEATURES)) if mean is None else np.asarray(mean, float)
         self.std = np.ones(len(FEATURES)) if std is None else np.asarray(std, float)
         self._objects: dict = {}  # per object: its feature context
@@ -167,12 +169,15 @@ class ArmCountPredictor:
         from planners.objects import ObjectModel, load_object
         from planners.prepare import PreparedObject, prepare_object
 
-        key = str(obj) if isinstance(obj, (str, Path)) else id(obj)
+        # Keyed by what the object is (its mesh digest), not by id(): ids are reused once freed.
+        model = obj.object if isinstance(obj, PreparedObject) else obj if isinstance(obj, ObjectModel) else None
+        key = str(obj) if model is None else model.digest
+        if isinstance(obj, PreparedObject):  # its own grasps, maybe planned with other parameters
+            key += hashlib.sha256(obj.grasps.poses.tobytes()).hexdigest()
         if key not in self._objects:
             if len(self._objects) > 32:
                 self._objects.clear()
-            prepared = obj if isinstance(obj, PreparedObject) else prepare_object(
-                obj if isinstance(obj, ObjectModel) else load_object(obj))
+            prepared = obj if isinstance(obj, PreparedObject) else prepare_object(model or load_object(obj))
             self._objects[key] = object_context(prepared)
         return self._objects[key]
 

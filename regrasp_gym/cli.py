@@ -196,7 +196,7 @@ def _handover_map(args: argparse.Namespace) -> int:
         try:
             _draw_handover_map(hmap, args.out)
         except ImportError:
-            print("regrasp handover-map: --out needs matplotlib (pip install 'regrasp-gym[train]')", file=sys.stderr)
+            print("regrasp handover-map: --out needs matplotlib, a dependency of regrasp-gym (pip install matplotlib)", file=sys.stderr)
             return 2
         report["figure"] = args.out
     if args.json:

@@ -138,6 +138,7 @@ class RegraspEnv(gym.Env):
         self._held = -1
         self._goal = (0, 0.0, np.eye(4))
         self._mask = np.zeros(self.actions.n, bool)
+        self._task: dict | None = None  # set by reset()
         self._sites: dict = {}
         self._episode_sites: dict = {}
         self._plan_rng = np.random.default_rng(0)
@@ -208,8 +209,9 @@ class RegraspEnv(gym.Env):
             reward = -((pos > POSITION_TOLERANCE) | (rot > ROTATION_TOLERANCE)).astype(np.float64)
         else:
             reward = -(pos + rot / np.pi)
-        infos = [info] if isinstance(info, dict) else list(info) if info is not None else []
-        failed = np.array([i.get("failure") in PENALISED for i in infos], dtype=float)
+        if isinstance(info, dict):  # one info for every goal of the batch
+            return reward - self.failure_penalty * float(info.get("failure") in PENALISED)
+        failed = np.array([i.get("failure") in PENALISED for i in ([] if info is None else list(info))], dtype=float)
         if len(failed) == np.size(reward):
             reward = reward - self.failure_penalty * failed.reshape(np.shape(reward))
         return reward
@@ -236,6 +238,8 @@ class RegraspEnv(gym.Env):
     @property
     def task(self) -> dict:
         """The episode's task: initial and goal placement and yaw (rad), and the goal pose."""
+        if self._task is None:
+            raise gym.error.ResetNeeded("there is no task before reset(); call env.reset() first")
         return dict(self._task)
 
     def _start(self, init: int, init_yaw: float, goal: int, goal_yaw: float) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 import pybullet as pb
 
 from planners.gripper import Gripper
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, default_base_pose, shared_robot, tcp_link
+from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix, default_base_pose, shared_robot, tcp_link
 from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
 from planners.urdf import load_urdf
@@ -459,7 +459,7 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise ValueError("q must be 6 finite joint values")
-        p = "RARM" if arm == "right" else "LARM"
+        p = arm_prefix(arm)  # validates
         self._reset_joints("robot", {self._joint_index[f"{p}_JOINT{i}"]: float(v) for i, v in enumerate(q)})
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:

@@ -99,3 +99,29 @@ def test_the_shipped_model_answers_regrasp_choose(handovers, capsys):
     assert r["time_single"] > 0 and r["time_dual"] > 0
     assert main(["choose", "box_part", "--init", "0", "--goal", "99"]) == 2
     assert "placement 99 does not exist" in capsys.readouterr().err
+
+
+def test_the_predictor_leaves_the_torch_rng_alone_and_is_seeded():
+    import torch
+
+    torch.manual_seed(5)
+    expected = torch.rand(3)
+    torch.manual_seed(5)
+    a, b = ArmCountPredictor(seed=1), ArmCountPredictor(seed=1)
+    np.testing.assert_array_equal(torch.rand(3).numpy(), expected.numpy())
+    for p, q in zip(a.net.parameters(), b.net.parameters()):
+        assert torch.equal(p, q)
+
+
+def test_object_contexts_are_kept_by_what_the_object_is(monkeypatch):
+    import agents.arm_count as arm_count
+    from planners.objects import load_object
+
+    built = []
+    monkeypatch.setattr(arm_count, "object_context", lambda prepared: built.append(prepared.object.name) or
+                        prepared.object.name)
+    p = ArmCountPredictor()
+    assert p._context(load_object("l_block")) == "l_block"
+    assert p._context(load_object("l_block")) == "l_block"  # another model of the same mesh: kept
+    assert p._context(load_object("box_part")) == "box_part"  # whatever id() the new model has
+    assert built == ["l_block", "box_part"]

@@ -82,6 +82,20 @@ def test_compute_reward_is_vectorised(envs):
     assert r.shape == (5,) and r[0] == 0.0 and r[1] == -1.0
     pos, rot = goal_distances(a, g)
     assert pos.shape == rot.shape == (5,) and abs(pos[1] - 0.02) < 1e-12
+    # A failed action's penalty holds for every goal of a batch that comes with one info.
+    failed = env.compute_reward(a, g, {"failure": "ik"})
+    np.testing.assert_array_equal(failed, r - env.failure_penalty)
+    per_goal = env.compute_reward(a[:2], g[:2], [{"failure": "ik"}, {"failure": ""}])
+    np.testing.assert_array_equal(per_goal, r[:2] - env.failure_penalty * np.array([1.0, 0.0]))
+
+
+def test_the_task_before_reset_says_to_reset(prepared):
+    env = gym.make("SingleArmRegrasp-v0", object="l_block")
+    try:
+        with pytest.raises(gym.error.ResetNeeded, match="reset"):
+            env.unwrapped.task
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("name", ENVS)

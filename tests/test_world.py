@@ -102,3 +102,9 @@ def test_jaw_and_tcp(world, robot):
         assert p0[1, 3] - p1[1, 3] - thickness == pytest.approx(width, abs=1e-6)  # between the pads' faces
         assert world.jaw_width(arm) == pytest.approx(width, abs=1e-9)
     world.set_joint_positions(HOME, jaw=[0.085, 0.085])
+
+
+def test_an_unknown_arm_name_is_refused():
+    with World() as world:
+        with pytest.raises(ValueError, match="arm"):
+            world.set_arm_positions("middle", np.zeros(6))
