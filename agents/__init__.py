@@ -3,4 +3,4 @@
 from .experts import EXPERTS, DualArmExpert, MixedExpert, PlannerExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 
 __all__ = ["EXPERTS", "DualArmExpert", "MixedExpert", "PlannerExpert", "RandomMaskedPolicy", "SingleArmExpert", "rollout"]
-__version__ = "0.1.0"
+from planners import __version__  # noqa: E402  (the one version string)

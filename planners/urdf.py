@@ -70,13 +70,6 @@ class URDF:
             link = j.parent
         return out[::-1]
 
-    def parent_of(self, link: str) -> str | None:
-        """Name of the parent link of a link (None for the root)."""
-        for j in self.joints.values():
-            if j.child == link:
-                return j.parent
-        return None
-
 
 def _origin(el) -> np.ndarray:
     if el is None:

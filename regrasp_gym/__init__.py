@@ -7,7 +7,7 @@ Importing the package registers ``SingleArmRegrasp-v0`` and ``DualArmRegrasp-v0`
 from gymnasium.envs.registration import register, registry
 
 __all__ = ["Camera", "Contact", "World", "RegraspEnv", "SingleArmRegrasp", "DualArmRegrasp"]
-__version__ = "0.1.0"
+from planners import __version__  # noqa: E402  (the one version string)
 
 MAX_EPISODE_STEPS = 16
 

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from planners import __version__
+
 
 def _demo(args: argparse.Namespace) -> int:
     """Run one expert episode in an environment; show it in the GUI or write a video."""
@@ -322,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="regrasp",
         description="Single-arm and dual-arm regrasp planning for a HiroNX robot in pybullet.")
-    parser.add_argument("--version", action="version", version="regrasp-gym 0.1.0")
+    parser.add_argument("--version", action="version", version=f"regrasp-gym {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     demo = sub.add_parser("demo", help="run an expert episode in an environment (GUI or video)")
     demo.add_argument("--env", default="DualArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])

@@ -263,11 +263,6 @@ class RegraspEnv(gym.Env):
         R = T[:3, :3] @ P[k, :3, :3].T
         return _ObjectState(T, True, k, float(np.arctan2(R[1, 0], R[0, 0])))
 
-    def _yaw(self, b: int) -> float:
-        """The yaw (rad) of place bin b: every 2 pi / yaw_bins, and the last bin the goal's."""
-        B = self.actions.yaw_bins
-        return self._goal[1] if b == B else 2 * np.pi * b / B
-
     def _precondition(self, p: Primitive) -> bool:
         """Whether the state allows the primitive at all (before IK)."""
         o, holder = self._object, self._robot.holder

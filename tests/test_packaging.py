@@ -47,6 +47,17 @@ def test_the_three_packages_import():
         assert pkg.__version__ == importlib.metadata.version("regrasp-gym")
 
 
+def test_the_version_is_written_once():
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    files = [root / "pyproject.toml", *(p for d in ("planners", "regrasp_gym", "agents") for p in (root / d).rglob("*.py"))]
+    written = [f.relative_to(root).as_posix() for f in files
+               if re.search(r"^(__version__|version)\s*=\s*\"\d", f.read_text(), re.M)]
+    assert written == ["planners/__init__.py"], written
+    assert re.search(r'^dynamic = \["version"\]', (root / "pyproject.toml").read_text(), re.M)
+
+
 def test_console_script_help_and_demo(capsys, tmp_path, handovers):
     # The installed entry point beside this interpreter, as a user runs it.
     exe = Path(sys.executable).parent / "regrasp"
