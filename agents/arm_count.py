@@ -169,15 +169,17 @@ class ArmCountPredictor:
         from planners.objects import ObjectModel, load_object
         from planners.prepare import PreparedObject, prepare_object
 
-        # Keyed by what the object is (its mesh digest), not by id(): ids are reused once freed.
-        model = obj.object if isinstance(obj, PreparedObject) else obj if isinstance(obj, ObjectModel) else None
-        key = str(obj) if model is None else model.digest
-        if isinstance(obj, PreparedObject):  # its own grasps, maybe planned with other parameters
-            key += hashlib.sha256(obj.grasps.poses.tobytes()).hexdigest()
+        # Keyed by what the object is (its mesh digest, and a prepared one's own grasps), not by
+        # id(): ids are reused once freed.
+        if isinstance(obj, PreparedObject):
+            key = obj.object.digest + hashlib.sha256(obj.grasps.poses.tobytes()).hexdigest()
+        else:
+            key = obj.digest if isinstance(obj, ObjectModel) else str(obj)
         if key not in self._objects:
             if len(self._objects) > 32:
                 self._objects.clear()
-            prepared = obj if isinstance(obj, PreparedObject) else prepare_object(model or load_object(obj))
+            prepared = obj if isinstance(obj, PreparedObject) else prepare_object(
+                obj if isinstance(obj, ObjectModel) else load_object(obj))
             self._objects[key] = object_context(prepared)
         return self._objects[key]
 

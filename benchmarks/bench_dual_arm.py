@@ -6,7 +6,8 @@
 Offline, per object, in a fresh cache: grasps, placements and hand-over configurations
 (the robot-wide hand-over position map is timed once, first), then the same again from the
 disk cache, with the share of (right-hand grasp, left-hand grasp) pairs whose hands collide,
-grown by the hand margin and as they are (``--offline``: this table only). Online, for each (initial placement, goal placement) pair, ``--yaws`` tasks with
+grown by the hand margin and as they are (``--offline``: this table only). Online, for each
+(initial placement, goal placement) pair, ``--yaws`` tasks with
 random initial and goal yaws at the work spot, the same tasks for every planner; planning
 time includes IK at the two ends, graph building, search and motion planning. The paper
 reports up to 10 s for IK and collision at the initial and goal placements and up to 3

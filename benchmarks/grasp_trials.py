@@ -45,6 +45,17 @@ def main() -> None:
         worst = (f"{1e3 * out.slip[held].max():.1f}, {np.degrees(out.turn[held].max()):.1f}" if held.any() else "-")
         print(f"| {name} | {len(out.cause)} | " + " | ".join(str(c[k]) for k in CAUSES)
               + f" | {100 * held.mean():.0f}% | {worst} | {s:.0f} |")
+    print("\nThe grasps that did not hold (rank: by epsilon quality, best 0):\n")
+    for name, out, _ in rows:
+        g = prepare_object(name).grasps  # from the cache
+        for i in np.flatnonzero(~out.held):
+            k = out.grasp[i]
+            axis = np.diff(g.contacts[k], axis=0)[0]
+            axis /= np.linalg.norm(axis)
+            lean = np.degrees(np.arccos(np.clip(np.abs(g.normals[k] @ axis), 0.0, 1.0))).max()
+            print(f"- {name}: {out.cause[i]}, grasp {k} of {len(g)}, quality {g.quality[k]:.3f}, contacts "
+                  f"{1e3 * g.jaw[k]:.1f} mm apart, a contact normal {lean:.1f} deg from the closing axis; "
+                  f"moved {1e3 * out.slip[i]:.1f} mm, {np.degrees(out.turn[i]):.1f} deg in the hand")
 
 
 if __name__ == "__main__":

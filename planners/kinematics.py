@@ -529,6 +529,10 @@ class RobotModel:
         self._rev_index = {j.name: k for k, j in enumerate(revolute)}
         self._rev_axes = np.array([j.axis for j in revolute])
         self._rev_cols = np.array([self._column[j.name] for j in revolute])
+        # The fingers' revolute linkage joints, turned in one batch by link_poses.
+        moving = {j.name for g in self.grippers.values() for j in g.joints if j.type != "fixed"}
+        self._bends = [j for j in self._tree if j.name in moving and j.type != "prismatic"]
+        self._bend_axes = np.array([j.axis for j in self._bends]).reshape(-1, 3)
 
     def arm(self, arm: str = "right", waist_free: bool = False) -> ArmKinematics:
         """The (cached) kinematic chain of one arm."""
@@ -617,10 +621,8 @@ class RobotModel:
             fingers.update(self.grippers[arm].joint_values(jaw[:, a]))
         out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
         turns = axis_angle_matrix(self._rev_axes, q[:, self._rev_cols])  # (N, J, 3, 3), all at once
-        # The fingers' revolute joints (four per finger with the linkage) likewise in one call.
-        bends = [j for j in self._tree if j.name in fingers and j.type != "prismatic"]
-        bend = dict(zip((j.name for j in bends), np.moveaxis(axis_angle_matrix(
-            np.array([j.axis for j in bends]), np.stack([fingers[j.name] for j in bends], axis=1)), 1, 0)))
+        bend = dict(zip((j.name for j in self._bends), np.moveaxis(axis_angle_matrix(
+            self._bend_axes, np.stack([fingers[j.name] for j in self._bends], axis=1)), 1, 0)))
         for j in self._tree:
             T = out[j.parent] @ j.origin
             if j.name in bend:

@@ -95,10 +95,10 @@ def _trial(w: World, g, i: int, pre: np.ndarray, grasp: np.ndarray, grip_force: 
     w.forget_contacts("object")
     w.grip("right", grip_force, body="gripper", width=float(g.jaw[i]))
     w.step(CLOSE_STEPS)
-    pads = set(w.gripper("right", "gripper").pads)
-    if not pads <= {c.link_a for c in w.contacts("gripper", "object", max_distance=1e-3)}:
+    hand = w.gripper("right", "gripper")
+    if not set(hand.pads) <= {c.link_a for c in w.contacts("gripper", "object", max_distance=1e-3)}:
         return "pads_miss", np.nan, np.nan
-    held = invert_pose(w.link_pose(w.gripper("right", "gripper").tcp, "gripper")) @ w.pose("object")
+    held = invert_pose(w.link_pose(hand.tcp, "gripper")) @ w.pose("object")
     lift_steps = 120  # 0.2 m/s
     for t in np.arange(1, lift_steps + 1) / lift_steps:
         up = grasp.copy()
@@ -106,7 +106,7 @@ def _trial(w: World, g, i: int, pre: np.ndarray, grasp: np.ndarray, grip_force: 
         w.move_gripper("gripper", up)
         w.step(1)
     w.step(240)
-    now = invert_pose(w.link_pose(w.gripper("right", "gripper").tcp, "gripper")) @ w.pose("object")
+    now = invert_pose(w.link_pose(hand.tcp, "gripper")) @ w.pose("object")
     slip = float(np.linalg.norm(now[:3, 3] - held[:3, 3]))
     turn = float(rotation_angle(now[:3, :3], held[:3, :3]))
     if w.pose("object")[2, 3] - start[2, 3] < 0.5 * LIFT:

@@ -119,6 +119,7 @@ class World:
         self._bodies: dict[str, _Body] = {}
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
         self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
+        self._drive_limits: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
         self._gripper_tcp: dict[str, np.ndarray] = {}
         self._mounts: dict[str, int] = {}  # free gripper -> the constraint that holds it
         self._mimic: dict[tuple[str, str], tuple[int, np.ndarray]] = {}  # (body, arm) -> uid, (joint, source, mult, offset)
@@ -160,6 +161,9 @@ class World:
         mimic = [(joints[j.name], joints[j.mimic[0]], j.mimic[1], j.mimic[2]) for j in gripper.joints
                  if j.type != "fixed" and j.mimic is not None]
         self._hands[(body, arm)] = (gripper, joints)
+        # Each drive's effort (N m) and speed (rad/s) limits, as the URDF gives them.
+        self._drive_limits[(body, arm)] = {d: pb.getJointInfo(uid, joints[d], physicsClientId=self._client)[10:12]
+                                           for d in gripper.drives}
         self._mimic[(body, arm)] = (uid, np.array(mimic, dtype=float).reshape(-1, 4))
 
     def _follow_mimics(self) -> None:
@@ -333,9 +337,9 @@ class World:
         uid = self.body_id(body)
         a = float(gripper.angle(width))
         for d in gripper.drives:
-            info = pb.getJointInfo(uid, joints[d], physicsClientId=self._client)  # [10] effort, [11] speed limit
+            effort, speed = self._drive_limits[(body, arm)][d]
             pb.setJointMotorControl2(uid, joints[d], pb.POSITION_CONTROL, targetPosition=a,
-                                     force=info[10] if torque is None else torque, maxVelocity=info[11],
+                                     force=effort if torque is None else torque, maxVelocity=speed,
                                      physicsClientId=self._client)
 
     def grip(self, arm: str, force: float = GRIP_FORCE, body: str = "robot", width: float | None = None) -> None:
@@ -394,6 +398,7 @@ class World:
         pb.removeBody(self.body_id(name), physicsClientId=self._client)
         del self._bodies[name]
         self._hands = {k: v for k, v in self._hands.items() if k[0] != name}
+        self._drive_limits = {k: v for k, v in self._drive_limits.items() if k[0] != name}
         self._mimic = {k: v for k, v in self._mimic.items() if k[0] != name}
         self._gripper_tcp.pop(name, None)
 
