@@ -19,16 +19,18 @@ import numpy as np
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel
+from planners.kinematics import RobotModel
 from planners.transforms import make_pose
 from regrasp_gym.world import World
 
 
 def configurations(robot: RobotModel, n: int, seed: int):
     rng = np.random.default_rng(seed)
-    q = np.tile(HOME, (n, 1))
-    q[:, 0] = rng.uniform(-0.5, 0.5, n)
-    q[:, 3:] = rng.uniform(robot.lower[3:], robot.upper[3:], size=(n, 12))
+    q = np.tile(robot.home, (n, 1))
+    waist = robot.joint_order.index(robot.description.waist_joint)
+    arms = robot.description.arm_columns
+    q[:, waist] = rng.uniform(-0.5, 0.5, n)
+    q[:, arms] = rng.uniform(robot.lower[arms], robot.upper[arms], size=(n, len(arms)))
     return q, rng.uniform(*robot.jaw_limits, size=(n, 2))
 
 

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pybullet as pb
 
-from planners.kinematics import HOME, JOINT_ORDER, RobotModel, tcp_link
+from planners.kinematics import RobotModel
 from planners.resources import HIRONX_URDF, asset_path
 from planners.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_angle
 
@@ -41,16 +41,16 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, **
     return {"seconds": best, "success": float(ok.mean()), "close": float(ok.mean()), "setup": table}
 
 
-def pybullet_ik(targets: np.ndarray, **kw) -> dict:
+def pybullet_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict:
     c = pb.connect(pb.DIRECT)
     try:
         uid = pb.loadURDF(str(asset_path(*HIRONX_URDF)), [0, 0, 0.97], useFixedBase=True, physicsClientId=c)
         info = [pb.getJointInfo(uid, i, physicsClientId=c) for i in range(pb.getNumJoints(uid, physicsClientId=c))]
-        link = {i[12].decode(): i[0] for i in info}[tcp_link("right")]
+        link = {i[12].decode(): i[0] for i in info}[robot.tcp_link("right")]
         movable = [i for i in info if i[2] != pb.JOINT_FIXED]
         lower = np.array([i[8] for i in movable])
         upper = np.array([i[9] for i in movable])
-        start = {n: v for n, v in zip(JOINT_ORDER, HOME)}
+        start = {n: v for n, v in zip(robot.joint_order, robot.home)}
         rest = [start.get(i[1].decode(), 0.0) for i in movable]
         repeats = kw.pop("repeats", 1)
         if kw.pop("null_space", False):
@@ -90,11 +90,11 @@ def main() -> None:
     kin = robot.arm("right")
     targets = kin.fk(kin.random_configurations(np.random.default_rng(args.seed), args.targets))
     rows = [
-        ("pybullet calculateInverseKinematics (defaults)", pybullet_ik(targets)),
+        ("pybullet calculateInverseKinematics (defaults)", pybullet_ik(robot, targets)),
         ("pybullet calculateInverseKinematics (100 iterations)",
-         pybullet_ik(targets, maxNumIterations=100, residualThreshold=1e-7)),
-        ("pybullet calculateInverseKinematics (null space, joint limits)", pybullet_ik(targets, null_space=True)),
-        ("pybullet calculateInverseKinematics, up to 20 calls per target", pybullet_ik(targets, repeats=20)),
+         pybullet_ik(robot, targets, maxNumIterations=100, residualThreshold=1e-7)),
+        ("pybullet calculateInverseKinematics (null space, joint limits)", pybullet_ik(robot, targets, null_space=True)),
+        ("pybullet calculateInverseKinematics, up to 20 calls per target", pybullet_ik(robot, targets, repeats=20)),
         ("regrasp-gym batched IK, waist fixed (default)", ours(robot, targets, False, args.seed + 1)),
         ("regrasp-gym batched IK, waist free (7 joints)", ours(robot, targets, True, args.seed + 1)),
         ("regrasp-gym batched IK, waist fixed, one seed round",

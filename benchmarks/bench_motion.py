@@ -22,7 +22,7 @@ import numpy as np
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel
+from planners.kinematics import RobotModel
 from planners.motion import ArmChecker, MotionParams, free_configurations, path_length, rrt_connect
 from planners.transforms import make_pose
 
@@ -36,7 +36,7 @@ def scene():
     model = CollisionModel(robot)
     for k, (centre, size) in enumerate(BOXES):
         model.add_obstacle(f"box{k}", [trimesh.creation.box(size)], make_pose(None, centre))
-    return robot, ArmChecker(model, "right", HOME)
+    return robot, ArmChecker(model, "right", robot.home)
 
 
 def queries(robot, checker, n: int, seed: int) -> np.ndarray:

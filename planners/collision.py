@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import fcl
 import numpy as np
 
-from .kinematics import ARMS, RobotModel, arm_prefix
+from .description import ARMS, check_arm
+from .kinematics import RobotModel
 from .resources import TABLE_URDF, asset_path
 from .urdf import Shape, load_urdf
 
@@ -214,7 +215,7 @@ def obb_overlap(cA, RA, hA, cB, RB, hB, chunk: int = 8192) -> np.ndarray:
 class CollisionModel:
     """Robot self-collision, arm vs arm, robot vs table and robot vs objects, batched.
 
-    Configurations are (N, 15) arrays in ``JOINT_ORDER`` (radians) with optional jaw widths
+    Configurations are (N, J) arrays in the robot's ``joint_order`` (radians) with optional jaw widths
     (N, 2) (right, left; metres). Obstacles (an object mesh as convex pieces) are added by
     name with a world pose and can be moved or removed.
     """
@@ -230,7 +231,7 @@ class CollisionModel:
         allowed = {frozenset((j.parent, j.child)) for j in urdf.joints.values()}
         allowed |= self.robot.allowed
         self.allowed = allowed
-        self.groups = {name: self._group(name) for name in urdf.links}
+        self.groups = {name: self.robot.description.part_of(name) for name in urdf.links}
         S = len(self.robot_shapes.link)
         ia, ib = np.triu_indices(S, 1)
         la, lb = self.robot_shapes.link[ia], self.robot_shapes.link[ib]
@@ -245,15 +246,6 @@ class CollisionModel:
         self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
         self._attached: dict[str, tuple[ShapeSet, str, np.ndarray]] = {}
         self._pair_cache: dict = {}
-
-    @staticmethod
-    def _group(link: str) -> str:
-        """'right', 'left' or 'body': which part of the robot a link belongs to."""
-        for arm in ARMS:
-            p = arm_prefix(arm)
-            if link.startswith(p) or link.startswith(p.lower()):
-                return arm
-        return "body"
 
     # -- obstacles ---------------------------------------------------------------------
     def add_obstacle(self, name: str, pieces, pose=None) -> None:
@@ -297,6 +289,10 @@ class CollisionModel:
     def attached(self) -> list[str]:
         return list(self._attached)
 
+    def attachments(self) -> list[tuple[ShapeSet, str, np.ndarray]]:
+        """Each attached object's shapes (in its frame), the link holding it and its pose (4, 4) in that link."""
+        return list(self._attached.values())
+
     def set_obstacle_pose(self, name: str, pose) -> None:
         """Move an obstacle to a world pose (4, 4)."""
         pose = np.asarray(pose, dtype=float)
@@ -334,7 +330,7 @@ class CollisionModel:
         arm (or of an object it holds) are tested, since the others cannot have changed.
         """
         if moving is not None:
-            arm_prefix(moving)  # validates
+            check_arm(moving)
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q2 = q[None] if single else q

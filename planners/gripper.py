@@ -32,13 +32,6 @@ from .urdf import URDF, Joint
 APPROACH_CLEARANCE = 0.005
 
 
-def arm_link_prefix(arm: str) -> str:
-    """The prefix of an arm's gripper links ('rarm' or 'larm')."""
-    if arm not in ("right", "left"):
-        raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
-    return "rarm" if arm == "right" else "larm"
-
-
 @dataclass(frozen=True, eq=False)
 class Gripper:
     """One arm's parallel-jaw gripper, tabulated from the URDF (see the module docstring).
@@ -64,16 +57,15 @@ class Gripper:
     clearance: float = APPROACH_CLEARANCE
 
     @classmethod
-    def from_urdf(cls, urdf: URDF, arm: str = "right", clearance: float = APPROACH_CLEARANCE,
+    def from_urdf(cls, urdf: URDF, arm: str, hand: str, tcp: str, pads: tuple, clearance: float = APPROACH_CLEARANCE,
                   samples: int = 2001) -> Gripper:
-        """The gripper of an arm from a URDF: links ``<p>_hand``, ``<p>_tcp``, ``<p>_pad0/1`` (p: rarm, larm).
+        """The gripper of an arm from a URDF, given its palm, TCP and pad links (the robot description's).
 
         The driven joints are the gripper's movable joints that mimic no other (they share
         one range); a passive joint follows its ``<mimic>``. The table has ``samples``
         entries over the drives' range.
         """
-        p = arm_link_prefix(arm)
-        hand, tcp, pads = f"{p}_hand", f"{p}_tcp", (f"{p}_pad0", f"{p}_pad1")
+        pads = tuple(pads)
         for link in (hand, tcp, *pads):
             if link not in urdf.links:
                 raise ValueError(f"the URDF has no gripper link {link!r}")

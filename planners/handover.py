@@ -26,7 +26,8 @@ import trimesh
 
 from .cache import cached
 from .collision import CollisionModel, obb_overlap
-from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot
+from .description import ARMS
+from .kinematics import RobotModel, shared_robot
 from .progress import ticking
 from .transforms import make_pose, rotation_angle
 
@@ -394,8 +395,7 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         side = 1.0 if arm == "right" else -1.0
         cand = np.flatnonzero(side * tcp[:, 1, 0] >= 0.0)
         kin = robot.arm(arm)
-        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]
-        home = HOME[cols]
+        home = robot.description.arm(arm).home
         ik = kin.ik(tcp[cand], rng, q0=home, seeds_per_round=(2, 4))
         ok = ik.success
         pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
@@ -405,8 +405,7 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         for q in (ik.q, ik_pre.q):
             sel = np.flatnonzero(ok)
             if len(sel):
-                full = np.tile(HOME, (len(sel), 1))
-                full[:, cols] = q[sel]
+                full = robot.full(arm, q[sel])
                 jaw = np.tile(robot.open_jaws, (len(sel), 1))
                 jaw[:, a] = width[sel]
                 ok[sel[model.collides(full, jaw, obstacles=False, moving=arm)]] = False

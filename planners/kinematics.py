@@ -12,32 +12,12 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
+from .description import ARMS, RobotDescription, check_arm, default_base_pose
 from .gripper import Gripper
-from .resources import HIRONX_SRDF, HIRONX_URDF, asset_path
 from .transforms import axis_angle_matrix, invert_pose, make_pose
-from .urdf import URDF, load_srdf_allowed, load_urdf
+from .urdf import URDF
 
-WAIST_HEIGHT = 0.97  # the WAIST frame above the floor, metres (hironx.md)
-WAIST_JOINT = "CHEST_JOINT0"
-ARMS = ("right", "left")
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection in the plane y = 0 (the robot's symmetry)
-
-
-def default_base_pose() -> np.ndarray:
-    """The WAIST frame in the world: 0.97 m above the floor, axes aligned."""
-    return make_pose(None, (0.0, 0.0, WAIST_HEIGHT))
-
-
-def arm_prefix(arm: str) -> str:
-    """'RARM' or 'LARM' for 'right' or 'left'; raises ValueError otherwise."""
-    if arm not in ARMS:
-        raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
-    return "RARM" if arm == "right" else "LARM"
-
-
-def tcp_link(arm: str) -> str:
-    """Name of the TCP link of an arm ('rarm_tcp' or 'larm_tcp')."""
-    return arm_prefix(arm).lower() + "_tcp"
 
 
 @dataclass(frozen=True)
@@ -96,18 +76,19 @@ def _apply_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 class ArmKinematics:
-    """One arm's chain from the WAIST to its TCP; 6 joints, or 7 with the waist free.
+    """One arm's chain from the robot's root to its TCP; 6 joints, or 7 with the waist free.
 
     With ``waist_free=False`` the waist angle is a parameter (``waist=``, default 0) and q
     holds the six arm joints. With ``waist_free=True`` q is [waist, arm joints...].
     """
 
-    def __init__(self, urdf: URDF, arm: str, waist_free: bool = False, base_pose: np.ndarray | None = None):
+    def __init__(self, description: RobotDescription, arm: str, waist_free: bool = False,
+                 base_pose: np.ndarray | None = None):
         self.arm = arm
-        self.prefix = arm_prefix(arm)
         self.waist_free = waist_free
         self.base_pose = default_base_pose() if base_pose is None else np.asarray(base_pose, float)
-        self.tip = tcp_link(arm)
+        self.tip = description.tcp_link(arm)
+        urdf = description.urdf
         chain = urdf.chain(self.tip)
         # Collapse fixed joints into the origin of the next moving joint (or the tip).
         self._origins, self._axes, self.joint_names, self.link_names = [], [], [], []
@@ -125,8 +106,8 @@ class ArmKinematics:
             self.link_names.append(j.child)
             self._link_offsets.append((len(self.joint_names) - 1, acc.copy()))
         self._tip_offset = acc
-        if self.joint_names[0] != WAIST_JOINT:
-            raise ValueError(f"expected the chain to start with {WAIST_JOINT}")
+        if self.joint_names[0] != description.waist_joint or tuple(self.joint_names[1:]) != description.arm(arm).joints:
+            raise ValueError(f"expected the {arm} arm's chain to be the waist {description.waist_joint} and its group's joints")
         self._origins = np.array(self._origins)
         self._axes = np.array(self._axes)
         self._origin_is_identity = [np.allclose(O[:3, :3], np.eye(3), atol=0) for O in self._origins]
@@ -208,7 +189,7 @@ class ArmKinematics:
         return T[0] if single else T
 
     def link_poses(self, q, waist=0.0) -> dict[str, np.ndarray]:
-        """World poses (N, 4, 4) of every link on the chain, WAIST excluded, by name."""
+        """World poses (N, 4, 4) of every link on the chain, the root excluded, by name."""
         q, _ = _as_batch(q, self.dof, "q")
         Rs, ps = self._frames(self._full_q(q, waist))
         out = {}
@@ -486,46 +467,38 @@ def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
-# The 15 revolute joints in the order hironx.md uses for configurations.
-JOINT_ORDER = ("CHEST_JOINT0", "HEAD_JOINT0", "HEAD_JOINT1",
-               *(f"RARM_JOINT{i}" for i in range(6)), *(f"LARM_JOINT{i}" for i in range(6)))
-HOME = np.deg2rad([0, 0, 0, -15, 0, -143, 0, 0, 0, 15, 0, -143, 0, 0, 0])  # published home pose
-
-
 class RobotModel:
-    """The HiroNX model for the planners: the URDF and SRDF, each arm's kinematic chain and gripper.
+    """The robot for the planners: its description (URDF and SRDF), each arm's kinematic chain and gripper.
 
     ``allowed`` holds the link pairs that may touch beyond parent and child (the SRDF's
-    ``disable_collisions``).
+    ``disable_collisions``). Configurations are (N, J) in ``joint_order`` (radians).
     """
 
-    def __init__(self, urdf: URDF | None = None, base_pose: np.ndarray | None = None,
-                 allowed: set | None = None):
-        self.urdf = urdf if urdf is not None else load_urdf(asset_path(*HIRONX_URDF))
-        self.allowed = set(allowed) if allowed is not None else load_srdf_allowed(asset_path(*HIRONX_SRDF))
+    def __init__(self, description: RobotDescription | None = None, base_pose: np.ndarray | None = None):
+        self.description = description if description is not None else RobotDescription.from_files()
+        self.urdf = self.description.urdf
+        self.allowed = set(self.description.allowed)
         self.base_pose = default_base_pose() if base_pose is None else np.asarray(base_pose, float)
         self._arms: dict = {}
-        missing = [n for n in JOINT_ORDER if n not in self.urdf.joints]
-        if missing:
-            raise ValueError(f"URDF lacks the HiroNX joints {missing}")
-        self.lower = np.array([self.urdf.joints[n].lower for n in JOINT_ORDER])
-        self.upper = np.array([self.urdf.joints[n].upper for n in JOINT_ORDER])
+        order = self.joint_order
+        self.lower = np.array([self.urdf.joints[n].lower for n in order])
+        self.upper = np.array([self.urdf.joints[n].upper for n in order])
         # Tree order: every joint after the joint of its parent link.
-        order, frontier = [], [self.urdf.root]
+        tree, frontier = [], [self.urdf.root]
         while frontier:
             link = frontier.pop(0)
             for j in self.urdf.joints.values():
                 if j.parent == link:
-                    order.append(j)
+                    tree.append(j)
                     frontier.append(j.child)
-        self._tree = order
-        self._column = {n: i for i, n in enumerate(JOINT_ORDER)}
-        self.grippers = {a: Gripper.from_urdf(self.urdf, a) for a in ARMS}
+        self._tree = tree
+        self._column = {n: i for i, n in enumerate(order)}
+        self.grippers = {a: self.description.gripper(a) for a in ARMS}
         self._finger = {n: a for a in ARMS for n in self.grippers[a].joint_values(0.0)}
-        revolute = [j for j in order if j.type in ("revolute", "continuous") and j.name not in self._finger]
+        revolute = [j for j in tree if j.type in ("revolute", "continuous") and j.name not in self._finger]
         unknown = [j.name for j in revolute if j.name not in self._column]
         if unknown:
-            raise ValueError(f"URDF has revolute joints outside JOINT_ORDER: {unknown}")
+            raise ValueError(f"URDF has revolute joints outside the SRDF's body group: {unknown}")
         self._rev_index = {j.name: k for k, j in enumerate(revolute)}
         self._rev_axes = np.array([j.axis for j in revolute])
         self._rev_cols = np.array([self._column[j.name] for j in revolute])
@@ -534,11 +507,34 @@ class RobotModel:
         self._bends = [j for j in self._tree if j.name in moving and j.type != "prismatic"]
         self._bend_axes = np.array([j.axis for j in self._bends]).reshape(-1, 3)
 
+    # -- the description's facts ------------------------------------------------------------
+    @property
+    def joint_order(self) -> tuple:
+        """The joints of a configuration, in column order."""
+        return self.description.joint_order
+
+    @property
+    def home(self) -> np.ndarray:
+        """The home configuration (J,), radians (a copy)."""
+        return self.description.home.copy()
+
+    def columns(self, arm: str) -> np.ndarray:
+        """(6,) an arm's joint columns in a configuration."""
+        return self.description.columns(arm)
+
+    def tcp_link(self, arm: str) -> str:
+        """The name of an arm's TCP link."""
+        return self.description.tcp_link(arm)
+
+    def full(self, arm: str, q, base=None) -> np.ndarray:
+        """Configurations (N, J): an arm's joints q (N, 6), the rest from base (J,) or (N, J) (default home)."""
+        return self.description.full(arm, q, base)
+
     def arm(self, arm: str = "right", waist_free: bool = False) -> ArmKinematics:
         """The (cached) kinematic chain of one arm."""
         key = (arm, waist_free)
         if key not in self._arms:
-            self._arms[key] = ArmKinematics(self.urdf, arm, waist_free, self.base_pose)
+            self._arms[key] = ArmKinematics(self.description, check_arm(arm), waist_free, self.base_pose)
         return self._arms[key]
 
     @cached_property
@@ -604,12 +600,12 @@ class RobotModel:
         return [self.urdf.root] + [j.child for j in self._tree]
 
     def link_poses(self, q, jaw=None) -> dict[str, np.ndarray]:
-        """World poses (N, 4, 4) of every link for configurations q (N, 15) in JOINT_ORDER.
+        """World poses (N, 4, 4) of every link for configurations q (N, J) in ``joint_order``.
 
         ``jaw`` (N, 2) holds the right and left jaw widths in metres (default: fully open);
         the fingers' linkage joints follow from them (see ``Gripper``).
         """
-        q, _ = _as_batch(q, len(JOINT_ORDER), "q")
+        q, _ = _as_batch(q, len(self.joint_order), "q")
         n = len(q)
         if jaw is None:
             jaw = self.open_jaws
@@ -636,8 +632,7 @@ class RobotModel:
 
     def gripper(self, arm: str = "right") -> Gripper:
         """An arm's gripper, as the URDF describes it."""
-        arm_prefix(arm)  # validates
-        return self.grippers[arm]
+        return self.grippers[check_arm(arm)]
 
     @property
     def open_jaws(self) -> np.ndarray:
@@ -658,21 +653,6 @@ def shared_robot() -> RobotModel:
     planners and environments that are not given a model share this one.
     """
     return RobotModel()
-
-
-def full_configuration(arm_q, arm: str = "right", other=None, waist=0.0) -> np.ndarray:
-    """(N, 15) configurations in JOINT_ORDER from one arm's joints (N, 6), the rest at HOME.
-
-    ``other`` sets the other arm's joints and ``waist`` the waist angle (radians).
-    """
-    arm_q = np.atleast_2d(np.asarray(arm_q, dtype=float))
-    q = np.tile(HOME, (len(arm_q), 1))
-    mine, theirs = (slice(3, 9), slice(9, 15)) if arm_prefix(arm) == "RARM" else (slice(9, 15), slice(3, 9))
-    q[:, 0] = waist
-    q[:, mine] = arm_q
-    if other is not None:
-        q[:, theirs] = other
-    return q
 
 
 def downward_poses(rng: np.random.Generator, n: int, low, high, max_tilt: float = 0.6) -> np.ndarray:

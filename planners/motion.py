@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .collision import CollisionModel
-from .kinematics import JOINT_ORDER, arm_prefix
 
 
 @dataclass(frozen=True)
@@ -248,8 +247,7 @@ class ArmChecker:
             raise ValueError("margin must be positive")
         self.model = model
         self.arm = arm
-        p = arm_prefix(arm)
-        self.columns = np.array([JOINT_ORDER.index(f"{p}_JOINT{i}") for i in range(6)])
+        self.columns = model.robot.columns(arm)
         self.base = np.asarray(base, dtype=float).copy()
         self.jaw = None if jaw is None else np.asarray(jaw, dtype=float)
         self.margin = margin
@@ -276,19 +274,18 @@ def _reach(model: CollisionModel, arm: str) -> np.ndarray:
     link holding them. It does not depend on the configuration.
     """
     urdf = model.robot.urdf
-    p = arm_prefix(arm)
     shapes = model.robot_shapes
     corners = np.abs(shapes.origin[:, :3, 3]) + np.einsum("sij,sj->si", np.abs(shapes.origin[:, :3, :3]), shapes.half)
     size = {}
     for name, c in zip(shapes.link, np.linalg.norm(corners, axis=1)):
         size[name] = max(size.get(name, 0.0), float(c))
-    for s, link, T in model._attached.values():
+    for s, link, T in model.attachments():
         far = np.abs(T[:3, :3] @ s.origin[:, :3, 3].T + T[:3, 3:4]).T + np.einsum(
             "ij,sjk,sk->si", np.abs(T[:3, :3]), np.abs(s.origin[:, :3, :3]), s.half)
         size[link] = max(size.get(link, 0.0), float(np.linalg.norm(far, axis=1).max()))
     out = []
-    for i in range(6):
-        joint = urdf.joints[f"{p}_JOINT{i}"]
+    for name in model.robot.description.arm(arm).joints:
+        joint = urdf.joints[name]
         best, stack = 0.0, [(joint.child, 0.0)]
         while stack:  # every link below the joint, with the length of the offsets to it
             link, length = stack.pop()

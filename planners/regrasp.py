@@ -26,7 +26,8 @@ import numpy as np
 
 from .cache import cached
 from .collision import CollisionModel
-from .kinematics import ARMS, HOME, JOINT_ORDER, RobotModel, arm_prefix, shared_robot, tcp_link
+from .description import ARMS, check_arm
+from .kinematics import RobotModel, shared_robot
 from .motion import ARM_MARGIN, ArmChecker, MotionParams, rrt_connect, time_path
 from .prepare import PreparedObject
 from .tasks import Plan, Step, Task, table_pose
@@ -107,24 +108,21 @@ class RegraspPlanner:
         self.prepared = prepared
         self.arms = tuple(arms)
         for a in self.arms:
-            arm_prefix(a)  # validates
+            check_arm(a)
         self.robot = robot or shared_robot()
         self.params = params or RegraspParams()
         self.model = CollisionModel(self.robot)
         self.model.add_obstacle(OBJECT, list(prepared.object.pieces))
         self.kin = {a: self.robot.arm(a) for a in ARMS}
-        self.columns = {a: np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for i in range(6)]) for a in ARMS}
-        self.home = {a: HOME[self.columns[a]] for a in ARMS}
+        self.columns = {a: self.robot.columns(a) for a in ARMS}
+        self.home = {a: self.robot.description.arm(a).home for a in ARMS}
         self._intermediate: dict[tuple, list[Site]] = {}
         self.failure = ""  # why the last primitive could not be planned: 'ik', 'collision' or 'motion'
 
     # -- sites and IK ----------------------------------------------------------------------
-    def _full(self, arm: str, q: np.ndarray, base=HOME) -> np.ndarray:
-        """Full configurations (N, 15): an arm's joints q (N, 6), the rest from base (15,) or (N, 15)."""
-        base = np.asarray(base, dtype=float)
-        full = base.copy() if base.ndim == 2 else np.tile(base, (len(q), 1))
-        full[:, self.columns[arm]] = q
-        return full
+    def _full(self, arm: str, q: np.ndarray, base=None) -> np.ndarray:
+        """Full configurations (N, J): an arm's joints q (N, 6), the rest from base (J,) or (N, J) (default home)."""
+        return self.robot.full(arm, q, base)
 
     def table_sites(self, arms, wanted: list[tuple[int, float]], rng: np.random.Generator, spot,
                     poses=None, only=None) -> list[Site]:
@@ -168,7 +166,7 @@ class RegraspPlanner:
             ok &= np.max(np.abs(q_lift - q), axis=1) <= self.params.max_branch_jump
             width = np.tile(g.opening[flat], A)
             for qs, m in ((q, 0.0), (q_pre, ARM_MARGIN), (q_lift, ARM_MARGIN)):
-                for a in arms:  # one arm moves from HOME in each row
+                for a in arms:  # one arm moves from home in each row
                     sel = np.flatnonzero(ok & (arm_of == a))
                     if len(sel):
                         jaw = np.tile(self.robot.open_jaws, (len(sel), 1))
@@ -308,7 +306,7 @@ class RegraspPlanner:
         home out of its way. ``memo`` keeps the realised prefixes of earlier paths: after a
         failure the search mostly replans the path's end.
         """
-        state = RobotState(HOME.copy(), self.robot.open_jaws)
+        state = RobotState(self.robot.home, self.robot.open_jaws)
         steps = []
         for k, (u, v) in enumerate(zip(path[:-1], path[1:])):
             if v[0] == "hub":
@@ -467,7 +465,7 @@ class RegraspPlanner:
     def _holding(self, arm: str, grasp: int):
         """While inside, the object hangs from an arm's hand at a grasp instead of resting on the table."""
         self.model.set_obstacle_pose(OBJECT, make_pose(None, (0, 0, 100.0)))  # out of the scene
-        self.model.attach("held", OBJECT, tcp_link(arm),
+        self.model.attach("held", OBJECT, self.robot.tcp_link(arm),
                           invert_pose(self.prepared.grasps.poses[grasp]))
         try:
             yield

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
+from planners.description import ARMS, check_arm
 from planners.objects import load_object
 from planners.prepare import prepare_object
 from planners.regrasp import RegraspParams, RegraspPlanner, RobotState
@@ -34,7 +34,6 @@ from .world import Camera, World
 POSITION_TOLERANCE = 0.01  # m
 ROTATION_TOLERANCE = np.radians(3.0)
 PENALISED = ("invalid", "ik", "collision", "motion")  # failures of the action itself
-ARM_COLUMNS = np.array([JOINT_ORDER.index(f"{arm_prefix(a)}_JOINT{i}") for a in ARMS for i in range(6)])
 
 
 def pose_goal(T: np.ndarray) -> np.ndarray:
@@ -100,7 +99,7 @@ class RegraspEnv(gym.Env):
             raise ValueError("placements must be 'stable' or 'all'")
         self.arms = tuple(arms)
         for a in self.arms:
-            arm_prefix(a)
+            check_arm(a)
         self.execution, self.reward_type, self.render_mode = execution, reward_type, render_mode
         self.failure_penalty = float(failure_penalty)
         self.prepared = prepare_object(load_object(object))
@@ -133,7 +132,7 @@ class RegraspEnv(gym.Env):
         # keeps every point of the robot 5 mm clear between its waypoints.
         self.player = Player(self.world, self.prepared.grasps, "object", resolution=0.04,
                              physics=execution == "physics", grasp=grasp, friction=friction)
-        self._robot = RobotState(HOME.copy(), self.engine.robot.open_jaws)
+        self._robot = RobotState(self.engine.robot.home, self.engine.robot.open_jaws)
         self._object = _ObjectState(np.eye(4))
         self._held = -1
         self._goal = (0, 0.0, np.eye(4))
@@ -249,7 +248,7 @@ class RegraspEnv(gym.Env):
         self._episode_sites = {}
         self.world.set_pose("object", T)
         self.player.reset()
-        self._robot = RobotState(HOME.copy(), self.engine.robot.open_jaws)
+        self._robot = RobotState(self.engine.robot.home, self.engine.robot.open_jaws)
         self._held = -1
         self._object = self._classify(self.world.pose("object"))
         self._update_mask()
@@ -365,7 +364,7 @@ class RegraspEnv(gym.Env):
         holder[0 if self._robot.holder is None else 1 + ARMS.index(self._robot.holder)] = 1.0
         grasp = pose_goal(self.prepared.grasps.poses[self._held]) if self._held >= 0 else np.zeros(9)
         at_handover = float(not self._object.on_table and self._object.handover >= 0)
-        q = self._robot.q[ARM_COLUMNS] / np.pi
+        q = self._robot.q[self.engine.robot.description.arm_columns] / np.pi
         obs = np.concatenate([pose_goal(T), holder, grasp, [at_handover], q])
         return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(pose_goal(T), -10, 10),
                 "desired_goal": pose_goal(self._goal[2])}

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix, tcp_link
+from planners.description import ARMS
 from planners.motion import interpolate
 from planners.tasks import Plan
 from planners.transforms import invert_pose, rotation_angle
@@ -83,7 +83,7 @@ class Player:
 
     def reset(self) -> None:
         """Both arms home with open hands, nothing held; the object settles where it is."""
-        self.q = HOME.copy()
+        self.q = self.world.robot.home
         self.jaw = np.array([self.world.gripper(a).stroke for a in ARMS])
         self.gripping: set[str] = set()
         self.dropped = False
@@ -114,7 +114,7 @@ class Player:
             if arm is None:
                 self.world.detach(self.object_name)
             else:
-                self.world.attach(self.object_name, tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
+                self.world.attach(self.object_name, self.world.robot.tcp_link(arm), invert_pose(self.grasps.poses[grasp]))
         elif arm is not None:
             self.gripping.add(arm)
             self.world.grip(arm, self.grip_force, width=float(self.grasps.jaw[grasp]))
@@ -166,7 +166,7 @@ class Player:
         return found
 
     def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> list:
-        cols = [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{j}") for j in range(6)]
+        cols = self.world.robot.columns(arm)
         found = []
         steps = max(1, int(round(self.resolution / self.speed * 240)))
         for qa in interpolate(a, b, self.resolution)[1:]:
@@ -177,7 +177,7 @@ class Player:
             else:
                 self.world.set_arm_positions(arm, qa)
                 if self.holder is not None:
-                    self.world.set_pose(self.object_name, self.world.link_pose(tcp_link(self.holder))
+                    self.world.set_pose(self.object_name, self.world.tcp_pose(self.holder)
                                         @ invert_pose(self.grasps.poses[self.held_grasp]))
             found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
             if self.on_waypoint is not None:
@@ -189,7 +189,7 @@ class Player:
 
     def _slipped(self) -> bool:
         """Whether the object has left its grasp in the holding hand (SLIP_DISTANCE, SLIP_ANGLE)."""
-        expected = self.world.link_pose(tcp_link(self.holder)) @ invert_pose(self.grasps.poses[self.held_grasp])
+        expected = self.world.tcp_pose(self.holder) @ invert_pose(self.grasps.poses[self.held_grasp])
         actual = self.world.pose(self.object_name)
         return bool(np.linalg.norm(actual[:3, 3] - expected[:3, 3]) > SLIP_DISTANCE
                     or rotation_angle(actual[:3, :3], expected[:3, :3]) > SLIP_ANGLE)

@@ -17,7 +17,8 @@ import numpy as np
 import pybullet as pb
 
 from planners.gripper import Gripper
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix, default_base_pose, shared_robot, tcp_link
+from planners.description import ARMS
+from planners.kinematics import shared_robot
 from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
 from planners.urdf import load_urdf
@@ -115,6 +116,7 @@ class World:
         if self._client < 0:
             raise RuntimeError("could not connect to pybullet" + (" GUI (is there a display?)" if gui else ""))
         self._closed = False
+        self.robot = shared_robot()  # the description the simulated robot is loaded from (read-only)
         self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
         self._bodies: dict[str, _Body] = {}
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
@@ -134,7 +136,7 @@ class World:
             self._bodies["table"] = _Body(tid, self._link_map(tid))
 
     def _load_robot(self) -> None:
-        base = default_base_pose()
+        base = self.robot.base_pose
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         uid = pb.loadURDF(str(asset_path(*HIRONX_URDF)), base[:3, 3].tolist(), [0, 0, 0, 1],
                           useFixedBase=True, flags=flags, physicsClientId=self._client)
@@ -143,14 +145,14 @@ class World:
             info = pb.getJointInfo(uid, i, physicsClientId=self._client)
             self._joint_index[info[1].decode()] = i
         # The same allowed pairs as the planners' collision model (SRDF), and the same grippers.
-        model = shared_robot()
+        model = self.robot
         robot = self._bodies["robot"]
         for pair in model.allowed:
             a, b = sorted(pair)
             pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=self._client)
         for arm in ARMS:
             self._link_gripper("robot", arm, model.gripper(arm))
-        self.set_joint_positions(HOME, jaw=model.open_jaws)
+        self.set_joint_positions(model.home, jaw=model.open_jaws)
 
     def _link_gripper(self, body: str, arm: str, gripper: Gripper) -> None:
         """Register a body's gripper. pybullet ignores URDF mimic tags, so each passive linkage
@@ -277,7 +279,7 @@ class World:
         path = asset_path(*GRIPPER_URDF)
         uid = pb.loadURDF(str(path), useFixedBase=False, physicsClientId=self._client)
         self._bodies[name] = _Body(uid, self._link_map(uid))
-        gripper = Gripper.from_urdf(load_urdf(path), "right")
+        gripper = self.robot.description.gripper("right", load_urdf(path))  # the right hand alone
         self._link_gripper(name, "right", gripper)
         self._gripper_tcp[name] = gripper.hand_to_tcp  # the URDF's root link is the hand
         com = np.linalg.inv(self._inertial_frame(uid))  # the hand frame in its inertial frame
@@ -445,11 +447,12 @@ class World:
 
     # -- the robot ---------------------------------------------------------------------
     def set_joint_positions(self, q, jaw=None) -> None:
-        """Teleport the robot to q (15,) in JOINT_ORDER (radians) and jaw widths (2,) (m)."""
+        """Teleport the robot to q (J,) in the robot's ``joint_order`` (radians) and jaw widths (2,) (m)."""
+        order = self.robot.joint_order
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(JOINT_ORDER),) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q must be a finite array of {len(JOINT_ORDER)} joint values")
-        values = {self._joint_index[name]: float(v) for name, v in zip(JOINT_ORDER, q)}
+        if q.shape != (len(order),) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be a finite array of {len(order)} joint values")
+        values = {self._joint_index[name]: float(v) for name, v in zip(order, q)}
         jaws = () if jaw is None else tuple(zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))))
         if not all(np.isfinite(w) for _, w in jaws):
             raise ValueError("jaw widths must be finite")
@@ -464,21 +467,22 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise ValueError("q must be 6 finite joint values")
-        p = arm_prefix(arm)  # validates
-        self._reset_joints("robot", {self._joint_index[f"{p}_JOINT{i}"]: float(v) for i, v in enumerate(q)})
+        names = self.robot.description.arm(arm).joints  # validates the arm
+        self._reset_joints("robot", {self._joint_index[n]: float(v) for n, v in zip(names, q)})
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
-        """Drive the joints towards q (15,) (and jaws (2,), m; NaN: leave that gripper) by position control
+        """Drive the joints towards q (J,) (and jaws (2,), m; NaN: leave that gripper) by position control
         for some physics steps."""
+        order = self.robot.joint_order
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(JOINT_ORDER),) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q must be a finite array of {len(JOINT_ORDER)} joint values")
+        if q.shape != (len(order),) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be a finite array of {len(order)} joint values")
         uid = self.body_id("robot")
         if jaw is not None:
             for arm, w in zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))):
                 if np.isfinite(w):  # NaN leaves that gripper's motors as they are (a grip, say)
                     self._drive_jaw("robot", arm, float(w))
-        idx = [self._joint_index[n] for n in JOINT_ORDER]
+        idx = [self._joint_index[n] for n in order]
         pb.setJointMotorControlArray(uid, idx, pb.POSITION_CONTROL, targetPositions=list(q),
                                      forces=[force] * len(idx), physicsClientId=self._client)
         self.step(steps)
@@ -505,9 +509,9 @@ class World:
             pb.removeConstraint(cid, physicsClientId=self._client)
 
     def joint_positions(self) -> np.ndarray:
-        """The robot's 15 joint values in JOINT_ORDER, radians."""
+        """The robot's joint values (J,) in its ``joint_order``, radians."""
         uid = self.body_id("robot")
-        idx = [self._joint_index[n] for n in JOINT_ORDER]
+        idx = [self._joint_index[n] for n in self.robot.joint_order]
         return np.array([s[0] for s in pb.getJointStates(uid, idx, physicsClientId=self._client)])
 
     def link_pose(self, link: str, body: str = "robot") -> np.ndarray:
@@ -523,7 +527,7 @@ class World:
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         """World pose (4, 4) of an arm's TCP (x: approach, y: closing direction)."""
-        return self.link_pose(tcp_link(arm))
+        return self.link_pose(self.robot.tcp_link(arm))
 
     @property
     def robot_links(self) -> list[str]:

@@ -7,9 +7,11 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel, obb_overlap
-from planners.kinematics import HOME, full_configuration, tcp_link
+from planners.kinematics import shared_robot
 from planners.transforms import axis_angle_matrix, make_pose
 from regrasp_gym.world import World
+
+HOME = shared_robot().home
 
 OBJECT_POSE = make_pose(None, (0.40, -0.10, 0.915 + 0.04))
 
@@ -86,7 +88,7 @@ def test_free_gripper_matches_the_gripper_on_the_robot(robot, scene):
         targets[:, :3, :3] = axis_angle_matrix(_unit(rng.normal(size=(n, 3))), rng.uniform(0, np.pi, n))
         targets[:, :3, 3] = OBJECT_POSE[:3, 3] + rng.uniform(-0.06, 0.06, (n, 3))
         ik = kin.ik(targets, rng)
-        q = full_configuration(ik.q[ik.success], arm)
+        q = shared_robot().full(arm, ik.q[ik.success])
         jaw = np.zeros((len(q), 2))
         jaw[:, k] = rng.uniform(0.0, 0.085, len(q))
         hits, names = model.gripper_collides(kin.fk(ik.q[ik.success]), jaw[:, k], "object", arm=arm,
@@ -180,7 +182,7 @@ def test_arm_against_arm(robot):
 def test_obstacles_move_and_go(robot):
     model = CollisionModel(robot, table=False)
     box = trimesh.creation.box((0.1, 0.1, 0.1))
-    tcp = robot.arm("right").fk(HOME[3:9])
+    tcp = robot.arm("right").fk(HOME[shared_robot().columns("right")])
     model.add_obstacle("box", [box], tcp)
     r = model.check(HOME, return_pairs=True)
     assert r.collides[0] and ("box", "rarm_finger0") in r.pairs[0] or ("box", "rarm_finger1") in r.pairs[0]
@@ -196,7 +198,7 @@ def test_concave_obstacles_collide_by_their_surface(robot):
     model = CollisionModel(robot, table=False)
     # An open bin around the right gripper: inside the hollow it touches nothing, though
     # it is well inside the bin's convex hull; moved against a wall, it does.
-    tcp = robot.arm("right").fk(HOME[3:9])
+    tcp = robot.arm("right").fk(HOME[shared_robot().columns("right")])
     bin_mesh = _open_box(0.4, 0.02)
     assert not bin_mesh.is_convex
     model.add_obstacle("bin", [bin_mesh], tcp @ make_pose(None, (-0.11, 0.0, 0.0)))
@@ -239,7 +241,7 @@ def test_the_body_broad_phase_misses_no_pair(robot, prepared):
     p = prepared["t_tube"]
     model = CollisionModel(robot)
     model.add_obstacle("object", list(p.object.pieces), table_pose(p.placements.poses[0], 0.4))
-    model.attach("held", "object", tcp_link("right"), np.linalg.inv(p.grasps.poses[0]))
+    model.attach("held", "object", shared_robot().tcp_link("right"), np.linalg.inv(p.grasps.poses[0]))
     rng = np.random.default_rng(3)
     q = np.tile(HOME, (300, 1))
     q[:, 3:9] = rng.uniform(robot.arm("right").lower, robot.arm("right").upper, (300, 6))

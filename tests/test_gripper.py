@@ -11,11 +11,13 @@ import pybullet as pb
 import pytest
 
 from planners.gripper import Gripper
-from planners.kinematics import HOME
+from planners.kinematics import shared_robot
 from planners.resources import GRIPPER_URDF, asset_path
 from planners.transforms import invert_pose
 from planners.urdf import load_urdf
 from regrasp_gym.world import World
+
+HOME = shared_robot().home
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,7 @@ import pytest
 from planners.collision import CollisionModel
 from planners.handover import (HandoverParams, _fork_context, handover_map, handover_rotations, handover_set,
                                point_manipulability)
-from planners.kinematics import ARMS, HOME, JOINT_ORDER, arm_prefix
+from planners.description import ARMS
 from planners.transforms import rotation_angle
 from regrasp_gym.world import World
 
@@ -74,8 +74,7 @@ def test_reachable_grasps_reach_without_crossing_or_collision(robot, prepared, l
         assert rotation_angle(reached[:, :3, :3], target[:, :3, :3]).max() < 1e-3
         # No crossing arms: each hand comes from its own side.
         assert np.all((1.0 if arm == "right" else -1.0) * target[:, 1, 0] >= 0)
-        full = np.tile(HOME, (len(sel), 1))
-        full[:, [JOINT_ORDER.index(f"{arm_prefix(arm)}_JOINT{i}") for i in range(6)]] = hs.q[sel]
+        full = robot.full(arm, hs.q[sel])
         jaw = np.tile(robot.open_jaws, (len(sel), 1))
         jaw[:, a] = grasps.opening[hs.grasp[sel]]
         assert not model.collides(full, jaw).any()

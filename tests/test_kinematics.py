@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners.kinematics import HOME, JOINT_ORDER, RobotModel, full_configuration, mirror_configuration
+from planners.kinematics import RobotModel, mirror_configuration, shared_robot
 from planners.transforms import axis_angle_matrix, make_pose, rotation_angle
+
+HOME = shared_robot().home
 
 ARMS = ("right", "left")
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])
@@ -20,7 +22,9 @@ def test_fk_matches_pybullet_on_1000_random_configurations(robot, world, arm):
     tcp = kin.fk(q)
     worst_p = worst_r = 0.0
     for i in range(len(q)):
-        world.set_joint_positions(full_configuration(q[i, 1:], arm, waist=q[i, 0])[0])
+        full = robot.full(arm, q[i, 1:])[0]
+        full[robot.joint_order.index(robot.description.waist_joint)] = q[i, 0]
+        world.set_joint_positions(full)
         for link in kin.link_names:
             T = world.link_pose(link)
             worst_p = max(worst_p, float(np.abs(T[:3, 3] - ours[link][i, :3, 3]).max()))
@@ -176,8 +180,16 @@ def test_ik_rejects_bad_targets(robot):
 
 
 def test_joint_order_and_home(robot):
-    assert len(JOINT_ORDER) == 15 and JOINT_ORDER[0] == "CHEST_JOINT0"
+    order = robot.joint_order
+    assert order == ("CHEST_JOINT0", "HEAD_JOINT0", "HEAD_JOINT1", *(f"RARM_JOINT{i}" for i in range(6)),
+                     *(f"LARM_JOINT{i}" for i in range(6)))
+    np.testing.assert_array_equal(HOME, np.deg2rad([0, 0, 0, -15, 0, -143, 0, 0, 0, 15, 0, -143, 0, 0, 0]))  # hironx.md
     assert np.all((HOME >= robot.lower) & (HOME <= robot.upper))
+    assert list(robot.columns("right")) == list(range(3, 9)) and list(robot.columns("left")) == list(range(9, 15))
+    assert robot.tcp_link("left") == "larm_tcp" and robot.description.part_of("larm_pad1") == "left"
+    assert robot.description.part_of("HEAD_JOINT1_Link") == "body"
+    with pytest.raises(ValueError, match="arm must be"):
+        robot.columns("middle")
 
 
 def test_both_arms_in_one_ik_batch(robot):
@@ -194,7 +206,7 @@ def test_both_arms_in_one_ik_batch(robot):
     for model in (robot, tilted):
         t = targets if model is robot else np.stack(
             [model.arm(a).fk(x) for a, x in zip(arms, q)])
-        res = model.ik(arms, t, np.random.default_rng(0), q0=np.where((arms == "left")[:, None], HOME[9:15], HOME[3:9]))
+        res = model.ik(arms, t, np.random.default_rng(0), q0=np.where((arms == "left")[:, None], HOME[robot.columns("left")], HOME[robot.columns("right")]))
         assert res.success.mean() >= 0.97
         for a in ("right", "left"):
             rows = (arms == a) & res.success

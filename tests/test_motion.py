@@ -7,10 +7,12 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel
-from planners.kinematics import HOME, RobotModel, full_configuration
+from planners.kinematics import RobotModel, shared_robot
 from planners.motion import (ArmChecker, MotionParams, free_configurations, interpolate, path_length, rrt_connect,
                              shortcut, time_path)
 from planners.transforms import make_pose
+
+HOME = shared_robot().home
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
          ((0.30, -0.40, 1.20), (0.05, 0.20, 0.05))]
@@ -49,7 +51,7 @@ def test_paths_are_free_when_rechecked_four_times_finer(scene):
         # Four times more waypoints than the planner checked, with no clearance demanded.
         fine = np.concatenate([interpolate(a, b, np.abs(b - a).max() / (4 * (len(checker.waypoints(a, b)) - 1)))
                                for a, b in zip(path[:-1], path[1:])])
-        assert not model.collides(full_configuration(fine, "right")).any(), i
+        assert not model.collides(shared_robot().full("right", fine)).any(), i
     assert solved >= 97, solved
 
 
@@ -114,12 +116,12 @@ def test_held_object_moves_with_the_hand():
     model.attach("held", [box], "rarm_tcp", make_pose(None, (0.0, 0.0, 0.0)))
     try:
         checker = ArmChecker(model, "right", HOME, jaw=[0.05, 0.085])
-        assert checker(HOME[None, 3:9])[0]
+        assert checker(HOME[None, shared_robot().columns("right")])[0]
         kin = robot.arm("right")
         low = kin.ik(make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0.45, -0.3, 0.915 + 0.02)),
                      np.random.default_rng(0))
         assert low.success
-        r = model.check(full_configuration(low.q, "right"), [0.05, 0.085], return_pairs=True)
+        r = model.check(shared_robot().full("right", low.q), [0.05, 0.085], return_pairs=True)
         assert ("held", "table") in r.pairs[0]
         assert not any("rarm" in a and "table" in b for a, b in r.pairs[0])
         assert checker.reach[0] > ArmChecker(CollisionModel(robot), "right", HOME).reach[0] - 1e-12

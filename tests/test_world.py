@@ -9,9 +9,11 @@ import pybullet as pb
 import pytest
 import trimesh
 
-from planners.kinematics import HOME
+from planners.kinematics import shared_robot
 from planners.transforms import make_pose
 from regrasp_gym.world import Camera, World
+
+HOME = shared_robot().home
 
 
 def test_render_has_the_configured_shape_and_is_not_blank():
