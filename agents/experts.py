@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from planners.registry import make_planner
 from planners.tasks import Task
 
 from regrasp_gym.actions import Primitive
@@ -32,7 +33,14 @@ class RandomMaskedPolicy:
 
 
 class PlannerExpert:
-    """Base of the experts: plan with ``self.planner``, act one primitive at a time (SB3-style predict)."""
+    """Base of the experts: plan with the planner ``name``, act one primitive at a time (SB3-style predict).
+
+    It works on the environment under any wrappers: it reads the unwrapped environment's
+    public state (``object_state``, ``holder``, ``task``, ``action_masks()``).
+    """
+
+    name = ""
+    needs = ""  # 'single' or 'dual': the environment it needs
 
     def __init__(self, env, seed: int = 0):
         self.env = env.unwrapped
@@ -47,7 +55,14 @@ class PlannerExpert:
         self.episode_planned = None
 
     def _make_planner(self):
-        raise NotImplementedError
+        env = self.env
+        if self.needs == "single" and len(env.arms) != 1:
+            raise ValueError(f"{type(self).__name__} needs a single-arm environment")
+        if self.needs == "dual" and not env.dual:
+            raise ValueError(f"{type(self).__name__} needs the dual-arm environment")
+        # The environment's own parameters (yaw bins, IK) and hand-over set, so that plans are its actions.
+        return make_planner(self.name, env.prepared, arm=env.arms[0], params=env.planner.params,
+                            handovers=env.handovers)
 
     def predict(self, observation=None, state=None, episode_start=None, deterministic: bool = True):
         """The next action (int) for the environment's current state, and the unchanged state."""
@@ -72,12 +87,12 @@ class PlannerExpert:
         self.queue = []
         if new_episode:
             self._given_up = False
-        o = env._object
-        if env._robot.holder is not None or not o.on_table:
+        o = env.object_state
+        if env.holder is not None or not o.on_table:
             return  # mid-plan: the fallback puts the object down first
         task = env.task
         t = time.perf_counter()
-        plan = self.planner.plan(Task(o.placement, task["goal_placement"], o.yaw, task["goal_yaw"], env.arms), self.rng)
+        plan = self.planner.plan(Task(o.placement, task["goal_placement"], o.yaw, task["goal_yaw"]), self.rng)
         self.planning_time += time.perf_counter() - t
         self.plans += 1
         self.last_plan = plan
@@ -99,7 +114,7 @@ class PlannerExpert:
                 b = int(np.round((step.yaw % (2 * np.pi)) / (2 * np.pi / A.yaw_bins))) % A.yaw_bins
             return A.encode(Primitive("place", placement=step.placement, yaw_bin=b))
         if step.kind == "present":
-            return A.encode(Primitive("present", handover=step.placement))
+            return A.encode(Primitive("present", handover=step.handover))
         return A.encode(Primitive("receive", grasp=step.grasp))
 
     def _fallback(self, mask: np.ndarray) -> int:
@@ -118,37 +133,22 @@ class PlannerExpert:
 class SingleArmExpert(PlannerExpert):
     """The single-arm regrasp planner (paper V-A) with the environment's arm."""
 
-    def _make_planner(self):
-        from planners.regrasp import SingleArmPlanner
-
-        if len(self.env.arms) != 1:
-            raise ValueError("SingleArmExpert needs a single-arm environment")
-        return SingleArmPlanner(self.env.prepared, arm=self.env.arms[0], params=self.env.engine.params)
+    name, needs = "single", "single"
 
 
 class DualArmExpert(PlannerExpert):
     """The dual-arm hand-over planner (paper V-B)."""
 
-    def _make_planner(self):
-        from planners.dual import DualArmPlanner
-
-        if not self.env.dual:
-            raise ValueError("DualArmExpert needs the dual-arm environment")
-        return DualArmPlanner(self.env.prepared, params=self.env.engine.params, handovers=self.env.handovers)
+    name, needs = "dual", "dual"
 
 
 class MixedExpert(PlannerExpert):
     """The mixed planner: table regrasps and hand-overs in one graph."""
 
-    def _make_planner(self):
-        from planners.dual import MixedPlanner
-
-        if not self.env.dual:
-            raise ValueError("MixedExpert needs the dual-arm environment")
-        return MixedPlanner(self.env.prepared, params=self.env.engine.params, handovers=self.env.handovers)
+    name, needs = "mixed", "dual"
 
 
-EXPERTS = {"single": SingleArmExpert, "dual": DualArmExpert, "mixed": MixedExpert}  # by planner name
+EXPERTS = {cls.name: cls for cls in (SingleArmExpert, DualArmExpert, MixedExpert)}  # by planner name
 
 
 def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = None) -> list[dict]:

@@ -43,7 +43,7 @@ def main() -> None:
         single, dual = SingleArmPlanner(prepared), DualArmPlanner(prepared)
         t = time.perf_counter()
         for i, j in pairs:
-            task = Task(i, j, 0.0, 0.0, ("right", "left"))
+            task = Task(i, j, 0.0, 0.0)
             single.plan(task, np.random.default_rng(0))
             dual.plan(task, np.random.default_rng(0))
         both = (time.perf_counter() - t) / len(pairs)

@@ -77,7 +77,7 @@ def main() -> None:
                 "mixed": lambda: MixedPlanner(prepared, handovers=hs)}
         rng = np.random.default_rng(args.seed)
         n = len(prepared.placements)
-        tasks = [(Task(i, j, float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(-np.pi, np.pi)), ("right", "left")),
+        tasks = [(Task(i, j, float(rng.uniform(-np.pi, np.pi)), float(rng.uniform(-np.pi, np.pi))),
                   int(rng.integers(2**31))) for i in range(n) for j in range(n) for _ in range(args.yaws)]
         for which in args.planners:
             planner = make[which]()

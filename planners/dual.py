@@ -21,10 +21,12 @@ import networkx as nx
 import numpy as np
 
 from .handover import HandoverParams, HandoverSet, handover_set
-from .kinematics import ARMS, RobotModel
+from .description import ARMS
+from .kinematics import RobotModel
 from .motion import ARM_MARGIN
 from .prepare import PreparedObject
-from .regrasp import RegraspParams, RegraspPlanner, Site
+from .graph import Site, add_site, build_graph, new_plan
+from .regrasp import RegraspParams, RegraspPlanner
 from .tasks import Plan, Task
 
 
@@ -41,7 +43,7 @@ class HandoverPlanner(RegraspPlanner):
     def handover_site(self, k: int) -> Site:
         """Hand-over configuration k as a site, with the grasps each arm reaches there."""
         hs = self.handovers
-        site = Site(hs.pose(k), False, int(k))
+        site = Site(hs.pose(k), False, handover=int(k))
         for arm in ARMS:
             i = hs.reachable(k, arm)
             site.add(arm, hs.grasp[i], hs.q[i], hs.q_pre[i], hs.q[i])
@@ -64,7 +66,8 @@ class HandoverPlanner(RegraspPlanner):
             jaw = np.stack([self.prepared.grasps.opening[r[i]], self.prepared.grasps.opening[l[j]]], axis=1)
             bad = np.zeros(len(i), bool)
             for a, b, m in ((qr[i], ql[j], 0.0), (pr[i], ql[j], ARM_MARGIN), (qr[i], pl[j], ARM_MARGIN)):
-                bad |= self.model.collides(self._full("left", b, self._full("right", a)), jaw, obstacles=False, margin=m)
+                both = self.robot.full("left", b, self.robot.full("right", a))
+                bad |= self.scene.collides(both, jaw, obstacles=False, margin=m)
             blocked[i[bad], j[bad]] = True
         site.blocked = blocked
         return site
@@ -105,7 +108,7 @@ class HandoverPlanner(RegraspPlanner):
                     plan.timing["graph"] += time.perf_counter() - t
                     continue
                 sites = [start.restrict({master: a}), goal.restrict({slave: b}), air]
-                G = self.build_graph(sites)
+                G = build_graph(sites)
                 plan.timing["graph"] += time.perf_counter() - t
                 plan.handovers_tried += 1
                 steps = self.search(G, sites, rng, plan, t_start)
@@ -124,7 +127,7 @@ class DualArmPlanner(HandoverPlanner):
     def plan(self, task: Task, rng: np.random.Generator) -> Plan:
         """A plan for a task, trying the rated hand-over configurations with either arm as master."""
         t_start = time.perf_counter()
-        plan = self.new_plan()
+        plan = new_plan()
         ends = self._ends(task, rng, plan)
         if ends is not None:
             plan.steps = self._handovers(*ends, rng, plan, t_start) or []
@@ -143,7 +146,7 @@ class MixedPlanner(HandoverPlanner):
     def plan(self, task: Task, rng: np.random.Generator) -> Plan:
         """A plan for a task, or the failure of the last phase."""
         t_start = time.perf_counter()
-        plan = self.new_plan()
+        plan = new_plan()
         ends = self._ends(task, rng, plan)
         if ends is None:
             return plan
@@ -152,7 +155,7 @@ class MixedPlanner(HandoverPlanner):
         t = time.perf_counter()
         G, where = nx.Graph(), {}
         for i, site in enumerate(sites):
-            self.add_site(G, i, site, where)
+            add_site(G, i, site, where)
         plan.timing["graph"] += time.perf_counter() - t
         steps = self.search(G, sites, rng, plan, t_start)
         if steps is None and plan.failure != "timeout":
@@ -170,7 +173,7 @@ class MixedPlanner(HandoverPlanner):
                 plan.timing["graph"] += time.perf_counter() - t
                 continue
             # Transfers to the hand-over from every tabletop site, without recording it in where.
-            self.add_site(G, h, self.with_pairs(site), {key: list(at) for key, at in where.items()})
+            add_site(G, h, self.with_pairs(site), {key: list(at) for key, at in where.items()})
             plan.timing["graph"] += time.perf_counter() - t
             plan.handovers_tried += 1
             steps = self.search(G, sites + [site], rng, plan, t_start)

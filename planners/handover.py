@@ -29,6 +29,7 @@ from .collision import CollisionModel, obb_overlap
 from .description import ARMS
 from .kinematics import RobotModel, shared_robot
 from .progress import ticking
+from .reachability import reach_grasps
 from .transforms import make_pose, rotation_angle
 
 # The hand's approach axis (TCP x) along a rotation's z axis: the hand frame is R @ HAND_AXES.
@@ -78,7 +79,7 @@ class HandoverParams:
     min_manipulability: float = 0.01  # an IK solution approaches only above this
     subdivisions: int = 1  # the object's rotations at the hand-over: icosphere directions ...
     spins: int = 8  # ... times spins about each
-    approach: float = 0.06  # retreat of the hands along their approach axes, metres
+    retreat: float = 0.06  # retreat of the hands along their approach axes, metres
     max_branch_jump: float = 0.8  # largest joint change between a grasp and its retreat IK
     hand_margin: float = 0.002  # the two grippers must stay this far apart (their boxes grow by it)
     position: tuple | None = None  # a fixed hand-over position instead of the grid's best
@@ -373,12 +374,12 @@ def _part(part) -> object:
     grasps, robot, model, position, rotations, params, seed = _JOB
     if kind == "hands":
         return hand_hand_matrix(model, grasps.poses, grasps.opening, params.hand_margin, rows=rows)
-    out = _reach(grasps, robot, model, position, rotations[rows], params, np.random.default_rng([seed, k]))
+    out = _reach_table(grasps, robot, model, position, rotations[rows], params, np.random.default_rng([seed, k]))
     out["rotation"] = rows[out["rotation"]] if len(rows) else out["rotation"]
     return out
 
 
-def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,
+def _reach_table(grasps, robot: RobotModel, model: CollisionModel, position, rotations, params: HandoverParams,
            rng: np.random.Generator) -> dict:
     """The reachable (rotation, arm, grasp) triples with their joints, batched over all of them."""
     N, G = len(rotations), len(grasps.poses)
@@ -394,25 +395,14 @@ def _reach(grasps, robot: RobotModel, model: CollisionModel, position, rotations
         # to +y, towards the plane between the arms), the left hand from the left.
         side = 1.0 if arm == "right" else -1.0
         cand = np.flatnonzero(side * tcp[:, 1, 0] >= 0.0)
-        kin = robot.arm(arm)
-        home = robot.description.arm(arm).home
-        ik = kin.ik(tcp[cand], rng, q0=home, seeds_per_round=(2, 4))
-        ok = ik.success
-        pre = tcp[cand] @ make_pose(None, (-params.approach, 0, 0))
-        ik_pre = kin.ik(pre, rng, q0=ik.q, seeds_per_round=(1,))
-        ok &= ik_pre.success & (np.max(np.abs(ik_pre.q - ik.q), axis=1) <= params.max_branch_jump)
-        width = grasps.opening[grasp_i[cand]]
-        for q in (ik.q, ik_pre.q):
-            sel = np.flatnonzero(ok)
-            if len(sel):
-                full = robot.full(arm, q[sel])
-                jaw = np.tile(robot.open_jaws, (len(sel), 1))
-                jaw[:, a] = width[sel]
-                ok[sel[model.collides(full, jaw, obstacles=False, moving=arm)]] = False
-        keep = cand[ok]
+        # In the air the retreat is the only motion end besides the grasp, and neither keeps a clearance.
+        r = reach_grasps(robot, model, np.full(len(cand), arm), tcp[cand], grasps.opening[grasp_i[cand]], rng,
+                         approach=params.retreat, lift=None, max_jump=params.max_branch_jump, seeds=(2, 4),
+                         mirror_batch=False)
+        keep = cand[r.ok]
         out["rotation"].append(rot_i[keep])
         out["arm"].append(np.full(len(keep), a))
         out["grasp"].append(grasp_i[keep])
-        out["q"].append(ik.q[ok])
-        out["q_pre"].append(ik_pre.q[ok])
+        out["q"].append(r.q[r.ok])
+        out["q_pre"].append(r.q_pre[r.ok])
     return {k: np.concatenate(v) if v else np.zeros(0) for k, v in out.items()}

@@ -251,7 +251,7 @@ class ArmChecker:
         self.base = np.asarray(base, dtype=float).copy()
         self.jaw = None if jaw is None else np.asarray(jaw, dtype=float)
         self.margin = margin
-        self.reach = _reach(model, arm)
+        self.reach = _sweep_radii(model, arm)
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
         full = np.broadcast_to(self.base, (len(q), len(self.base))).copy()
@@ -266,7 +266,7 @@ class ArmChecker:
         return a + t * (b - a)
 
 
-def _reach(model: CollisionModel, arm: str) -> np.ndarray:
+def _sweep_radii(model: CollisionModel, arm: str) -> np.ndarray:
     """For each arm joint, a bound (m) on the distance from it to any point that it moves.
 
     The bound adds the lengths of the joint offsets down to each link and the farthest

@@ -33,7 +33,6 @@ class Task:
     goal_placement: int
     init_yaw: float = 0.0
     goal_yaw: float = 0.0
-    arms: tuple = ("right",)
     spot: tuple = WORK_SPOT
     yaw_origin: float = 0.0  # the intermediate poses' yaw bins start here (rad)
 
@@ -44,8 +43,9 @@ class Step:
 
     ``trajectory`` (K, 6) is the arm's joints (rad) at ``times`` (K,) (s). ``grasp`` indexes
     the object's GraspSet; ``object_pose`` is the object's world pose where the step ends
-    (for a pick: where it was taken from). ``placement`` is the placement index of a place,
-    or the hand-over configuration index of a present and a receive.
+    (for a pick: where it was taken from). ``placement`` is the placement index where a pick
+    or a place happens on the table, ``handover`` the hand-over configuration of a present
+    or a receive (-1 where there is none).
     """
 
     kind: str
@@ -56,6 +56,7 @@ class Step:
     object_pose: np.ndarray
     jaw: float  # the jaw width (m) while the step holds the object
     placement: int = -1
+    handover: int = -1
     yaw: float = 0.0
     event: int = 0  # waypoint where the hand closes (pick, receive: the last) or opens (place)
     # A receive's other arm: after the hand closes it opens, retreats and goes home on these joints.
@@ -64,7 +65,7 @@ class Step:
 
     def describe(self) -> str:
         """The primitive as text, e.g. 'place(right, grasp 3, placement 1)'."""
-        where = {"place": f", placement {self.placement}", "present": f", hand-over {self.placement}"}
+        where = {"place": f", placement {self.placement}", "present": f", hand-over {self.handover}"}
         return f"{self.kind}({self.arm}, grasp {self.grasp}{where.get(self.kind, '')})"
 
     @property

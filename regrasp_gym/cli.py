@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from planners import __version__
+from planners.description import ARMS
+from planners.registry import PLANNERS
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -133,7 +135,7 @@ def _plan(args: argparse.Namespace) -> int:
     """Plan a regrasp task for an object between two placements, optionally played back in pybullet."""
     from planners.objects import MeshError, load_object
     from planners.prepare import prepare_object
-    from planners.regrasp import SingleArmPlanner
+    from planners.registry import make_planner
     from planners.tasks import Task
 
     try:
@@ -147,21 +149,15 @@ def _plan(args: argparse.Namespace) -> int:
             print(f"regrasp plan: {which} {k}: {args.object} has {n} placements (0..{n - 1}); "
                   f"see 'regrasp info {args.object}'", file=sys.stderr)
             return 2
-    task = Task(args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw), (args.arm,))
-    if args.planner == "single":
-        planner = SingleArmPlanner(prepared, arm=args.arm)
-    else:
-        from planners.dual import DualArmPlanner, MixedPlanner
-
-        planner = (DualArmPlanner if args.planner == "dual" else MixedPlanner)(prepared)
-        task = Task(task.init_placement, task.goal_placement, task.init_yaw, task.goal_yaw, ("right", "left"))
+    task = Task(args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
+    planner = make_planner(args.planner, prepared, arm=args.arm)
     plan = planner.plan(task, np.random.default_rng(args.seed))
     out = plan.summary()
     if args.validate and plan.success:
         from .playback import validate
 
         report = validate(prepared, task, plan, gui=args.gui)
-        out["validation"] = {"at_goal": bool(report.at_goal()), "position_error_m": round(report.position_error, 5),
+        out["validation"] = {"at_goal": bool(report.at_goal()), "verdict": report.failure or "success", "position_error_m": round(report.position_error, 5),
                              "rotation_error_deg": round(float(np.degrees(report.rotation_error)), 3),
                              "unintended_contacts": len(report.contacts)}
     if args.json:
@@ -329,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="run an expert episode in an environment (GUI or video)")
     demo.add_argument("--env", default="DualArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
     demo.add_argument("--object", default="box_part", help="a built-in object or a mesh file")
-    demo.add_argument("--expert", choices=["single", "dual", "mixed"],
+    demo.add_argument("--expert", choices=PLANNERS,
                       help="default: single on the single-arm env, mixed on the dual-arm env")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--video", help="write the episode to this video file (.mp4, .gif)")
@@ -343,13 +339,13 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_info)
     plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
     plan.add_argument("object", help="a built-in object or a mesh file")
-    plan.add_argument("--planner", choices=["single", "dual", "mixed"], default="single",
+    plan.add_argument("--planner", choices=PLANNERS, default="single",
                       help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
     plan.add_argument("--init", type=int, required=True, help="initial placement index")
     plan.add_argument("--goal", type=int, required=True, help="goal placement index")
     plan.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
     plan.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
-    plan.add_argument("--arm", choices=["right", "left"], default="right", help="the single-arm planner's arm")
+    plan.add_argument("--arm", choices=ARMS, default="right", help="the single-arm planner's arm")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--scale", type=float, default=1.0)
     plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
@@ -359,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp = sub.add_parser("compare", help="the paper's comparison: single- against dual-arm regrasp per placement pair")
     cmp.add_argument("--objects", nargs="+", default=["t_tube", "l_block", "box_part"],
                      help="built-in objects or mesh files")
-    cmp.add_argument("--planners", nargs="+", default=["single", "dual", "mixed"], choices=["single", "dual", "mixed"])
+    cmp.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
     cmp.add_argument("--trials", type=int, help="random-yaw trials per cell (default 100, or 10 with --quick)")
     cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
     cmp.add_argument("--placements", choices=["stable", "all"], default="stable",

@@ -24,7 +24,11 @@ from gymnasium import spaces
 from planners.description import ARMS, check_arm
 from planners.objects import load_object
 from planners.prepare import prepare_object
-from planners.regrasp import RegraspParams, RegraspPlanner, RobotState
+from planners import primitives
+from planners.primitives import Failure
+from planners.handover import HandoverParams
+from planners.regrasp import RegraspParams
+from planners.registry import make_planner
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
@@ -56,9 +60,9 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return pos, np.arccos(np.clip(c, -1.0, 1.0))
 
 
-@dataclass
-class _ObjectState:
-    """Where the object is: on the table (placement, yaw, pose) or in a hand at a hand-over."""
+@dataclass(frozen=True)
+class ObjectState:
+    """Where the object is: on the table (placement, yaw in rad, world pose) or in a hand (at hand-over k, or -1)."""
 
     T: np.ndarray
     on_table: bool = True
@@ -105,19 +109,12 @@ class RegraspEnv(gym.Env):
         self.prepared = prepare_object(load_object(object))
         params = RegraspParams(yaw_bins=yaw_bins)
         self.dual = len(self.arms) == 2
-        if self.dual:
-            from planners.dual import HandoverPlanner
-            from planners.handover import HandoverParams
-
-            self.engine = HandoverPlanner(self.prepared, params=params,
-                                          handover_params=HandoverParams(subdivisions=handover_subdivisions,
-                                                                         spins=handover_spins))
-            self.handovers = self.engine.handovers
-            n_handovers = len(self.handovers.rotations)
-        else:
-            self.engine = RegraspPlanner(self.prepared, self.arms, params=params)
-            self.handovers = None
-            n_handovers = 0
+        # The planner whose sites and primitives the actions use (the experts plan with their own).
+        self.planner = make_planner("dual" if self.dual else "single", self.prepared, arm=self.arms[0], params=params,
+                                    handover_params=HandoverParams(subdivisions=handover_subdivisions,
+                                                                   spins=handover_spins))
+        self.handovers = getattr(self.planner, "handovers", None)
+        n_handovers = 0 if self.handovers is None else len(self.handovers.rotations)
         G, P = len(self.prepared.grasps), len(self.prepared.placements)
         self.actions = ActionSet(self.arms, G, P, yaw_bins, n_handovers)
         self.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))
@@ -128,12 +125,10 @@ class RegraspEnv(gym.Env):
         self.world = World(gui=render_mode == "human", camera=Camera(width=camera_width, height=camera_height))
         self.world.load_object("object", self.prepared.object.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
                                pieces=self.prepared.object.pieces, mass=mass)
-        # Waypoints 0.04 rad apart are checked for contacts: the planner's own check already
-        # keeps every point of the robot 5 mm clear between its waypoints.
-        self.player = Player(self.world, self.prepared.grasps, "object", resolution=0.04,
+        self.player = Player(self.world, self.prepared.grasps, "object",
                              physics=execution == "physics", grasp=grasp, friction=friction)
-        self._robot = RobotState(self.engine.robot.home, self.engine.robot.open_jaws)
-        self._object = _ObjectState(np.eye(4))
+        self._robot = self.planner.start_state()
+        self._object = ObjectState(np.eye(4))
         self._held = -1
         self._goal = (0, 0.0, np.eye(4))
         self._mask = np.zeros(self.actions.n, bool)
@@ -235,6 +230,16 @@ class RegraspEnv(gym.Env):
 
     # -- task and state ---------------------------------------------------------------------
     @property
+    def object_state(self) -> ObjectState:
+        """Where the object is now (as the last reset or step left it)."""
+        return self._object
+
+    @property
+    def holder(self) -> str | None:
+        """Which arm holds the object, or None."""
+        return self._robot.holder
+
+    @property
     def task(self) -> dict:
         """The episode's task: initial and goal placement and yaw (rad), and the goal pose."""
         if self._task is None:
@@ -248,19 +253,19 @@ class RegraspEnv(gym.Env):
         self._episode_sites = {}
         self.world.set_pose("object", T)
         self.player.reset()
-        self._robot = RobotState(self.engine.robot.home, self.engine.robot.open_jaws)
+        self._robot = self.planner.start_state()
         self._held = -1
         self._object = self._classify(self.world.pose("object"))
         self._update_mask()
 
-    def _classify(self, T: np.ndarray) -> _ObjectState:
+    def _classify(self, T: np.ndarray) -> ObjectState:
         """The placement and yaw of an object pose lying on the table: the placement whose
         standing direction matches, turned about the vertical."""
         P = self.prepared.placements.poses  # (P, 4, 4) object frame to placement frame
         up = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # the world's up in the object frame
         k = int(np.argmax(np.einsum("pj,j->p", P[:, 2, :3], up)))
         R = T[:3, :3] @ P[k, :3, :3].T
-        return _ObjectState(T, True, k, float(np.arctan2(R[1, 0], R[0, 0])))
+        return ObjectState(T, True, k, float(np.arctan2(R[1, 0], R[0, 0])))
 
     def _precondition(self, p: Primitive) -> bool:
         """Whether the state allows the primitive at all (before IK)."""
@@ -277,7 +282,7 @@ class RegraspEnv(gym.Env):
         o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
         self._sites = {}
         if holder is None and o.on_table:
-            site = self.engine.table_sites(self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
+            site = self.planner.table_sites(self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
             self._sites["pick"] = site
             for k, arm in enumerate(self.arms):
                 m[A.start("pick") + k * A.n_grasps + site.grasps[arm]] = True
@@ -291,8 +296,8 @@ class RegraspEnv(gym.Env):
                 m[A.start("present") + ks] = True
                 if not o.on_table and o.handover >= 0:
                     other = ARMS[1 - ARMS.index(holder)]
-                    air = self.engine.handover_site(o.handover)
-                    site = self.engine.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
+                    air = self.planner.handover_site(o.handover)
+                    site = self.planner.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
@@ -305,11 +310,11 @@ class RegraspEnv(gym.Env):
         intermediate poses, solved once per environment for every grasp; the goal's yaw is
         solved once per episode and held grasp.
         """
-        fixed = self.engine.intermediate_sites(WORK_SPOT, arms=(arm,))
+        fixed = self.planner.intermediate_sites(WORK_SPOT, arms=(arm,))
         key = (arm, self._held)
         if key not in self._episode_sites:
             wanted = [(k, self._goal[1]) for k in range(self.actions.n_placements)]
-            self._episode_sites[key] = self.engine.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT,
+            self._episode_sites[key] = self.planner.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT,
                                                                only=[self._held])
         goal = self._episode_sites[key]
         B = self.actions.yaw_bins
@@ -317,21 +322,23 @@ class RegraspEnv(gym.Env):
 
     def _plan(self, p: Primitive):
         """The planned Step of a feasible primitive, or None and why not."""
-        state = RobotState(self._robot.q.copy(), self._robot.jaw.copy(), self._robot.holder)
-        e, rng = self.engine, self._plan_rng
+        state, rng = self._robot, self._plan_rng
+        scene, params = self.planner.scene, self.planner.params.primitives
         if p.kind == "pick":
-            step = e.pick(state, p.arm, self._sites["pick"], p.grasp, rng)
+            out = primitives.pick(scene, state, p.arm, self._sites["pick"], p.grasp, rng, params)
         elif p.kind == "place":
             site = self._sites["place"][p.placement * (self.actions.yaw_bins + 1) + p.yaw_bin]
-            step = e.place(state, state.holder, site, self._held, rng, home=self.dual)
+            out = primitives.place(scene, state, state.holder, site, self._held, rng, params, home=self.dual)
         elif p.kind == "present":
-            step = e.present(state, state.holder, e.handover_site(p.handover), self._held, rng)
+            out = primitives.present(scene, state, state.holder, self.planner.handover_site(p.handover), self._held,
+                                     rng, params)
         else:
-            step = e.receive(state, ARMS[1 - ARMS.index(state.holder)], self._held, self._sites["receive"], p.grasp, rng)
-        if step is None:
-            return None, e.failure or "motion"
-        self._next_robot = state
-        return step, ""
+            out = primitives.receive(scene, state, ARMS[1 - ARMS.index(state.holder)], self._held,
+                                     self._sites["receive"], p.grasp, rng, params)
+        if isinstance(out, Failure):
+            return None, out.reason
+        self._next_robot = out.state
+        return out.step, ""
 
     def _execute(self, p: Primitive, step) -> list:
         """Play a planned step in pybullet and take the new state from the world."""
@@ -344,8 +351,8 @@ class RegraspEnv(gym.Env):
         else:
             # In a hand: lifted off the table after a pick, at hand-over k after a present or receive.
             self._held = step.grasp
-            self._object = _ObjectState(self.world.pose("object"), False, -1, 0.0,
-                                        -1 if p.kind == "pick" else step.placement)
+            self._object = ObjectState(self.world.pose("object"), False, -1, 0.0,
+                                        step.handover)
         self._update_mask()
         return contacts
 
@@ -364,7 +371,7 @@ class RegraspEnv(gym.Env):
         holder[0 if self._robot.holder is None else 1 + ARMS.index(self._robot.holder)] = 1.0
         grasp = pose_goal(self.prepared.grasps.poses[self._held]) if self._held >= 0 else np.zeros(9)
         at_handover = float(not self._object.on_table and self._object.handover >= 0)
-        q = self._robot.q[self.engine.robot.description.arm_columns] / np.pi
+        q = self._robot.q[self.planner.robot.description.arm_columns] / np.pi
         obs = np.concatenate([pose_goal(T), holder, grasp, [at_handover], q])
         return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(pose_goal(T), -10, 10),
                 "desired_goal": pose_goal(self._goal[2])}

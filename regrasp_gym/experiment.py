@@ -19,24 +19,80 @@ import os
 import time
 import zlib
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
 from planners.objects import BUILTIN_OBJECTS, load_object
 from planners.prepare import prepare_object
-from planners.tasks import Task, table_pose
+from planners.registry import PLANNERS, make_planner
+from planners.tasks import Plan, Task
 
-PLANNERS = ("single", "dual", "mixed")
+from .playback import PlaybackReport, validate
+
 RESULTS, CONFIG = "results.csv", "config.json"
-# One row per (trial, planner). Times are seconds; robot time is the plan's duration at the joint speed limits.
-COLUMNS = ("object", "init", "goal", "trial", "planner", "init_yaw", "goal_yaw", "success", "planned", "failure",
-           "planning_time", "time_ik", "time_graph", "time_search", "time_motion", "researches", "handovers_tried",
-           "rejected_grasps", "rejected_hands", "rejected_arms", "steps", "arms_used", "execution_time", "validated", "position_error", "rotation_error", "contacts",
-           "validation_time")
+
+
+@dataclass
+class PlanRecord:
+    """One row of the results table: a planner on a trial, and the judge's verdict. Its fields are the columns.
+
+    Times are seconds; the execution time is the plan's duration at the joint speed limits;
+    errors are metres and radians (NaN when the plan was not played back).
+    """
+
+    object: str
+    init: int
+    goal: int
+    trial: int
+    planner: str
+    init_yaw: float
+    goal_yaw: float
+    success: bool  # planned, and (when validating) played back to the goal without contacts
+    planned: bool
+    failure: str  # the planner's failure, or the judge's: 'playback_contact' or 'playback_off_goal'
+    planning_time: float
+    time_ik: float
+    time_graph: float
+    time_search: float
+    time_motion: float
+    researches: int
+    handovers_tried: int
+    rejected_grasps: int
+    rejected_hands: int
+    rejected_arms: int
+    steps: int
+    arms_used: int
+    execution_time: float
+    validated: bool = False
+    position_error: float = np.nan
+    rotation_error: float = np.nan
+    contacts: int = 0
+    validation_time: float = 0.0
+
+    @classmethod
+    def of(cls, trial: Trial, planner: str, plan: Plan, planning_time: float) -> PlanRecord:
+        """A plan's record, before any playback."""
+        return cls(trial.object, trial.init, trial.goal, trial.index, planner, trial.init_yaw, trial.goal_yaw,
+                   plan.success, plan.success, plan.failure or "", planning_time,
+                   *(plan.timing.get(k, 0.0) for k in ("ik", "graph", "search", "motion")),
+                   plan.researches, plan.handovers_tried,
+                   *(plan.handovers_rejected.get(k, 0) for k in ("grasps", "hands", "arms")),
+                   len(plan.steps), len({s.arm for s in plan.steps}), plan.execution_time)
+
+    def judged(self, report: PlaybackReport, seconds: float) -> None:
+        """Take the judge's verdict on the plan's playback (it took ``seconds``)."""
+        self.validated, self.position_error, self.rotation_error = True, report.position_error, report.rotation_error
+        self.contacts, self.validation_time = len(report.contacts), seconds
+        self.success = not report.failure
+        self.failure = report.failure or self.failure
+
+
+COLUMNS = tuple(f.name for f in fields(PlanRecord))
 KEY = ("object", "init", "goal", "trial", "planner")
-TIMES = ("planning_time", "time_ik", "time_graph", "time_search", "time_motion", "validation_time")
+TIMES = ("planning_time", "time_ik", "time_graph", "time_search", "time_motion", "validation_time")  # wall clock
+_TYPES = {f.name: {"int": int, "float": float, "bool": bool, "str": str}[f.type] for f in fields(PlanRecord)}
 
 
 @dataclass(frozen=True)
@@ -91,7 +147,7 @@ class Trial:
 
     @property
     def task(self) -> Task:
-        return Task(self.init, self.goal, self.init_yaw, self.goal_yaw, ("right", "left"))
+        return Task(self.init, self.goal, self.init_yaw, self.goal_yaw)
 
 
 def grid_placements(n_placements: int, config: CompareConfig) -> list[int]:
@@ -125,18 +181,12 @@ class TrialRunner:
 
     def _context(self, obj: str):
         if obj not in self._objects:
-            from planners.dual import DualArmPlanner, MixedPlanner
-            from planners.regrasp import SingleArmPlanner
-
             prepared = prepare_object(load_object(obj))
-            made = {}
+            made: dict = {}
             for name in self.planners:
-                if name == "single":
-                    made[name] = SingleArmPlanner(prepared, arm=self.arm)
-                else:
-                    # The dual and mixed planners share one hand-over set.
-                    hs = next((p.handovers for p in made.values() if hasattr(p, "handovers")), None)
-                    made[name] = (DualArmPlanner if name == "dual" else MixedPlanner)(prepared, handovers=hs)
+                # The dual and mixed planners share one hand-over set.
+                hs = next((p.handovers for p in made.values() if hasattr(p, "handovers")), None)
+                made[name] = make_planner(name, prepared, arm=self.arm, handovers=hs)
             self._objects[obj] = (prepared, made)
         return self._objects[obj]
 
@@ -150,57 +200,26 @@ class TrialRunner:
         rng = np.random.default_rng([trial.seed, PLANNERS.index(planner)])
         t = time.perf_counter()
         plan = planners[planner].plan(trial.task, rng)
-        planning = time.perf_counter() - t
-        row = {"object": trial.object, "init": trial.init, "goal": trial.goal, "trial": trial.index,
-               "planner": planner, "init_yaw": trial.init_yaw, "goal_yaw": trial.goal_yaw,
-               "planned": plan.success, "failure": plan.failure or "", "planning_time": planning,
-               **{f"time_{k}": plan.timing.get(k, 0.0) for k in ("ik", "graph", "search", "motion")},
-               "researches": plan.researches, "handovers_tried": plan.handovers_tried,
-               **{f"rejected_{k}": plan.handovers_rejected.get(k, 0) for k in ("grasps", "hands", "arms")},
-               "steps": len(plan.steps),
-               "arms_used": len({s.arm for s in plan.steps}), "execution_time": plan.execution_time,
-               "validated": False, "position_error": np.nan, "rotation_error": np.nan, "contacts": 0,
-               "validation_time": 0.0}
-        success = plan.success
+        record = PlanRecord.of(trial, planner, plan, time.perf_counter() - t)
         if plan.success and self.validate:
-            from .playback import play
-            from .world import World
-
             t = time.perf_counter()
-            placements, spot = prepared.placements, trial.task.spot
-            # A new world for every playback (about 25 ms): Bullet keeps contact caches that a
-            # saved state does not restore, and they would make a result depend on the trials before.
-            with World() as world:
-                world.load_object("object", prepared.object.mesh,
-                                  table_pose(placements.poses[trial.init], trial.init_yaw, spot),
-                                  pieces=prepared.object.pieces)
-                # Waypoints 0.04 rad apart, as in the environments: the planner keeps 5 mm clear between its own.
-                report = play(world, plan, prepared.grasps, "object",
-                              table_pose(placements.poses[trial.goal], trial.goal_yaw, spot), resolution=0.04)
-            row.update(validated=True, position_error=report.position_error, rotation_error=report.rotation_error,
-                       contacts=len(report.contacts), validation_time=time.perf_counter() - t)
-            success = report.at_goal() and report.clean
-            if not success:
-                row["failure"] = "playback_contact" if not report.clean else "playback_off_goal"
-        row["success"] = success
-        return row
+            record.judged(validate(prepared, trial.task, plan), time.perf_counter() - t)
+        return asdict(record)
 
 # -- storage ----------------------------------------------------------------------------------
 def _parse(row: dict) -> dict | None:
-    """A CSV row as typed values, or None when it is incomplete (a run stopped mid-write)."""
+    """A CSV row as typed values (PlanRecord's field types), or None when it is incomplete (a run stopped mid-write)."""
     if any(row.get(c) in (None, "") and c != "failure" for c in COLUMNS):
         return None
+    out = dict(row)
     try:
-        out = dict(row)
-        for c in ("init", "goal", "trial", "researches", "handovers_tried", "rejected_grasps", "rejected_hands",
-                  "rejected_arms", "steps", "arms_used", "contacts"):
-            out[c] = int(row[c])
-        for c in ("init_yaw", "goal_yaw", "execution_time", "position_error", "rotation_error") + TIMES:
-            out[c] = float(row[c])
-        for c in ("success", "planned", "validated"):
-            if row[c] not in ("True", "False"):
-                return None
-            out[c] = row[c] == "True"
+        for c, kind in _TYPES.items():
+            if kind is bool:
+                if row[c] not in ("True", "False"):
+                    return None
+                out[c] = row[c] == "True"
+            else:
+                out[c] = kind(row[c])
     except (TypeError, ValueError):
         return None
     return out

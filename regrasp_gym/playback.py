@@ -29,6 +29,10 @@ GRASPS = ("fixed", "friction")
 SLIP_DISTANCE = 0.01
 SLIP_ANGLE = np.radians(10.0)
 CLOSE_STEPS = 72  # physics steps (0.3 s) for the fingers to close on the object and settle
+# Waypoints are checked for contacts every 0.04 rad of joint motion: the planner's own check
+# already keeps every point of the robot 5 mm clear between its waypoints. One resolution
+# for every judge: the environments, `regrasp plan --validate` and `regrasp compare`.
+RESOLUTION = 0.04
 
 
 @dataclass
@@ -49,6 +53,13 @@ class PlaybackReport:
     def clean(self) -> bool:
         return not self.contacts
 
+    @property
+    def failure(self) -> str:
+        """The judge's verdict: '' (at the goal, no unintended contact), 'playback_contact' or 'playback_off_goal'."""
+        if not self.clean:
+            return "playback_contact"
+        return "" if self.at_goal() else "playback_off_goal"
+
 
 class Player:
     """Plays steps on a world's robot one at a time, keeping the joints and which hand holds the object.
@@ -63,7 +74,7 @@ class Player:
     tells whether the object has slipped.
     """
 
-    def __init__(self, world: World, grasps, object_name: str, resolution: float = 0.02, settle_steps: int = 240,
+    def __init__(self, world: World, grasps, object_name: str, resolution: float = RESOLUTION, settle_steps: int = 240,
                  physics: bool = False, speed: float = 0.5, grasp: str = "fixed", grip_force: float = GRIP_FORCE,
                  friction: float = 0.5):
         if grasp not in GRASPS:
@@ -208,9 +219,11 @@ def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarr
 
 
 def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1, **kw) -> PlaybackReport:
-    """Play a plan for a task in a fresh world: the object starts at the task's initial pose.
+    """The judge: play a plan for a task in a fresh world, the object starting at the task's initial pose.
 
-    Keywords go to the Player (``physics``, ``grasp``, ``resolution``...)."""
+    A new world every time (about 25 ms): Bullet keeps contact caches that a saved state does
+    not restore, and they would make a verdict depend on what was played before. Keywords go
+    to the Player (``physics``, ``grasp``...); ``report.failure`` is the verdict."""
     from planners.tasks import table_pose
 
     placements = prepared.placements

@@ -76,7 +76,7 @@ def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(pre
 
     p = prepared["t_tube"]
     ctx = object_context(p, handovers["t_tube"])
-    planner = RegraspPlanner(p, ("right", "left"))
+    planner = RegraspPlanner(p)
     step = 2 * np.pi / REACH_BINS
     for k in range(len(p.placements)):
         allowed = np.isin(np.arange(len(p.grasps)), p.placements.grasps[k])
@@ -105,7 +105,7 @@ def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(pre
     for i, j in ((2, 3), (3, 2), (0, 3), (2, 2)):
         for b in (0, 9, 22):
             x = f(i, j, b * step, (b + 5) * step)
-            plan = dual.plan(Task(i, j, b * step, (b + 5) * step, ("right", "left")), np.random.default_rng(b))
+            plan = dual.plan(Task(i, j, b * step, (b + 5) * step), np.random.default_rng(b))
             fits = x["handover_right"] > 0 or x["handover_left"] > 0
             assert fits or not plan.success
             assert plan.success or fits or plan.failure in ("no_path", "unreachable_start", "unreachable_goal")

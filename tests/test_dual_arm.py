@@ -18,7 +18,7 @@ pytestmark = pytest.mark.xdist_group("test_dual_arm")
 def _tasks(n: int):
     for i in range(n):
         for j in range(n):
-            yield (i, j), Task(i, j, init_yaw=0.3 * i, goal_yaw=-0.5 + 0.2 * j, arms=("right", "left")), 10 * i + j
+            yield (i, j), Task(i, j, init_yaw=0.3 * i, goal_yaw=-0.5 + 0.2 * j), 10 * i + j
 
 
 @pytest.fixture(scope="module", params=BUILTIN_OBJECTS)
@@ -64,7 +64,7 @@ def test_mixed_solves_whatever_single_or_dual_solves(results):
 
 def test_dual_arm_plan_is_deterministic(prepared, handovers):
     planner = DualArmPlanner(prepared["l_block"], handovers=handovers["l_block"])
-    task = Task(0, 1, 0.2, -0.4, ("right", "left"))
+    task = Task(0, 1, 0.2, -0.4)
     a, b = (planner.plan(task, np.random.default_rng(5)) for _ in range(2))
     assert a.success and [s.describe() for s in a.steps] == [s.describe() for s in b.steps]
     for x, y in zip(a.steps, b.steps):
