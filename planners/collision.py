@@ -526,7 +526,4 @@ class CollisionModel:
         key = ("gripper", arm)
         if key not in self._pair_cache:
             self._pair_cache[key] = np.flatnonzero(np.isin(self.robot_shapes.link, gripper.links))
-        idx = self._pair_cache[key]
-        links = gripper.link_poses(np.clip(np.atleast_1d(np.asarray(jaw, dtype=float)), *gripper.limits))
-        L = np.stack([links[name] for name in self.robot_shapes.link[idx]], axis=1)
-        return idx, L @ self.robot_shapes.origin[idx]
+        return self._pair_cache[key], gripper.box_poses(jaw)

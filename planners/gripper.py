@@ -54,6 +54,9 @@ class Gripper:
     pad_depth: np.ndarray
     pad_length: float  # along the approach
     pad_width: float  # across the jaw (the TCP's z)
+    box_links: tuple  # the link of each collision box of the gripper, in the URDF's order
+    box_origins: np.ndarray  # (K, 4, 4) each box in its link's frame
+    box_halves: np.ndarray  # (K, 3) half extents, metres
     clearance: float = APPROACH_CLEARANCE
 
     @classmethod
@@ -102,8 +105,13 @@ class Gripper:
         if not np.all(np.diff(widths) < 0):
             raise ValueError(f"the {arm} gripper's jaw must close monotonically over its drive range")
         depth = 0.5 * (centres[0][:, 0] + centres[1][:, 0]) - hand_to_tcp[0, 3]
+        boxes = [(name, s) for name in urdf.links if name in below for s in urdf.links[name].shapes]
+        if any(s.kind != "box" for _, s in boxes):
+            raise ValueError(f"the {arm} gripper's collision shapes must be boxes")
         return cls(arm, hand, tcp, tuple(below), pads, drives, tuple(joints), hand_to_tcp, angles, widths, depth,
-                   float(extent[0][0]), float(extent[0][2]), clearance)
+                   float(extent[0][0]), float(extent[0][2]), tuple(n for n, _ in boxes),
+                   np.array([s.origin for _, s in boxes]).reshape(-1, 4, 4),
+                   np.array([0.5 * np.asarray(s.size, dtype=float) for _, s in boxes]).reshape(-1, 3), clearance)
 
     # -- the linkage -----------------------------------------------------------------------
     @property
@@ -152,6 +160,12 @@ class Gripper:
                 src, mult, offset = j.mimic
                 out[j.name] = mult * out[src] + offset
         return out
+
+    def box_poses(self, width: ArrayLike) -> np.ndarray:
+        """Poses (N, K, 4, 4) of the gripper's collision boxes in the TCP frame at jaw widths (N,) (m), clipped to
+        the stroke; their half extents are ``box_halves``."""
+        links = self.link_poses(np.clip(np.atleast_1d(np.asarray(width, dtype=float)), *self.limits))
+        return np.stack([links[name] for name in self.box_links], axis=1) @ self.box_origins
 
     def link_poses(self, width: ArrayLike) -> dict[str, np.ndarray]:
         """Poses (N, 4, 4) of every gripper link in the TCP frame at jaw widths (N,) (m)."""

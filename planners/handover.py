@@ -26,6 +26,7 @@ import trimesh
 
 from .cache import cached
 from .collision import CollisionModel, obb_overlap
+from .gripper import Gripper
 from .description import ARMS
 from .kinematics import RobotModel, shared_robot
 from .progress import ticking
@@ -167,15 +168,14 @@ def handover_position(robot: RobotModel | None = None, params: HandoverParams | 
 
 
 # -- hand-hand ------------------------------------------------------------------------------
-def gripper_boxes(model: CollisionModel, arm: str, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
-    """The gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes
+def gripper_boxes(gripper: Gripper, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
+    """A gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes
     (grown by ``margin``)."""
-    idx, local = model.gripper_shapes(arm, jaw)
-    P = tcp_poses[:, None] @ local
-    return P[..., :3, 3], P[..., :3, :3], model.robot_shapes.half[idx] + margin
+    P = tcp_poses[:, None] @ gripper.box_poses(jaw)
+    return P[..., :3, 3], P[..., :3, :3], gripper.box_halves + margin
 
 
-def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.ndarray,
+def hand_hand_matrix(robot: RobotModel, grasp_poses: np.ndarray, jaw: np.ndarray,
                      margin: float = 0.002, rows=None) -> tuple[np.ndarray, np.ndarray]:
     """(G, G) booleans, object frame: [i, j] when the right hand at grasp i and the left at grasp j collide.
 
@@ -190,8 +190,8 @@ def hand_hand_matrix(model: CollisionModel, grasp_poses: np.ndarray, jaw: np.nda
     grown, exact = np.zeros((len(rows), G), bool), np.zeros((len(rows), G), bool)
     if not G or not len(rows):
         return grown, exact
-    ci, Ri, hi = gripper_boxes(model, "right", grasp_poses[rows], jaw[rows])
-    cj, Rj, hj = gripper_boxes(model, "left", grasp_poses, jaw)
+    ci, Ri, hi = gripper_boxes(robot.gripper("right"), grasp_poses[rows], jaw[rows])
+    cj, Rj, hj = gripper_boxes(robot.gripper("left"), grasp_poses, jaw)
     K = ci.shape[1]
     radius = [np.linalg.norm(h + margin, axis=1) for h in (hi, hj)]  # (K,) per arm, of the grown boxes
     # Whole hands: a sphere about each hand's mean box centre holding all its (grown) boxes.
@@ -373,7 +373,7 @@ def _part(part) -> object:
     kind, k, rows = part
     grasps, robot, model, position, rotations, params, seed = _JOB
     if kind == "hands":
-        return hand_hand_matrix(model, grasps.poses, grasps.opening, params.hand_margin, rows=rows)
+        return hand_hand_matrix(robot, grasps.poses, grasps.opening, params.hand_margin, rows=rows)
     out = _reach_table(grasps, robot, model, position, rotations[rows], params, np.random.default_rng([seed, k]))
     out["rotation"] = rows[out["rotation"]] if len(rows) else out["rotation"]
     return out

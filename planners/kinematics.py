@@ -14,8 +14,7 @@ import numpy as np
 
 from .description import ARMS, RobotDescription, check_arm, default_base_pose
 from .gripper import Gripper
-from .transforms import axis_angle_matrix, invert_pose, make_pose
-from .urdf import URDF
+from .transforms import axis_angle_matrix, invert_pose
 
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection in the plane y = 0 (the robot's symmetry)
 

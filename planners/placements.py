@@ -15,6 +15,8 @@ from scipy.spatial import ConvexHull
 
 from .facets import cluster_facets, plane_basis
 from .grasps import GraspSet
+from .gripper import Gripper
+from .kinematics import shared_robot
 from .objects import ObjectModel
 
 
@@ -103,10 +105,10 @@ def _placement_pose(n, basis, com, origin) -> np.ndarray:
     return T
 
 
-def gripper_corners(poses: np.ndarray, jaw: np.ndarray, model) -> np.ndarray:
+def gripper_corners(poses: np.ndarray, jaw: np.ndarray, gripper: Gripper) -> np.ndarray:
     """Corners (N, 8 * S, 3) of the gripper's box shapes at TCP poses (N, 4, 4) with jaw widths (N,)."""
-    idx, local = model.gripper_shapes("right", jaw)
-    half = model.robot_shapes.half[idx]  # (S, 3)
+    local = gripper.box_poses(jaw)
+    half = gripper.box_halves  # (S, 3)
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     corners = np.einsum("sk,ck->sck", half, signs)  # (S, 8, 3) in each shape's frame
     shape_poses = poses[:, None] @ local  # (N, S, 4, 4)
@@ -130,15 +132,13 @@ def plan_placements(obj: ObjectModel, grasps: GraspSet, params: PlacementParams 
     # Most stable first; ties in a fixed order (by normal) so that results are reproducible.
     order = np.lexsort((normals[:, 2], normals[:, 1], normals[:, 0], -np.round(scores, 9)))
     poses, scores, normals = poses[order], scores[order], normals[order]
-    from .collision import CollisionModel
-
-    model = CollisionModel(robot, table=False)
+    gripper = (robot or shared_robot()).gripper("right")  # the hands are alike
     usable = []
     for T in poses:
         if not len(grasps):
             usable.append(np.zeros(0, np.int64))
             continue
-        low = np.minimum(*(gripper_corners(T @ grasps.poses, jaw, model)[..., 2].min(1)
+        low = np.minimum(*(gripper_corners(T @ grasps.poses, jaw, gripper)[..., 2].min(1)
                            for jaw in (grasps.opening, grasps.jaw)))
         usable.append(np.flatnonzero(low >= params.table_clearance))
     return PlacementSet(poses, scores, normals, tuple(usable))

@@ -11,7 +11,7 @@ from .transforms import make_pose
 TABLE_TOP = 0.915  # world z of the table top, metres
 WORK_SPOT = (0.40, 0.00)  # world x, y of the initial and goal poses (the paper's comparison)
 
-FAILURES = ("unreachable_start", "unreachable_goal", "no_path", "timeout")
+FAILURES = ("unreachable_start", "unreachable_goal", "no_path", "timeout", "not_planned")
 
 
 def table_pose(placement_pose: np.ndarray, yaw: float, spot=WORK_SPOT) -> np.ndarray:
@@ -79,7 +79,8 @@ class Plan:
     """A plan's steps, or the reason there is none; costs in seconds."""
 
     steps: list = field(default_factory=list)
-    failure: str | None = None
+    # None once a planner has found the steps; a plan nobody planned has not succeeded.
+    failure: str | None = "not_planned"
     timing: dict = field(default_factory=dict)  # seconds per phase: ik, graph, search, motion
     researches: int = 0
     handovers_tried: int = 0  # hand-over configurations whose graph was searched

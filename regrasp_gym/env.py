@@ -60,6 +60,18 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return pos, np.arccos(np.clip(c, -1.0, 1.0))
 
 
+def _action_index(action) -> int | None:
+    """The index of an action given as an integer (Python or numpy, or a one-element integer array); None otherwise."""
+    a = np.asarray(action) if isinstance(action, np.ndarray) else action
+    if isinstance(a, np.ndarray):
+        if a.size != 1 or a.dtype.kind not in "iu":
+            return None
+        a = a.reshape(()).item()
+    if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
+        return None
+    return int(a)
+
+
 @dataclass(frozen=True)
 class ObjectState:
     """Where the object is: on the table (placement, yaw in rad, world pose) or in a hand (at hand-over k, or -1)."""
@@ -163,11 +175,14 @@ class RegraspEnv(gym.Env):
     def step(self, action):
         t0 = time.perf_counter()
         failure, planning, execution, contacts, duration = "", 0.0, 0.0, [], 0.0
+        index = _action_index(action)
         try:
-            p = self.actions.decode(int(action))
-        except (ValueError, TypeError, OverflowError):
-            p, failure = None, "invalid"
-        if p is not None and not self._mask[int(action)]:
+            p = self.actions.decode(index) if index is not None else None
+        except ValueError:
+            p = None
+        if p is None:
+            failure = "invalid"
+        elif not self._mask[index]:
             failure = "ik" if self._precondition(p) else "invalid"
         if not failure:
             step, failure = self._plan(p)

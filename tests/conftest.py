@@ -9,10 +9,24 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
+import runpy  # noqa: E402
+from pathlib import Path  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
+
 import pytest  # noqa: E402
 
 from planners.kinematics import RobotModel  # noqa: E402
 from regrasp_gym.world import World  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def train_script():
+    """``train_script(name)``: a script of train/ as a namespace (its ``main`` and constants), loaded, not run."""
+    def load(name: str) -> SimpleNamespace:
+        path = Path(__file__).resolve().parents[1] / "train" / f"{name}.py"
+        return SimpleNamespace(**runpy.run_path(str(path), run_name=f"train_{name}"))
+
+    return load
 
 
 @pytest.fixture(scope="session")

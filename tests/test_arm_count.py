@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
-
-from agents.arm_count import ArmCountPredictor, Outcomes, baselines, evaluate  # noqa: E402
-from agents.features import FEATURE_VERSION, FEATURES  # noqa: E402
+from agents.arm_count import ArmCountPredictor, Outcomes, baselines, evaluate
+from agents.features import FEATURE_VERSION, FEATURES
 
 torch = pytest.importorskip("torch")
 
@@ -46,16 +43,26 @@ def _dataset(path: Path, n_objects: int = 24, tasks: int = 40, seed: int = 0) ->
 
 
 def test_training_falls_and_beats_every_trivial_choice_on_unseen_objects(tmp_path):
-    from train_arm_count import train_and_evaluate
+    from agents.arm_count_eval import train_and_evaluate
 
-    model, losses, table, (n_train, n_test) = train_and_evaluate(_dataset(tmp_path / "d.npz"), epochs=300)
+    data = _dataset(tmp_path / "d.npz")
+    model, losses, table, (n_train, n_test) = train_and_evaluate(data, epochs=300)
     assert n_test >= 6 * 40 and n_train + n_test == 24 * 40
     assert losses[-1] < 0.5 * losses[0]
     best_trivial = max(table[k]["balanced_accuracy"] for k in ("always single", "always dual",
                                                                "single if same placement"))
     assert table["predictor"]["balanced_accuracy"] >= best_trivial + 0.15
     assert table["predictor"]["success_regret"] <= 5.0
-    assert table["oracle"]["success_regret"] == 0.0 and table["oracle"]["balanced_accuracy"] == 1.0
+    # The success a choice can reach is that of the tasks some mode solves, counted from the data.
+    from agents.arm_count_eval import split_objects
+    from agents.dataset import load_dataset
+
+    arrays, _ = load_dataset(data)
+    test = split_objects(arrays, 0.25, 0)[1]
+    out = Outcomes.of(arrays, test)
+    reachable = float(np.mean(out.single_success | out.dual_success))
+    assert table["oracle"]["success"] == pytest.approx(reachable)
+    assert table["predictor"]["success"] <= reachable + 1e-12
 
 
 def test_save_and_load_give_the_same_predictions_and_other_versions_are_refused(tmp_path):
@@ -90,7 +97,7 @@ def test_metrics_known_answers():
 
 def test_the_shipped_model_answers_regrasp_choose(handovers, capsys):
     from agents.arm_count import SHIPPED
-    from regrasp_gym.cli import main
+    from agents.cli import main
 
     assert SHIPPED.is_file()
     assert main(["choose", "box_part", "--init", "0", "--goal", "0", "--json"]) == 0

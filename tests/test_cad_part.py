@@ -10,7 +10,7 @@ import pytest
 from planners import MixedPlanner, Task, prepare_object
 from planners.cad_part import drafted_box, write_cad_part
 from planners.objects import load_object
-from regrasp_gym.cli import main
+from agents.cli import main
 from regrasp_gym.playback import validate
 
 pytestmark = pytest.mark.slow

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from regrasp_gym.cli import main
+from agents.cli import main
 from regrasp_gym.experiment import (CONFIG, KEY, RESULTS, TIMES, CompareConfig, make_trials, read_results,
                                     run_compare)
 from regrasp_gym.stats import wilson_interval

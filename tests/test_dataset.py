@@ -3,26 +3,21 @@
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
-
-from agents.dataset import load_dataset  # noqa: E402
-from agents.features import FEATURES  # noqa: E402
-from regrasp_gym.experiment import RESULTS, read_results  # noqa: E402
+from agents.dataset import load_dataset
+from agents.features import FEATURES
+from regrasp_gym.experiment import RESULTS, read_results
 
 # Its module fixture is costly: the whole module runs on one test worker (and in the slow tier).
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_dataset")]
 
 
 @pytest.fixture(scope="module")
-def collected(tmp_path_factory, cache):
-    import collect_rollouts
-
+def collected(tmp_path_factory, cache, train_script):
+    collect_rollouts = train_script("collect_rollouts")
     out = tmp_path_factory.mktemp("rollouts")
     path = collect_rollouts.main(["--family", "2", "--trials", "1", "--placements", "stable", "--max-placements",
                                   "2", "--workers", "1", "--out", str(out), "--no-progress"])
@@ -107,7 +102,7 @@ def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(pre
             x = f(i, j, b * step, (b + 5) * step)
             plan = dual.plan(Task(i, j, b * step, (b + 5) * step), np.random.default_rng(b))
             fits = x["handover_right"] > 0 or x["handover_left"] > 0
-            assert fits or not plan.success
-            assert plan.success or fits or plan.failure in ("no_path", "unreachable_start", "unreachable_goal")
+            if not fits:  # every hand-over is then turned down before its graph is searched
+                assert plan.failure == "no_path" and plan.handovers_tried == 0, (i, j, b, plan.summary())
             planned += plan.success
     assert planned >= 3

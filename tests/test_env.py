@@ -151,8 +151,15 @@ def test_random_actions_never_crash_or_give_nan(envs):
     # Out-of-range and odd actions are invalid, not errors.
     env = envs["SingleArmRegrasp-v0"]
     env.reset(seed=0)
-    for bad in (-1, env.action_space.n, 10**12, np.int64(3)):
-        assert env.unwrapped.step(bad)[4]["failure"] in ("invalid", "ik", "")
+    for bad in (-1, env.action_space.n, 10**12, 2.5, "3", None):
+        assert env.unwrapped.step(bad)[4]["failure"] == "invalid", bad
+    # A numpy integer is the action of its value.
+    results = []
+    for a in (3, np.int64(3)):
+        env.reset(seed=0)
+        obs, reward, *_, info = env.unwrapped.step(a)
+        results.append((reward, info["failure"], obs["observation"].tolist()))
+    assert results[0] == results[1]
 
 
 def test_rgb_frames_show_the_scene(prepared):

@@ -41,9 +41,20 @@ def test_random_masked_policy_acts_only_within_the_mask(prepared):
     env = gym.make("SingleArmRegrasp-v0", object="l_block")
     try:
         policy = RandomMaskedPolicy(env, seed=1)
-        records = rollout(env, policy, 3, seed=0)
-        assert all(r["failed_actions"] <= r["steps"] for r in records)
-        assert sum(r["steps"] for r in records) >= 3
+        acted = 0
+        for seed in range(3):
+            obs, info = env.reset(seed=seed)
+            done = False
+            while not done:
+                mask = env.unwrapped.action_masks()
+                a, _ = policy.predict(obs)
+                assert mask[a] or not mask.any()  # within the mask whenever it holds an action
+                obs, _, terminated, truncated, info = env.step(a)
+                # A masked-in action's preconditions and IK hold: only its motion planning may fail.
+                assert info["failure"] in ("", "collision", "motion", "stuck"), info["failure"]
+                acted += 1
+                done = terminated or truncated
+        assert acted >= 3
     finally:
         env.close()
 

@@ -8,7 +8,7 @@ import pytest
 from planners.family import KINDS, box_union_mesh, family, generate
 from planners.kinematics import shared_robot
 from planners.objects import load_object
-from regrasp_gym.cli import main
+from agents.cli import main
 
 GRIPPER = shared_robot().gripper("right")
 

@@ -73,8 +73,13 @@ def test_grasp_frames_put_the_contacts_on_the_pads():
     offset = local[:, 0] - GRIPPER.pad_centre(g.jaw)
     reach = 0.5 * GRIPPER.pad_length - PARAMS.patch_radius
     assert set(np.round(offset / reach, 9)) == set(PARAMS.depths)
-    # Eight hands about each contact axis at most per depth, 45 degrees apart; no two alike.
-    assert np.bincount(g.pair).max() <= PARAMS.rotations * len(PARAMS.depths)
+    # The hands of a contact pair turn about its contact axis in steps of 360 / rotations
+    # degrees (45): their approach axes are that far apart. No two hands are alike.
+    step = 2 * np.pi / PARAMS.rotations
+    for p in np.unique(g.pair):
+        x = R[g.pair == p][:, :, 0]
+        angle = np.arccos(np.clip(x @ x.T, -1.0, 1.0))
+        np.testing.assert_allclose(np.round(angle / step) * step, angle, atol=1e-6)
     assert len(distinct(g.poses, PARAMS)) == len(g)
     # Ranked: the best quality first.
     assert np.all(np.diff(g.quality) <= 0)

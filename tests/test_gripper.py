@@ -68,6 +68,23 @@ def test_width_and_angle_invert_and_the_torque_is_virtual_work(gripper):
     assert gripper.torque(20.0, 0.04) * da == pytest.approx(20.0 * travel, rel=1e-4)
 
 
+def test_the_grippers_boxes_are_the_collision_models(robot):
+    from planners.collision import CollisionModel
+
+    model = CollisionModel(robot)
+    for arm in ("right", "left"):
+        g = robot.gripper(arm)
+        idx, poses = model.gripper_shapes(arm, [0.0, 0.04, 0.085])
+        assert tuple(model.robot_shapes.link[idx]) == g.box_links and len(g.box_links) == 11
+        np.testing.assert_array_equal(model.robot_shapes.half[idx], g.box_halves)
+        # At a jaw width the boxes sit where forward kinematics of the whole robot puts them.
+        q = robot.home
+        links = robot.link_poses(q, jaw=[0.04, 0.04])
+        tcp = links[robot.tcp_link(arm)][0]
+        world = np.stack([links[n][0] for n in g.box_links]) @ g.box_origins
+        np.testing.assert_allclose(tcp @ g.box_poses(0.04)[0], world, atol=1e-12)
+
+
 def test_both_arms_have_the_same_gripper(robot):
     # The gripper is symmetric about its closing plane, so the left arm's, in its own TCP
     # frame, is the right arm's (and the left arm the right one's mirror image, see test_kinematics).

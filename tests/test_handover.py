@@ -54,7 +54,7 @@ def test_handover_position_has_the_highest_approachability_by_brute_force(robot,
 
 def test_handover_map_command_draws_the_map(tmp_path, cache):
     pytest.importorskip("matplotlib")
-    from regrasp_gym.cli import main
+    from agents.cli import main
 
     out = tmp_path / "map.png"
     assert main(["handover-map", "--out", str(out)]) == 0

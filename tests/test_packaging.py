@@ -15,7 +15,7 @@ import agents
 import planners
 import regrasp_gym
 from planners.resources import asset_path, assets_dir
-from regrasp_gym.cli import main
+from agents.cli import main
 
 REPO_ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
@@ -118,5 +118,7 @@ def test_plan_command_hands_over(capsys, handovers):
     assert [s.split("(")[0] for s in out["steps"]] == ["pick", "present", "receive", "place"]
     assert out["handovers_tried"] >= 1
     assert out["validation"]["at_goal"] and out["validation"]["unintended_contacts"] == 0
-    assert main(["plan", "t_tube", "--planner", "mixed", "--init", "0", "--goal", "0"]) in (0, 1)
-    assert "placement 0 -> 0" in capsys.readouterr().out
+    # The tube on its side is picked and put back turned: one hand, no hand-over needed.
+    assert main(["plan", "t_tube", "--planner", "mixed", "--init", "0", "--goal", "0", "--goal-yaw", "90"]) == 0
+    out = capsys.readouterr().out
+    assert "placement 0 -> 0: plan found" in out and "pick(" in out and "place(" in out

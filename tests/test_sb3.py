@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("sb3_contrib")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
 
+from agents.evaluation import evaluate  # noqa: E402
 from agents.sb3 import ModelPolicy, load_model  # noqa: E402
 
 pytestmark = pytest.mark.slow  # minutes of episodes and training
@@ -18,10 +17,8 @@ pytestmark = pytest.mark.slow  # minutes of episodes and training
 
 @pytest.mark.parametrize("env_id", ["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
 @pytest.mark.parametrize("algo", ["maskable_ppo", "ppo", "dqn"])
-def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, algo, tmp_path, cache):
-    import evaluate
-    import train_sb3
-
+def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, algo, tmp_path, cache, train_script):
+    train_sb3, evaluate_script = train_script("train_sb3"), train_script("evaluate")
     # Two environment processes for masked PPO on the single-arm env: the SubprocVecEnv path.
     n_envs = 2 if (algo, env_id) == ("maskable_ppo", "SingleArmRegrasp-v0") else 1
     config = []
@@ -42,17 +39,20 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
     with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
         assert z["successes"].shape[1] == 2 and len(z["timesteps"]) >= 1
     model = load_model(path)
-    assert model.num_timesteps >= 300 and model._n_updates > 0  # it learned, not only acted
-    table = evaluate.main(["--env", env_id, "--episodes", "2", "--policies", f"mine={path}", "random"])
+    assert model.num_timesteps >= 300
+    # It learned, not only acted: gradient steps moved the weights from the first checkpoint's.
+    first = min((tmp_path / "checkpoints").glob("*.zip"), key=lambda p: int(p.stem.split("_")[-2]))
+    early, late = load_model(first).policy.state_dict(), model.policy.state_dict()
+    assert any(not np.allclose(early[k].cpu().numpy(), late[k].cpu().numpy()) for k in late)
+    table = evaluate_script.main(["--env", env_id, "--episodes", "2", "--policies", f"mine={path}", "random"])
     s = table["mine"]
     assert s["episodes"] == 2 and 0 <= s["low"] <= s["success"] <= s["high"] <= 1
     assert 1 <= s["steps"] <= 16 and np.isfinite(s["planning_time"]) and s["execution_time"] >= 0
     assert sum(n for _, n in s["cells"].values()) == 2 and sum(k for k, _ in s["cells"].values()) == s["successes"]
 
 
-def test_a_config_without_the_env_is_refused(tmp_path):
-    import train_sb3
-
+def test_a_config_without_the_env_is_refused(tmp_path, train_script):
+    train_sb3 = train_script("train_sb3")
     bad = tmp_path / "c.yml"
     bad.write_text("OtherEnv-v0: {n_timesteps: 10}\n")
     with pytest.raises(SystemExit) as e:
@@ -62,16 +62,15 @@ def test_a_config_without_the_env_is_refused(tmp_path):
         load_model(bad)
 
 
-def test_behaviour_cloning_matches_the_expert_on_its_tasks_and_beats_random_on_new_ones(tmp_path, cache):
-    import evaluate
-    import train_bc
+def test_behaviour_cloning_matches_the_expert_on_its_tasks_and_beats_random_on_new_ones(tmp_path, cache, train_script):
+    train_bc = train_script("train_bc")
 
     path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "20", "--out", str(tmp_path)])
-    trained = evaluate.evaluate("SingleArmRegrasp-v0", ["expert", f"bc={path}"], 20, 0, {"object": "t_tube"})
+    trained = evaluate("SingleArmRegrasp-v0", ["expert", f"bc={path}"], 20, 0, {"object": "t_tube"})
     expert, bc = trained["expert"], trained["bc"]
     assert expert["successes"] >= 4  # the expert solves some of the 20 training tasks
     assert bc["success"] >= 0.8 * expert["success"]
-    held_out = evaluate.evaluate("SingleArmRegrasp-v0", ["random", f"bc={path}"], 40, 1000, {"object": "t_tube"})
+    held_out = evaluate("SingleArmRegrasp-v0", ["random", f"bc={path}"], 40, 1000, {"object": "t_tube"})
     assert held_out["bc"]["success"] > held_out["random"]["success"]
 
     # The saved policy acts as the trained one did, observation by observation, under the same masks.
@@ -111,8 +110,8 @@ def test_model_policy_passes_the_mask_only_to_masked_models(tmp_path, cache):
         env.close()
 
 
-def test_a_cloned_policy_is_fine_tuned_by_masked_ppo(tmp_path, cache):
-    import train_bc
+def test_a_cloned_policy_is_fine_tuned_by_masked_ppo(tmp_path, cache, train_script):
+    train_bc = train_script("train_bc")
 
     path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "6", "--epochs", "5", "--finetune", "128",
                           "--out", str(tmp_path), "--no-progress"])

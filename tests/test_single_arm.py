@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from planners.objects import BUILTIN_OBJECTS
+from planners.graph import build_graph
 from planners.regrasp import RegraspParams, SingleArmPlanner
 from planners.tasks import FAILURES, Task
 from regrasp_gym.playback import validate
@@ -31,7 +32,7 @@ def test_every_placement_pair_plans_and_plays_back(planner):
                     # node of the same poses (same seed) has none either.
                     assert plan.researches == 0
                     sites = planner.task_sites(task, np.random.default_rng(10 * i + j))
-                    assert not nx.has_path(planner.build_graph(sites), ("hub", 0), ("hub", 1))
+                    assert not nx.has_path(build_graph(sites), ("hub", 0), ("hub", 1))
                 continue
             solved += 1
             assert [s.kind for s in plan.steps] == ["pick", "place"] * (len(plan.steps) // 2)

@@ -17,96 +17,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents import EXPERTS, RandomMaskedPolicy, rollout  # noqa: E402
-from agents.sb3 import ENV_IDS, ModelPolicy, load_model, make_env  # noqa: E402
-from regrasp_gym.stats import wilson_interval  # noqa: E402
-
-
-def make_policy(spec: str, env, seed: int = 0):
-    """A policy from its name: expert, single, dual, mixed, random, or a model file."""
-    named = {**EXPERTS, "expert": EXPERTS["dual" if env.unwrapped.dual else "single"], "random": RandomMaskedPolicy}
-    if spec in named:
-        return named[spec](env, seed=seed)
-    return ModelPolicy(load_model(spec), env)
-
-
-def summarise(records: list[dict]) -> dict:
-    """Success rate with its 95% interval, mean steps, planning and execution time (s) of episode records, the
-    mean steps and execution time of the successful ones, and [successes, episodes] per task cell "init->goal"."""
-    n, k = len(records), int(sum(r["success"] for r in records))
-    low, high = wilson_interval(k, n)
-
-    def mean(key, rows=records):  # None (JSON null) where there is nothing to average
-        return float(np.mean([r[key] for r in rows])) if rows else None
-
-    won = [r for r in records if r["success"]]
-    cells: dict[str, list] = {}
-    for r in records:
-        c = cells.setdefault(f"{r['init_placement']}->{r['goal_placement']}", [0, 0])
-        c[0] += int(r["success"])
-        c[1] += 1
-    return {"episodes": n, "successes": k, "success": k / n if n else None, "low": low, "high": high,
-            "steps": mean("steps"), "planning_time": mean("planning_time"), "execution_time": mean("execution_time"),
-            "success_steps": mean("steps", won), "success_execution_time": mean("execution_time", won),
-            "cells": dict(sorted(cells.items()))}
-
-
-def parse_spec(spec: str) -> tuple[str, str]:
-    """(label, policy) of a LABEL=POLICY or POLICY argument; a model's label is its file name."""
-    label, _, policy = spec.rpartition("=")
-    return label or Path(policy).name.removesuffix(".zip"), policy
-
-
-def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
-    """{label: summary} of every policy (LABEL=POLICY or POLICY) on the same seeded episodes."""
-    env = make_env(env_id, env_kwargs)
-    try:
-        table = {}
-        for label, policy in map(parse_spec, policies):
-            table[label] = {"policy": policy, **summarise(rollout(env, make_policy(policy, env, seed), episodes, seed))}
-        return table
-    finally:
-        env.close()
-
-
-def print_table(table: dict) -> None:
-    print("| policy | success [95% CI] | steps | planning (s) | robot time (s) | steps, successes | "
-          "robot time, successes (s) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    def num(x, spec: str) -> str:
-        return "-" if x is None else format(x, spec)
-
-    for name, s in table.items():
-        print(f"| {name} | {num(None if s['success'] is None else 100 * s['success'], '.0f')}% [{100 * s['low']:.0f}, "
-              f"{100 * s['high']:.0f}] | {num(s['steps'], '.1f')} | {num(s['planning_time'], '.2f')} | "
-              f"{num(s['execution_time'], '.1f')} | {num(s['success_steps'], '.1f')} | "
-              f"{num(s['success_execution_time'], '.1f')} |")
-
-
-def plot(table: dict, path, title: str = "") -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = list(table)
-    s = np.array([[v["success"], v["low"], v["high"]] for v in table.values()]) * 100
-    fig, ax = plt.subplots(figsize=(7, 0.5 * len(names) + 1.2))
-    ax.barh(names, s[:, 0], xerr=[s[:, 0] - s[:, 1], s[:, 2] - s[:, 0]], color="#2e86c1", capsize=3)
-    ax.set_xlim(0, 100)
-    ax.set_xlabel("success rate (%), 95% interval")
-    ax.set_title(title, fontsize=10)
-    ax.invert_yaxis()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+from agents.evaluation import evaluate, format_table, plot
+from agents.sb3 import ENV_IDS
 
 
 def main(argv=None) -> dict:
@@ -124,7 +38,7 @@ def main(argv=None) -> dict:
     except (FileNotFoundError, ValueError) as e:
         ap.exit(2, f"evaluate: {e}\n")
     print(f"{args.env}, {args.object}: {args.episodes} episodes from seed {args.seed}\n")
-    print_table(table)
+    print(format_table(table))
     if args.plot:
         plot(table, args.plot, f"{args.env}, {args.object}, {args.episodes} episodes")
     if args.json:

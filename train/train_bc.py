@@ -14,37 +14,13 @@ steps of masked PPO from it (``train/train_sb3.py --init``) into OUT/finetune/.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from agents import EXPERTS
+from agents.sb3 import ENV_IDS
+from agents.training import clone, load_config, train
 
-from agents import EXPERTS  # noqa: E402
-from agents.bc import behaviour_clone, collect_demonstrations  # noqa: E402
-from agents.sb3 import ENV_IDS, make_env  # noqa: E402
-from train_sb3 import OWN_KEYS, load_config, train  # noqa: E402
-
-
-def clone(env_id: str, expert: str, episodes: int, out, seed: int = 0, epochs: int = 200, config: dict | None = None):
-    """Collect the expert's demonstrations and clone them; (model, demonstrations, losses)."""
-    from sb3_contrib import MaskablePPO
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    config = config or load_config("maskable_ppo", env_id)
-    env = make_env(env_id, config.get("env_kwargs"))
-    try:
-        demos = collect_demonstrations(env, EXPERTS[expert](env, seed=seed), range(seed, seed + episodes),
-                                       gamma=float(config.get("gamma", 0.99)))
-        demos.save(out / "demonstrations.npz")
-        kwargs = {k: v for k, v in config.items() if k not in OWN_KEYS}
-        model = MaskablePPO(config.get("policy", "MultiInputPolicy"), env, seed=seed, device="cpu", **kwargs)
-        losses = behaviour_clone(model, demos, epochs=epochs, seed=seed)
-    finally:
-        env.close()
-    model.save(out / f"maskable_ppo_bc_{env_id}")
-    return model, demos, losses
+CONFIGS = Path(__file__).resolve().parent / "configs"
 
 
 def main(argv=None) -> Path:
@@ -62,10 +38,10 @@ def main(argv=None) -> Path:
     expert = args.expert or ("single" if args.env.startswith("Single") else "dual")
     if expert != "single" and args.env.startswith("Single"):
         ap.exit(2, f"train_bc: the {expert} expert needs DualArmRegrasp-v0\n")
-    config = load_config("maskable_ppo", args.env)
+    config = load_config(CONFIGS / "maskable_ppo.yml", args.env)
     if args.object:
         config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
-    model, demos, losses = clone(args.env, expert, args.episodes, args.out, args.seed, args.epochs, config)
+    model, demos, losses = clone(args.env, expert, args.episodes, args.out, config, args.seed, args.epochs)
     path = Path(args.out) / f"maskable_ppo_bc_{args.env}.zip"
     print(f"{len(demos)} expert steps from {int(demos.success.sum())} of {len(demos.seeds)} successful episodes; "
           f"loss {losses[0]:.3f} -> {losses[-1]:.3f}; model in {path}")

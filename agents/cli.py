@@ -1,4 +1,4 @@
-"""The ``regrasp`` command line."""
+"""The ``regrasp`` command line: the top layer, over the planners, the environments and the agents."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def _demo(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import regrasp_gym  # noqa: F401
-    from agents import EXPERTS, rollout
+    from .experts import EXPERTS, rollout
 
     expert = args.expert or ("single" if args.env.startswith("Single") else "mixed")
     if (expert == "single") != args.env.startswith("Single"):
@@ -154,7 +154,7 @@ def _plan(args: argparse.Namespace) -> int:
     plan = planner.plan(task, np.random.default_rng(args.seed))
     out = plan.summary()
     if args.validate and plan.success:
-        from .playback import validate
+        from regrasp_gym.playback import validate
 
         report = validate(prepared, task, plan, gui=args.gui)
         out["validation"] = {"at_goal": bool(report.at_goal()), "verdict": report.failure or "success", "position_error_m": round(report.position_error, 5),
@@ -241,8 +241,8 @@ def _draw_handover_map(hmap, out: str) -> None:
 
 def _compare(args: argparse.Namespace) -> int:
     """Run (or resume) the paper's comparison experiment, then draw its figures and write its report."""
-    from .experiment import CompareConfig, run_compare
-    from .report import write_outputs
+    from regrasp_gym.experiment import CompareConfig, run_compare
+    from regrasp_gym.report import write_outputs
 
     trials = args.trials if args.trials is not None else (10 if args.quick else 100)
     try:
@@ -298,7 +298,7 @@ def _objects(args: argparse.Namespace) -> int:
 def _choose(args: argparse.Namespace) -> int:
     """Ask the learned arm-count predictor: single or dual arm for an object from one placement to another."""
     try:
-        from agents.arm_count import SHIPPED, ArmCountPredictor
+        from .arm_count import SHIPPED, ArmCountPredictor
 
         model = ArmCountPredictor.load(args.model or SHIPPED)
         r = model.predict(args.object, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
