@@ -315,6 +315,15 @@ def _choose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _task_arguments(p: argparse.ArgumentParser) -> None:
+    """An object and a task on it: placements (see 'regrasp info') and yaws in degrees."""
+    p.add_argument("object", help="a built-in object or a mesh file")
+    p.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
+    p.add_argument("--goal", type=int, required=True, help="goal placement index")
+    p.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
+    p.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = argparse.ArgumentParser(
@@ -338,13 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=_info)
     plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
-    plan.add_argument("object", help="a built-in object or a mesh file")
+    _task_arguments(plan)
     plan.add_argument("--planner", choices=PLANNERS, default="single",
                       help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
-    plan.add_argument("--init", type=int, required=True, help="initial placement index")
-    plan.add_argument("--goal", type=int, required=True, help="goal placement index")
-    plan.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
-    plan.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
     plan.add_argument("--arm", choices=ARMS, default="right", help="the single-arm planner's arm")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--scale", type=float, default=1.0)
@@ -379,11 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="write the CAD-like part instead: cad_box.stl, in millimetres, with draft and fillets")
     objs.set_defaults(func=_objects)
     choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer")
-    choose.add_argument("object", help="a built-in object or a mesh file")
-    choose.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
-    choose.add_argument("--goal", type=int, required=True, help="goal placement index")
-    choose.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
-    choose.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
+    _task_arguments(choose)
     choose.add_argument("--model", help="a model file (default: the shipped one)")
     choose.add_argument("--json", action="store_true", help="print JSON")
     choose.set_defaults(func=_choose)

@@ -19,6 +19,21 @@ from planners.kinematics import RobotModel  # noqa: E402
 from regrasp_gym.world import World  # noqa: E402
 
 
+def lines_matching(pattern, allowed=(), code_only: bool = False) -> list[str]:
+    """'path:line: text' of every line of the project's code (planners, regrasp_gym, agents, train, benchmarks)
+    matching a compiled regex, outside the ``allowed`` files; ``code_only`` ignores comments."""
+    root = Path(__file__).resolve().parents[1]
+    found = []
+    for folder in ("planners", "regrasp_gym", "agents", "train", "benchmarks"):
+        for path in (root / folder).rglob("*.py"):
+            if path in set(allowed):
+                continue
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                if pattern.search(line.split("#")[0] if code_only else line):
+                    found.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
+    return found
+
+
 @pytest.fixture(scope="session")
 def train_script():
     """``train_script(name)``: a script of train/ as a namespace (its ``main`` and constants), loaded, not run."""

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import lines_matching
 
 from planners.description import ARMS, RobotDescription
 from planners.resources import HIRONX_SRDF, asset_path
@@ -46,12 +47,5 @@ def test_no_robot_name_or_joint_column_is_written_outside_the_description():
     names = re.compile(r"\b(RARM|LARM|rarm|larm)_\w+|\b(CHEST|HEAD)_JOINT|[\"']WAIST[\"']|_JOINT\{|"
                        r"\[:?,? *(3:9|9:15|3:15)\]|\bJOINT_ORDER\b|\bHOME\b")
     allowed = {ROOT / "planners" / "description.py", ROOT / "assets" / "robots" / "hironx" / "generate.py"}
-    found = []
-    for folder in ("planners", "regrasp_gym", "agents", "train", "benchmarks"):
-        for path in (ROOT / folder).rglob("*.py"):
-            if path in allowed:
-                continue
-            for n, line in enumerate(path.read_text().splitlines(), 1):
-                if names.search(line):
-                    found.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    found = lines_matching(names, allowed)
     assert not found, "\n".join(found)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 import pytest
+from conftest import lines_matching
 
 from planners.gripper import Gripper
 from planners.kinematics import shared_robot
@@ -140,13 +141,5 @@ def test_no_gripper_fact_is_written_twice():
     # the gripper description; every other module asks the description.
     facts = re.compile(r"(?<![\d.])(0\.085|0\.145|0\.053)(?!\d)|jaw_clearance")
     allowed = {ROOT / "assets" / "robots" / "hironx" / "generate.py", ROOT / "planners" / "gripper.py"}
-    found = []
-    for folder in ("planners", "regrasp_gym", "agents", "train", "benchmarks"):
-        for path in (ROOT / folder).rglob("*.py"):
-            if path in allowed:
-                continue
-            for n, line in enumerate(path.read_text().splitlines(), 1):
-                code = line.split("#")[0]
-                if facts.search(code):
-                    found.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    found = lines_matching(facts, allowed, code_only=True)
     assert not found, "\n".join(found)
