@@ -66,3 +66,19 @@ def test_expert_needs_its_kind_of_environment(prepared):
             DualArmExpert(env)
     finally:
         env.close()
+
+
+def test_an_expert_works_under_extra_wrappers(prepared):
+    # It reads only the unwrapped environment's public state, so wrappers change nothing.
+    plain = gym.make("SingleArmRegrasp-v0", object="box_part")
+    wrapped = gym.wrappers.RecordEpisodeStatistics(gym.wrappers.ClipReward(
+        gym.make("SingleArmRegrasp-v0", object="box_part"), -10.0, 10.0))
+    try:
+        a = rollout(plain, SingleArmExpert(plain, seed=0), 2, seed=5)
+        b = rollout(wrapped, SingleArmExpert(wrapped, seed=0), 2, seed=5)
+    finally:
+        plain.close()
+        wrapped.close()
+    keys = ("success", "steps", "failed_actions", "arms_used", "planned")
+    assert [{k: r[k] for k in keys} for r in a] == [{k: r[k] for k in keys} for r in b]
+    assert any(r["success"] for r in a)
