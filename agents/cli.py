@@ -241,7 +241,7 @@ def _draw_handover_map(hmap, out: str) -> None:
 
 def _compare(args: argparse.Namespace) -> int:
     """Run (or resume) the paper's comparison experiment, then draw its figures and write its report."""
-    from regrasp_gym.experiment import CompareConfig, run_compare
+    from regrasp_gym.experiment import CompareConfig, read_config, run_compare
     from regrasp_gym.report import write_outputs
 
     trials = args.trials if args.trials is not None else (10 if args.quick else 100)
@@ -251,10 +251,18 @@ def _compare(args: argparse.Namespace) -> int:
                                validate=not args.no_validate)
         log = run_compare(config, args.out, workers=args.workers, backend=args.backend,
                           progress=not args.no_progress, ray_address=args.ray_address)
+        found = write_outputs(args.out)
     except (ValueError, RuntimeError, FileNotFoundError) as e:
         print(f"regrasp compare: {e}", file=sys.stderr)
         return 2
-    found = write_outputs(args.out)
+    except KeyboardInterrupt:
+        try:
+            kept = f"{read_config(Path(args.out))['rows']} rows"
+        except (ValueError, KeyError):
+            kept = "the finished rows"
+        print(f"regrasp compare: interrupted; {kept} kept in {Path(args.out) / 'results.csv'}; "
+              "run the same command again to resume", file=sys.stderr)
+        return 130
     print(f"{log.plans} plans in {log.wall_time:.0f} s ({log.plans / max(log.wall_time, 1e-9):.1f} per second; "
           f"{log.skipped} done before); figures and report in {args.out}/")
     for name, f in found.items():

@@ -350,9 +350,12 @@ def _tables(grasps, robot: RobotModel, model: CollisionModel, position, rotation
 
 def _own_stderr() -> None:
     """A forked worker's own stderr: the parent's progress thread may have held the old one's
-    lock at the fork, and no thread of the child would ever release it."""
+    lock at the fork, and no thread of the child would ever release it. Ctrl-C is left to the
+    parent, which stops the pool."""
+    import signal
     import sys
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115 - lives as long as the worker
 
 

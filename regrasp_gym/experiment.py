@@ -19,6 +19,7 @@ import os
 import time
 import zlib
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from planners.tasks import Plan, Task
 
 from .playback import PlaybackReport, validate
 
-RESULTS, CONFIG = "results.csv", "config.json"
+RESULTS, CONFIG, LOCK = "results.csv", "config.json", ".lock"
 
 
 @dataclass
@@ -113,8 +114,9 @@ class CompareConfig:
     arm: str = "right"  # the single-arm planner's arm
 
     def __post_init__(self):
-        object.__setattr__(self, "objects", tuple(self.objects))
-        object.__setattr__(self, "planners", tuple(self.planners))
+        # An object or planner named twice is one: its cells would otherwise be run and counted twice.
+        object.__setattr__(self, "objects", tuple(dict.fromkeys(self.objects)))
+        object.__setattr__(self, "planners", tuple(dict.fromkeys(self.planners)))
         unknown = [p for p in self.planners if p not in PLANNERS]
         if unknown or not self.planners:
             raise ValueError(f"planners must be among {PLANNERS}, got {list(self.planners)}")
@@ -226,7 +228,8 @@ def _parse(row: dict) -> dict | None:
 
 
 def read_results(path: Path) -> list[dict]:
-    """The typed rows of a results CSV; rows cut short by an interruption are left out."""
+    """The typed rows of a results CSV, one per (object, init, goal, trial, planner): rows cut short by an
+    interruption are left out, and a row whose key came before is dropped (the first is kept)."""
     path = Path(path)
     if not path.exists():
         return []
@@ -236,7 +239,18 @@ def read_results(path: Path) -> list[dict]:
             return []
         if tuple(reader.fieldnames) != COLUMNS:
             raise ValueError(f"{path} is not a results table of this version (columns {reader.fieldnames})")
-        return [r for r in (_parse(row) for row in reader) if r is not None]
+        rows, seen = [], set()
+        for r in (_parse(row) for row in reader):
+            if r is not None and (key := tuple(r[k] for k in KEY)) not in seen:
+                seen.add(key)
+                rows.append(r)
+        return rows
+
+
+def wanted_rows(rows: list[dict], config: CompareConfig) -> list[dict]:
+    """The rows a configuration asks for: its objects and planners, its trials (a folder may hold more)."""
+    objects, planners = set(config.objects), set(config.planners)
+    return [r for r in rows if r["object"] in objects and r["planner"] in planners and r["trial"] < config.trials]
 
 
 def _write_rows(path: Path, rows: list[dict], header: bool, mode: str = "a") -> None:
@@ -249,19 +263,39 @@ def _write_rows(path: Path, rows: list[dict], header: bool, mode: str = "a") -> 
         os.fsync(f.fileno())
 
 
+def read_config(out: Path) -> dict:
+    """A results folder's config.json, checked for its shape; ValueError with the way out when it is unusable."""
+    path = Path(out) / CONFIG
+    way_out = "use another --out, or delete the folder to start over"
+    try:
+        blob = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{path} is missing: the results beside it are of an unknown configuration; {way_out}") \
+            from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path} cannot be read ({e}); {way_out}") from e
+    if not (isinstance(blob, dict) and isinstance(blob.get("identity"), dict) and isinstance(blob.get("config"), dict)):
+        raise ValueError(f"{path} is not a configuration of regrasp compare; {way_out}")
+    return blob
+
+
 def _previous_rows(out: Path, config: CompareConfig) -> list[dict]:
-    """The rows already in a results folder, after checking that it holds this configuration."""
+    """The rows already in a results folder, after checking that it holds this configuration.
+
+    A folder with a table and no configuration, or another configuration, is refused: its
+    rows cannot be told to belong to this run.
+    """
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    cfg_path = out / CONFIG
-    if cfg_path.exists():
-        try:
-            old = json.loads(cfg_path.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{cfg_path} is not valid JSON ({e}); remove it or use another --out") from e
-        if old.get("identity") != config.identity():
-            raise ValueError(f"{out} holds results of another configuration ({old.get('identity')}); "
-                             "use another --out or the same options")
-    return read_results(out / RESULTS)
+    table = out / RESULTS
+    if not (out / CONFIG).exists() and not (table.exists() and table.stat().st_size):
+        return []
+    old = read_config(out)
+    if old["identity"] != config.identity():
+        raise ValueError(f"{out} holds results of another configuration ({old['identity']}); "
+                         "use another --out or the same options")
+    return read_results(table)
 
 
 @dataclass
@@ -278,12 +312,46 @@ class RunLog:
 
 def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "local", progress: bool = True,
                 chunk: int = 5, ray_address: str | None = None) -> RunLog:
-    """Run (or resume) the experiment into folder ``out``: results.csv and config.json; returns the run's log."""
+    """Run (or resume) the experiment into folder ``out``: results.csv and config.json; returns the run's log.
+
+    The folder is locked for the run: a second run on it is refused. An interruption
+    (Ctrl-C, or a kill) loses at most the trials in flight; the same call resumes.
+    """
     if backend not in ("local", "ray"):
         raise ValueError("backend must be 'local' or 'ray'")
     if workers < 1:
         raise ValueError("workers must be at least 1")
+    if not str(out).strip():
+        raise ValueError("--out is empty: name a results folder")
     out = Path(out)
+    with _locked(out):
+        return _run(config, out, workers, backend, progress, chunk, ray_address)
+
+
+@contextmanager
+def _locked(out: Path):
+    """Hold an exclusive lock on a results folder (created if need be) while inside; ValueError if it is held."""
+    from filelock import FileLock, Timeout
+
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(str(out / LOCK), timeout=0)
+        lock.acquire()
+    except Timeout:
+        raise ValueError(f"{out} is in use by another regrasp compare (it holds {out / LOCK}); "
+                         "wait for it to finish, or use another --out") from None
+    except OSError as e:
+        raise ValueError(f"cannot write results into {out}: {e.strerror or e}") from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def _run(config: CompareConfig, out: Path, workers: int, backend: str, progress: bool, chunk: int,
+         ray_address: str | None) -> RunLog:
     done = _previous_rows(out, config)
     seen = {tuple(r[k] for k in KEY) for r in done}
     pending = []
@@ -295,6 +363,8 @@ def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "lo
 
             handover_set(prepared)
         n = len(prepared.placements)
+        if not n:
+            raise ValueError(f"{obj} has no stable placement: there is no task to compare on it")
         pending += [t for t in make_trials(obj, n, config)
                     if any((obj, t.init, t.goal, t.index, p) not in seen for p in config.planners)]
     # The table is rewritten from its whole rows: a line cut short by an interruption goes, and so
@@ -304,7 +374,7 @@ def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "lo
     _write_rows(out / "results.tmp", kept, header=True, mode="w")
     os.replace(out / "results.tmp", out / RESULTS)
     log = RunLog(workers=workers, backend=backend, skipped=len(kept))
-    _save_config(out, config, log, done=len(kept))
+    _save_config(out, config, log)
     chunks = [pending[s:s + chunk] for s in range(0, len(pending), chunk)]
     bar = _progress(len(pending) * len(config.planners), progress)
     t0 = time.perf_counter()
@@ -319,16 +389,18 @@ def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "lo
     finally:
         bar.close()
         log.wall_time = time.perf_counter() - t0
-        _save_config(out, config, log, done=len(kept) + log.plans)
+        _save_config(out, config, log)
     return log
 
 
-def _save_config(out: Path, config: CompareConfig, log: RunLog, done: int) -> None:
+def _save_config(out: Path, config: CompareConfig, log: RunLog) -> None:
+    """Write config.json: the identity, the configuration, the rows of it the table holds (counted from the
+    table itself) and the log of every run into the folder."""
     path = out / CONFIG
-    old = json.loads(path.read_text()) if path.exists() else {}
-    runs = [r for r in old.get("runs", []) if r.get("started") != log.started] + [asdict(log)]
+    old = read_config(out) if path.exists() else {}
+    runs = [r for r in old.get("runs", []) if isinstance(r, dict) and r.get("started") != log.started]
     blob = {"identity": config.identity(), "config": {**config.identity(), "trials": config.trials},
-            "rows": done, "runs": runs}
+            "rows": len(wanted_rows(read_results(out / RESULTS), config)), "runs": runs + [asdict(log)]}
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(blob, indent=2))
     os.replace(tmp, path)
@@ -347,7 +419,21 @@ _RUNNER: TrialRunner | None = None
 
 def _init_worker(planners, validate, arm) -> None:
     global _RUNNER  # one runner per worker process, built once: its planners and world are reused
+    import signal
+    import threading
+
+    # Ctrl-C reaches the whole process group: the parent stops the pool and says so, once.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     _RUNNER = TrialRunner(planners, validate, arm)
+
+
+def _exit_with_parent(parent: int, every: float = 0.25) -> None:
+    """End this worker within ``every`` seconds of its parent's death (a SIGKILL leaves no one to stop the pool)."""
+    while True:
+        time.sleep(every)
+        if os.getppid() != parent:
+            os._exit(1)
 
 
 def _run_chunk(trials: list[Trial]) -> list[dict]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from pathlib import Path
 
@@ -11,7 +10,7 @@ import numpy as np
 from planners.objects import load_object
 from planners.prepare import prepare_object
 
-from .experiment import CONFIG, RESULTS, CompareConfig, grid_placements, read_results
+from .experiment import RESULTS, CompareConfig, grid_placements, read_config, read_results, wanted_rows
 from .figures import comparison_figure
 from .stats import CellStats, significant, summarise, verdict, wilson_interval
 
@@ -72,9 +71,12 @@ def _rejections(s: CellStats) -> str:
 def write_outputs(out, command: str | None = None) -> dict:
     """Figures and report.md for the results in folder ``out``; returns what they found (per object)."""
     out = Path(out)
-    blob = json.loads((out / CONFIG).read_text())
-    config = CompareConfig(**blob["config"])
-    rows = read_results(out / RESULTS)
+    blob = read_config(out)
+    try:
+        config = CompareConfig(**blob["config"])
+    except TypeError as e:
+        raise ValueError(f"{out / 'config.json'} is not a configuration of regrasp compare ({e})") from None
+    rows = wanted_rows(read_results(out / RESULTS), config)  # exactly the trials the configuration asks for
     stats = summarise(rows)
     planners = [p for p in config.planners if any(k[3] == p for k in stats)]
     lines = ["# Single-arm against dual-arm regrasp: the comparison", ""]

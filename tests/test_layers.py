@@ -39,6 +39,7 @@ def test_no_module_reads_another_objects_private_attributes():
         for path in (ROOT / package).rglob("*.py"):
             for node in ast.walk(ast.parse(path.read_text())):
                 if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
-                        and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))):
+                        and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))
+                        and ast.unparse(node) != "os._exit"):  # the standard library's public name
                     found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
     assert not found, "\n".join(found)
