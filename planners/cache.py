@@ -3,7 +3,9 @@
 Entries are ``.npz`` files named by a SHA-256 key of the object's mesh bytes, the
 parameters and the cache format version. The location is ``$REGRASP_GYM_CACHE`` (default
 ``~/.cache/regrasp-gym``); ``REGRASP_GYM_CACHE=off`` turns caching off. A file that is
-corrupt, truncated or holds another key is recomputed and replaced, never trusted.
+corrupt, truncated or holds another key is recomputed and replaced, never trusted. A
+cache that cannot be written (read-only, full, or a file where the folder should be) only
+costs the recomputation: the entry is computed and returned, with one warning on stderr.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import tempfile
 import zipfile
 from collections.abc import Callable
@@ -94,18 +97,26 @@ def _read(path: Path, key: str) -> dict | None:
         return None
 
 
+_WARNED: set = set()  # cache folders already reported as unwritable, once per process
+
+
 def _write(path: Path, key: str, arrays: dict) -> None:
-    """Store atomically: a half-written file never takes the entry's name."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    """Store atomically: a half-written file never takes the entry's name. A cache that cannot be
+    written is reported once and skipped: it only costs the recomputation next time."""
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             np.savez(f, __key__=np.array(key), __sha__=np.array(_checksum(arrays)), **arrays)
         os.replace(tmp, path)
-    except OSError:
-        # A read-only or full disk only costs the recomputation next time.
-        if os.path.exists(tmp):
+    except OSError as e:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        if path.parent not in _WARNED:
+            _WARNED.add(path.parent)
+            print(f"regrasp-gym: the cache {path.parent} cannot be written ({e.strerror or e}); computing "
+                  f"without it (set {ENV} to another folder, or to 'off')", file=sys.stderr)
 
 
 def _checksum(arrays: dict) -> str:

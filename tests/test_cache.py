@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import trimesh
 
@@ -94,3 +97,44 @@ def test_two_processes_compute_an_entry_once(tmp_path):
     assert log.read_text() == "computed\n"  # the second waited on the lock, then loaded
     for k in range(2):
         np.testing.assert_array_equal(np.load(tmp_path / f"{k}.npy"), np.arange(5))
+
+
+
+def test_an_unwritable_cache_only_costs_the_recomputation(tmp_path, monkeypatch, capsys):
+    import errno
+    import tempfile
+
+    from planners import cache
+
+    obj = load_object(trimesh.creation.box((0.06, 0.04, 0.03)))
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder")
+    read_only, full = tmp_path / "read_only", tmp_path / "full"
+    real_mkstemp = tempfile.mkstemp
+
+    def mkstemp(*args, dir=None, **kw):  # a read-only or full file system, as the OS reports it (even to root)
+        for folder, code in ((read_only, errno.EROFS), (full, errno.ENOSPC)):
+            if dir is not None and Path(dir) == folder:
+                raise OSError(code, os.strerror(code))
+        return real_mkstemp(*args, dir=dir, **kw)
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    # A file where the folder should be, a folder under one, a path no one may create, read-only, full.
+    for where in (a_file, a_file / "cache", Path("/proc/regrasp-gym-cache"), read_only, full):
+        monkeypatch.setenv("REGRASP_GYM_CACHE", str(where))
+        cache._WARNED.clear()
+        p = prepare_object(obj)
+        assert not p.loaded and len(p.grasps) > 0 and len(p.placements) > 0
+        err = capsys.readouterr().err
+        assert err.count("cannot be written") == 1 and "Traceback" not in err, (where, err)
+    # A corrupt entry in a read-only cache: read, found corrupt, recomputed, not stored, no crash.
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path / "filled"))
+    prepare_object(obj)
+    read_only.mkdir(exist_ok=True)
+    for f in (tmp_path / "filled").glob("*.npz"):
+        (read_only / f.name).write_bytes(b"corrupt")
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(read_only))
+    cache._WARNED.clear()
+    again = prepare_object(obj)
+    assert not again.loaded and np.array_equal(again.grasps.poses, prepare_object(obj).grasps.poses)
+    assert all(f.read_bytes() == b"corrupt" for f in read_only.glob("*.npz"))
