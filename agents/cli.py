@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from planners import __version__
+from planners.objects import MAX_FACES
 from planners.description import ARMS
 from planners.registry import PLANNERS
 
@@ -85,7 +86,7 @@ def _info(args: argparse.Namespace) -> int:
     from planners.prepare import prepare_object
 
     try:
-        obj = load_object(args.object, scale=args.scale)
+        obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
     except MeshError as e:
         print(f"regrasp info: {e}", file=sys.stderr)
         return 2
@@ -111,9 +112,12 @@ def _info(args: argparse.Namespace) -> int:
         "from_cache": prep.loaded,
         "seconds": round(seconds, 3),
     }
+    # The description is printed either way; an object that cannot rest on the table is still an error.
+    unusable = (0 if len(prep.placements) else
+                _fail("info", f"{obj.name} has no stable placement on the table: it cannot be used for tasks"))
     if args.json:
         print(json.dumps(report, indent=2))
-        return 0
+        return unusable
     x, y, z = report["extents_m"]
     print(f"{obj.name}: {x:.4f} x {y:.4f} x {z:.4f} m, volume {obj.volume * 1e6:.2f} cm^3, "
           f"{report['triangles']} triangles, {report['facets']} facets, {report['convex_pieces']} convex pieces")
@@ -128,7 +132,7 @@ def _info(args: argparse.Namespace) -> int:
     for p in report["placements"]:
         print(f"    [{p['index']}] stability {p['stability']:.3f}  standing on normal "
               f"{p['standing_normal']}  {p['grasps']} grasps")
-    return 0
+    return unusable
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -139,11 +143,15 @@ def _plan(args: argparse.Namespace) -> int:
     from planners.tasks import Task
 
     try:
-        prepared = prepare_object(load_object(args.object, scale=args.scale))
+        prepared = prepare_object(load_object(args.object, scale=args.scale, max_faces=args.max_faces))
     except MeshError as e:
         print(f"regrasp plan: {e}", file=sys.stderr)
         return 2
     n = len(prepared.placements)
+    if not n:
+        print(f"regrasp plan: {prepared.object.name} has no stable placement on the table: no task can be set",
+              file=sys.stderr)
+        return 2
     for which, k in (("--init", args.init), ("--goal", args.goal)):
         if not 0 <= k < n:
             print(f"regrasp plan: {which} {k}: {args.object} has {n} placements (0..{n - 1}); "
@@ -323,35 +331,96 @@ def _choose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fail(command: str, message: str) -> int:
+    """Say why a subcommand cannot go on, in one line on stderr; the exit code (2)."""
+    print(f"regrasp {command}: {message}", file=sys.stderr)
+    return 2
+
+
+def _seed(text: str) -> int:
+    """A random seed: a non-negative integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
+def _count(text: str) -> int:
+    """A count of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
+    return value
+
+
+def _finite(text: str) -> float:
+    """A finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not np.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _path(text: str) -> str:
+    """An output path: not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (and exit code 2), with where to look."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _task_arguments(p: argparse.ArgumentParser) -> None:
     """An object and a task on it: placements (see 'regrasp info') and yaws in degrees."""
     p.add_argument("object", help="a built-in object or a mesh file")
     p.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
     p.add_argument("--goal", type=int, required=True, help="goal placement index")
-    p.add_argument("--init-yaw", type=float, default=0.0, help="degrees")
-    p.add_argument("--goal-yaw", type=float, default=0.0, help="degrees")
+    p.add_argument("--init-yaw", type=_finite, default=0.0, help="degrees")
+    p.add_argument("--goal-yaw", type=_finite, default=0.0, help="degrees")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="regrasp",
         description="Single-arm and dual-arm regrasp planning for a HiroNX robot in pybullet.")
     parser.add_argument("--version", action="version", version=f"regrasp-gym {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     demo = sub.add_parser("demo", help="run an expert episode in an environment (GUI or video)")
     demo.add_argument("--env", default="DualArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
     demo.add_argument("--object", default="box_part", help="a built-in object or a mesh file")
     demo.add_argument("--expert", choices=PLANNERS,
                       help="default: single on the single-arm env, mixed on the dual-arm env")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=_seed, default=0)
     demo.add_argument("--video", help="write the episode to this video file (.mp4, .gif)")
     demo.add_argument("--json", action="store_true", help="print JSON")
     demo.add_argument("--gui", action="store_true", help="show it in the pybullet GUI")
     demo.set_defaults(func=_demo)
     info = sub.add_parser("info", help="an object's size, grasps and stable placements")
     info.add_argument("object", help="a built-in object (t_tube, l_block, box_part) or a mesh file")
-    info.add_argument("--scale", type=float, default=1.0, help="multiply the mesh (0.001 for millimetres)")
+    info.add_argument("--scale", type=_positive, default=1.0, help="multiply the mesh (0.001 for millimetres)")
+    info.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=_info)
     plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
@@ -359,8 +428,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--planner", choices=PLANNERS, default="single",
                       help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
     plan.add_argument("--arm", choices=ARMS, default="right", help="the single-arm planner's arm")
-    plan.add_argument("--seed", type=int, default=0)
-    plan.add_argument("--scale", type=float, default=1.0)
+    plan.add_argument("--seed", type=_seed, default=0)
+    plan.add_argument("--scale", type=_positive, default=1.0)
+    plan.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
     plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
     plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
     plan.add_argument("--json", action="store_true", help="print JSON")
@@ -369,24 +439,24 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--objects", nargs="+", default=["t_tube", "l_block", "box_part"],
                      help="built-in objects or mesh files")
     cmp.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
-    cmp.add_argument("--trials", type=int, help="random-yaw trials per cell (default 100, or 10 with --quick)")
+    cmp.add_argument("--trials", type=_count, help="random-yaw trials per cell (default 100, or 10 with --quick)")
     cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
     cmp.add_argument("--placements", choices=["stable", "all"], default="stable",
                      help="the grid: the most stable placements (up to --max-placements) or every one")
-    cmp.add_argument("--max-placements", type=int, default=4)
-    cmp.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
+    cmp.add_argument("--max-placements", type=_count, default=4)
+    cmp.add_argument("--workers", type=_count, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
     cmp.add_argument("--backend", choices=["local", "ray"], default="local")
     cmp.add_argument("--ray-address", help="a running Ray cluster (default: start one on this machine)")
-    cmp.add_argument("--seed", type=int, default=0)
-    cmp.add_argument("--out", default="compare-results", help="results folder; running again resumes it")
+    cmp.add_argument("--seed", type=_seed, default=0)
+    cmp.add_argument("--out", type=_path, default="compare-results", help="results folder; running again resumes it")
     cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmp.set_defaults(func=_compare)
     objs = sub.add_parser("objects", help="write a procedural family of objects (STL) for learning")
-    objs.add_argument("--family", type=int, default=18, help="how many objects (the kinds in turn)")
+    objs.add_argument("--family", type=_count, default=18, help="how many objects (the kinds in turn)")
     objs.add_argument("--kinds", nargs="+", help="only these kinds, --family of each")
-    objs.add_argument("--seed", type=int, default=0)
-    objs.add_argument("--out", default="objects", help="folder for the STL and convex-piece OBJ files")
+    objs.add_argument("--seed", type=_seed, default=0)
+    objs.add_argument("--out", type=_path, default="objects", help="folder for the STL and convex-piece OBJ files")
     objs.add_argument("--json", action="store_true", help="print JSON")
     objs.add_argument("--cad-part", action="store_true",
                       help="write the CAD-like part instead: cad_box.stl, in millimetres, with draft and fillets")
@@ -397,8 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     choose.add_argument("--json", action="store_true", help="print JSON")
     choose.set_defaults(func=_choose)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
-    hmap.add_argument("--out", help="draw the map into this image file (PNG, SVG, PDF)")
-    hmap.add_argument("--threshold", type=float, default=0.01, help="least manipulability that counts as approaching")
+    hmap.add_argument("--out", type=_path, help="draw the map into this image file (PNG, SVG, PDF)")
+    hmap.add_argument("--threshold", type=_positive, default=0.01, help="least manipulability that counts as approaching")
     hmap.add_argument("--json", action="store_true", help="print JSON")
     hmap.set_defaults(func=_handover_map)
     return parser
@@ -407,11 +477,28 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``regrasp`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version, or a bad argument (one line already printed)
+        return int(e.code or 0)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    return args.func(args)
+    name = f"regrasp {args.command}"
+    if os.environ.get("REGRASP_GYM_DEBUG"):  # the whole traceback, for bug reports
+        return args.func(args)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except OSError as e:  # an output that cannot be written, a file that cannot be read
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"{name}: cannot use{where}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    except (ValueError, RuntimeError) as e:  # bad meshes, objects with no placement, no display...
+        print(f"{name}: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -21,6 +21,9 @@ from .resources import asset_path
 BUILTIN_OBJECTS = ("t_tube", "l_block", "box_part")
 # Plausible sizes for a tabletop part handled by a 2F-85-class gripper, metres.
 MIN_EXTENT, MAX_EXTENT = 0.005, 1.0
+# The most triangles a mesh may have. A 327,680-triangle mesh took 295 s and 11 GB for `regrasp info`
+# on 2 cores (issue 17's measurement), about linearly in the triangles; the CAD part has 38,400.
+MAX_FACES = 100_000
 
 
 class MeshError(ValueError):
@@ -71,10 +74,12 @@ def mesh_digest(*meshes) -> str:
     return h.hexdigest()
 
 
-def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=None) -> ObjectModel:
+def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=None,
+                max_faces: int = MAX_FACES) -> ObjectModel:
     """An ObjectModel from a built-in name, a mesh file path or a trimesh.Trimesh.
 
-    ``scale`` multiplies the mesh (0.001 for a mesh in millimetres). ``pieces`` may give
+    ``scale`` multiplies the mesh (0.001 for a mesh in millimetres). A mesh of more than
+    ``max_faces`` triangles is refused (MeshError) before any work on it. ``pieces`` may give
     the convex decomposition; by default built-in objects ship theirs, a mesh file
     ``NAME.stl`` takes them from a ``NAME_convex.obj`` beside it, a convex mesh is its own
     single piece, and other meshes are decomposed (coacd).
@@ -99,6 +104,11 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
         if pieces is None and beside.exists():
             scene = trimesh.load(beside, force="scene", process=False)
             pieces = list(scene.geometry.values())
+    if len(mesh.faces) > max_faces:
+        raise MeshError(f"{label}: {len(mesh.faces):,} triangles, more than the limit of {max_faces:,} (the convex "
+                        "decomposition and the grasp search would take many minutes and gigabytes); simplify it "
+                        "first (trimesh's simplify_quadric_decimation, Blender's Decimate) or raise the limit "
+                        "(max_faces=, --max-faces)")
     if scale != 1.0:
         mesh.apply_scale(scale)
         pieces = [p.copy().apply_scale(scale) for p in pieces] if pieces is not None else None

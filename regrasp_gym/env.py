@@ -60,6 +60,32 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return pos, np.arccos(np.clip(c, -1.0, 1.0))
 
 
+RESET_OPTIONS = ("init_placement", "goal_placement", "init_yaw", "goal_yaw")
+
+
+def _check_options(options, n_placements: int) -> dict:
+    """Reset options checked: known keys, integer placements that exist, finite yaws (rad); ValueError naming the key."""
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; the options are {list(RESET_OPTIONS)}")
+    for key in ("init_placement", "goal_placement"):
+        if key in options:
+            k = options[key]
+            if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
+                raise ValueError(f"reset option {key} must be an integer placement index, got {k!r}")
+            if not 0 <= k < n_placements:
+                raise ValueError(f"reset option {key}: placement {k} does not exist; the object has {n_placements} "
+                                 f"(0..{n_placements - 1})")
+    for key in ("init_yaw", "goal_yaw"):
+        if key in options:
+            y = options[key]
+            if isinstance(y, (bool, np.bool_)) or not isinstance(y, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(y):
+                raise ValueError(f"reset option {key} must be a finite angle in radians, got {y!r}")
+    return options
+
+
 def _action_index(action) -> int | None:
     """The index of an action given as an integer (Python or numpy, or a one-element integer array); None otherwise."""
     a = np.asarray(action) if isinstance(action, np.ndarray) else action
@@ -119,6 +145,8 @@ class RegraspEnv(gym.Env):
         self.execution, self.reward_type, self.render_mode = execution, reward_type, render_mode
         self.failure_penalty = float(failure_penalty)
         self.prepared = prepare_object(load_object(object))
+        if not len(self.prepared.placements):
+            raise ValueError(f"{self.prepared.object.name} has no stable placement on the table: no task can be set")
         params = RegraspParams(yaw_bins=yaw_bins)
         self.dual = len(self.arms) == 2
         # The planner whose sites and primitives the actions use (the experts plan with their own).
@@ -145,6 +173,7 @@ class RegraspEnv(gym.Env):
         self._goal = (0, 0.0, np.eye(4))
         self._mask = np.zeros(self.actions.n, bool)
         self._task: dict | None = None  # set by reset()
+        self._ended = False  # the episode has terminated: step() changes nothing until reset()
         self._sites: dict = {}
         self._episode_sites: dict = {}
         self._plan_rng = np.random.default_rng(0)
@@ -153,19 +182,19 @@ class RegraspEnv(gym.Env):
 
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = _check_options(options, len(self.prepared.placements))
         super().reset(seed=seed)
         self.episode += 1
         self.last_failure = ""
-        options = dict(options or {})
+        self._ended = False
         rng = self.np_random
         for _ in range(100):  # tasks whose start offers some action (the T tube lying flat has none)
-            init = int(options.get("init_placement", rng.choice(self.task_placements)))
-            goal = int(options.get("goal_placement", rng.choice(self.task_placements)))
-            init_yaw = float(options.get("init_yaw", rng.uniform(-np.pi, np.pi)))
-            goal_yaw = float(options.get("goal_yaw", rng.uniform(-np.pi, np.pi)))
-            for k in (init, goal):
-                if not 0 <= k < len(self.prepared.placements):
-                    raise ValueError(f"placement {k} does not exist: the object has {len(self.prepared.placements)}")
+            # Every draw is made whatever the options say, so that a seed gives the same rest.
+            drawn = {"init_placement": rng.choice(self.task_placements), "goal_placement": rng.choice(self.task_placements),
+                     "init_yaw": rng.uniform(-np.pi, np.pi), "goal_yaw": rng.uniform(-np.pi, np.pi)}
+            drawn.update(options)
+            init, goal = int(drawn["init_placement"]), int(drawn["goal_placement"])
+            init_yaw, goal_yaw = float(drawn["init_yaw"]), float(drawn["goal_yaw"])
             self._plan_rng = np.random.default_rng(rng.integers(2**63))
             self._start(init, init_yaw, goal, goal_yaw)
             if self._mask.any() or any(k in options for k in ("init_placement", "init_yaw")):
@@ -173,6 +202,11 @@ class RegraspEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action):
+        if self._ended:
+            # Gymnasium leaves a step past the end undefined and asks for reset(): this one changes nothing.
+            gym.logger.warn("step() after the episode ended changes nothing; call reset()")
+            info = self._info(failure="episode_ended")
+            return self._observation(), 0.0, True, False, info
         t0 = time.perf_counter()
         failure, planning, execution, contacts, duration = "", 0.0, 0.0, [], 0.0
         index = _action_index(action)
@@ -205,7 +239,8 @@ class RegraspEnv(gym.Env):
         stuck = not (success or dropped or self._mask.any())  # no feasible action is left
         if stuck and not failure:
             info["failure"] = "stuck"
-        return obs, reward, success or dropped or stuck, False, info
+        self._ended = success or dropped or stuck
+        return obs, reward, self._ended, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
         """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi).

@@ -358,13 +358,13 @@ def _run(config: CompareConfig, out: Path, workers: int, backend: str, progress:
     for obj in config.objects:
         # Fill the disk cache before the workers start, so that they do not each compute it.
         prepared = prepare_object(load_object(obj))
+        n = len(prepared.placements)
+        if not n:
+            raise ValueError(f"{obj} has no stable placement: there is no task to compare on it")
         if set(config.planners) & {"dual", "mixed"}:
             from planners.handover import handover_set
 
             handover_set(prepared)
-        n = len(prepared.placements)
-        if not n:
-            raise ValueError(f"{obj} has no stable placement: there is no task to compare on it")
         pending += [t for t in make_trials(obj, n, config)
                     if any((obj, t.init, t.goal, t.index, p) not in seen for p in config.planners)]
     # The table is rewritten from its whole rows: a line cut short by an interruption goes, and so

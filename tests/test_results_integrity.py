@@ -88,7 +88,7 @@ def test_the_report_counts_exactly_the_trials_asked_for(tmp_path, prepared):
 
 def test_a_bad_out_is_one_line(tmp_path, capsys, prepared):
     (tmp_path / "file").write_text("x")
-    for out, says in (("", "--out is empty"), (str(tmp_path / "file"), "is a file"),
+    for out, says in (("", "--out: must not be empty"), (str(tmp_path / "file"), "is a file"),
                       ("/proc/regrasp/x", "cannot write results into")):
         assert main(["compare", *TINY, "--trials", "1", "--out", out]) == 2
         assert says in _one_line(capsys)

@@ -1,0 +1,133 @@
+"""Bad input gets one clear line and loses nothing: the command line's arguments and the environments' inputs."""
+
+from __future__ import annotations
+
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import trimesh
+
+import regrasp_gym  # noqa: F401
+from agents import SingleArmExpert
+from agents.cli import main
+
+
+@pytest.fixture(scope="module")
+def sphere(tmp_path_factory):
+    """A mesh that cannot rest on the table: no stable placement."""
+    path = tmp_path_factory.mktemp("meshes") / "ball.stl"
+    trimesh.creation.icosphere(subdivisions=2, radius=0.03).export(path)
+    return path
+
+
+TICKER = re.compile(r": \d\d:\d\d$")  # a progress line of long work (planners.progress), not a message
+
+
+def _one_line(capsys) -> str:
+    """The one line a failure printed on stderr (progress lines and pybullet's banner aside)."""
+    err = "\n".join(line for line in capsys.readouterr().err.replace("\r", "\n").splitlines()
+                    if line.strip() and not line.startswith("pybullet build time") and not TICKER.search(line))
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    return err.strip()
+
+
+def test_an_object_without_placements_is_one_line_everywhere(sphere, capsys, prepared):
+    for argv in (["info", str(sphere)], ["info", str(sphere), "--json"], ["plan", str(sphere), "--init", "0", "--goal", "0"],
+                 ["demo", "--object", str(sphere)],
+                 ["compare", "--objects", str(sphere), "--out", str(sphere.parent / "out"), "--no-progress"]):
+        assert main(argv) == 2, argv
+        assert "no stable placement" in capsys.readouterr().err, argv
+    with pytest.raises(ValueError, match="no stable placement"):
+        gym.make("SingleArmRegrasp-v0", object=str(sphere))
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["demo", "--object", "no_such_object"], "no object 'no_such_object'"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--seed", "-5"], "--seed: must be a non-negative integer"),
+    (["demo", "--seed", "-5"], "--seed: must be a non-negative integer"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--seed", "1.5"], "--seed: must be a non-negative integer"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--init-yaw", "nan"], "--init-yaw: must be a finite number"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--goal-yaw", "inf"], "--goal-yaw: must be a finite number"),
+    (["choose", "l_block", "--init", "0", "--goal", "1", "--goal-yaw=-inf"], "--goal-yaw: must be a finite number"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--scale", "0"], "--scale: must be positive"),
+    (["compare", "--trials", "0"], "--trials: must be a positive integer"),
+    (["compare", "--out", ""], "--out: must not be empty"),
+    (["objects", "--out", ""], "--out: must not be empty"),
+    (["objects", "--out", "/proc/regrasp/objects"], "cannot use"),
+    (["handover-map", "--out", "/proc/regrasp/map.png"], "cannot use"),
+    (["plan", "l_block", "--init", "0", "--goal", "1", "--max-faces", "10"], "more than the limit of 10"),
+    (["info", "box_part", "--max-faces", "10"], "raise the limit"),
+    (["plan", "l_block", "--planner", "quad", "--init", "0", "--goal", "1"], "invalid choice"),
+])
+def test_bad_arguments_are_one_line_and_exit_2(argv, says, capsys, prepared):
+    assert main(argv) == 2
+    assert says in _one_line(capsys)
+
+
+def test_a_bad_mesh_and_a_file_for_a_folder_are_one_line(tmp_path, capsys, prepared):
+    garbage = tmp_path / "broken.stl"
+    garbage.write_bytes(b"solid nothing\nendsolid\n")
+    assert main(["demo", "--object", str(garbage)]) == 2
+    assert "broken" in _one_line(capsys)
+    (tmp_path / "a_file").write_text("x")
+    for argv in (["compare", "--objects", "l_block", "--out", str(tmp_path / "a_file")],
+                 ["objects", "--family", "1", "--out", str(tmp_path / "a_file")]):
+        assert main(argv) == 2
+        _one_line(capsys)
+
+
+def test_the_gui_without_a_display_is_one_line(capsys, monkeypatch, prepared):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    assert main(["plan", "l_block", "--init", "0", "--goal", "1", "--validate", "--gui"]) == 2
+    assert "needs a display" in _one_line(capsys)
+
+
+# -- the environment ----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def env(prepared):
+    e = gym.make("SingleArmRegrasp-v0", object="l_block")
+    # A first reset that succeeds: Gymnasium's passive checker (gym.make's) fails its first step otherwise.
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+@pytest.mark.parametrize("options,key", [
+    ({"goal_yaw": float("inf")}, "goal_yaw"), ({"init_yaw": float("nan")}, "init_yaw"),
+    ({"init_placement": 1.7}, "init_placement"), ({"goal_placement": True}, "goal_placement"),
+    ({"goal_placement": "1"}, "goal_placement"), ({"init_placement": 99}, "init_placement"),
+    ({"init_yaw": "0"}, "init_yaw"), ({"goal": 1}, "goal"),
+])
+def test_bad_reset_options_raise_value_error_naming_the_key(env, options, key):
+    with pytest.raises(ValueError, match=key):
+        env.reset(seed=0, options=options)
+    obs, _ = env.reset(seed=0, options={"init_placement": np.int64(1), "goal_yaw": np.float32(0.5)})
+    assert env.observation_space.contains(obs)
+
+
+def test_actions_that_are_not_integers_of_the_space_are_invalid(env):
+    env.reset(seed=0)
+    for bad in (2.7, True, np.float64(3.0), np.array([1, 2]), "1"):
+        assert env.unwrapped.step(bad)[4]["failure"] == "invalid", bad
+
+
+def test_a_step_after_the_end_changes_nothing_and_says_so(env):
+    expert = SingleArmExpert(env, seed=0)
+    obs, _ = env.reset(seed=3, options={"init_placement": 0, "goal_placement": 0})
+    terminated = False
+    for _ in range(16):
+        obs, _, terminated, truncated, info = env.step(expert.predict(obs)[0])
+        if terminated or truncated:
+            break
+    assert terminated and info["is_success"]
+    pose = env.unwrapped.world.pose("object")
+    for a in range(3):
+        with pytest.warns(UserWarning, match="after the episode ended"):
+            after, reward, term, trunc, info = env.unwrapped.step(a)
+        assert info["failure"] == "episode_ended" and reward == 0.0 and term and not trunc
+        np.testing.assert_array_equal(after["observation"], obs["observation"])
+    np.testing.assert_array_equal(env.unwrapped.world.pose("object"), pose)
+    env.reset(seed=4)  # and reset() starts afresh
+    assert env.unwrapped.step(0)[4]["failure"] != "episode_ended"
