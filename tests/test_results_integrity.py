@@ -171,3 +171,15 @@ def test_ctrl_c_stops_the_workers_and_says_so_in_one_line(tmp_path, prepared):
     assert not [w for w in workers if _alive(w)]
     kept = len(read_results(tmp_path / RESULTS))
     assert kept >= 2 and json.loads((tmp_path / CONFIG).read_text())["rows"] == kept
+
+
+@pytest.mark.slow
+def test_two_concurrent_runs_one_refused_and_the_table_whole(tmp_path, capsys, prepared):
+    first = _run_until_rows(tmp_path, 2)
+    assert main(["compare", "--objects", "l_block", "--planners", "single", "--trials", "2", "--workers", "1",
+                 "--no-progress", "--out", str(tmp_path)]) == 2
+    assert "in use by another regrasp compare" in _one_line(capsys)
+    assert first.wait(timeout=240) == 0
+    rows = read_results(tmp_path / RESULTS)
+    lines = (tmp_path / RESULTS).read_text().splitlines()
+    assert len(rows) == 32 and len(lines) == 33  # every row once, none written twice
