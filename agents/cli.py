@@ -271,6 +271,12 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"regrasp compare: interrupted; {kept} kept in {Path(args.out) / 'results.csv'}; "
               "run the same command again to resume", file=sys.stderr)
         return 130
+    if args.json:
+        cells = {name: {k: [[int(c[0]), int(c[1])] for c in f[k]] for k in ("better", "worse", "even")}
+                 for name, f in found.items()}
+        print(json.dumps({"out": str(args.out), "plans": log.plans, "done_before": log.skipped,
+                          "wall_time_s": round(log.wall_time, 3), "dual_vs_single_cells": cells}, indent=2))
+        return 0
     print(f"{log.plans} plans in {log.wall_time:.0f} s ({log.plans / max(log.wall_time, 1e-9):.1f} per second; "
           f"{log.skipped} done before); figures and report in {args.out}/")
     for name, f in found.items():
@@ -451,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--out", type=_path, default="compare-results", help="results folder; running again resumes it")
     cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmp.add_argument("--json", action="store_true", help="print a JSON summary")
     cmp.set_defaults(func=_compare)
     objs = sub.add_parser("objects", help="write a procedural family of objects (STL) for learning")
     objs.add_argument("--family", type=_count, default=18, help="how many objects (the kinds in turn)")
@@ -481,9 +488,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help, --version, or a bad argument (one line already printed)
         return int(e.code or 0)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
+    if not getattr(args, "func", None):  # a bare `regrasp`: say what there is, as an error
+        parser.print_usage(sys.stderr)
+        print("regrasp: a COMMAND is needed (see regrasp --help)", file=sys.stderr)
+        return 2
     name = f"regrasp {args.command}"
     if os.environ.get("REGRASP_GYM_DEBUG"):  # the whole traceback, for bug reports
         return args.func(args)

@@ -24,7 +24,6 @@ from .handover import HandoverParams, HandoverSet, handover_set
 from .description import ARMS
 from .kinematics import RobotModel
 from .motion import ARM_MARGIN
-from .prepare import PreparedObject
 from .graph import Site, add_site, build_graph, new_plan
 from .regrasp import RegraspParams, RegraspPlanner
 from .tasks import Plan, Task
@@ -33,12 +32,12 @@ from .tasks import Plan, Task
 class HandoverPlanner(RegraspPlanner):
     """Both arms, and the object's hand-over configurations (computed once, cached on disk)."""
 
-    def __init__(self, prepared: PreparedObject, robot: RobotModel | None = None,
+    def __init__(self, prepared, robot: RobotModel | None = None,
                  params: RegraspParams | None = None, handover_params: HandoverParams | None = None,
                  handovers: HandoverSet | None = None):
         super().__init__(prepared, ARMS, robot, params)
         self.handover_params = handover_params or HandoverParams()
-        self.handovers = handovers or handover_set(prepared, self.robot, self.handover_params)
+        self.handovers = handovers or handover_set(self.prepared, self.robot, self.handover_params)
 
     def handover_site(self, k: int) -> Site:
         """Hand-over configuration k as a site, with the grasps each arm reaches there."""

@@ -29,10 +29,11 @@ class Planner(Protocol):
     def plan(self, task: Task, rng: np.random.Generator) -> Plan: ...
 
 
-def make_planner(name: str, prepared: PreparedObject, *, arm: str = "right", robot: RobotModel | None = None,
+def make_planner(name: str, prepared: PreparedObject | str, *, arm: str = "right", robot: RobotModel | None = None,
                  params: RegraspParams | None = None, handover_params: HandoverParams | None = None,
                  handovers: HandoverSet | None = None) -> Planner:
-    """A planner by name: 'single' (one arm, ``arm``, paper V-A), 'dual' (hand-overs, V-B) or 'mixed' (both).
+    """A planner by name: 'single' (one arm, ``arm``, paper V-A), 'dual' (hand-overs, V-B) or 'mixed' (both),
+    for a prepared object or anything ``prepare_object`` takes (a built-in name, a mesh path, a trimesh).
 
     The dual and mixed planners take the object's hand-over set ``handovers`` if given
     (several planners may share one), else compute or load it with ``handover_params``.

@@ -22,7 +22,7 @@ from .description import check_arm
 from .graph import Site, build_graph, new_plan, search
 from .kinematics import RobotModel, shared_robot
 from .motion import ARM_MARGIN, MotionParams
-from .prepare import PreparedObject
+from .prepare import PreparedObject, prepare_object
 from .primitives import Failure, PrimitiveParams, RobotState
 from .reachability import reach_grasps
 from .scene import PlanningScene
@@ -56,13 +56,14 @@ class RegraspPlanner:
     ``planners.registry``).
     """
 
-    def __init__(self, prepared: PreparedObject, arms=("right",), robot: RobotModel | None = None,
+    def __init__(self, prepared, arms=("right",), robot: RobotModel | None = None,
                  params: RegraspParams | None = None):
-        self.prepared = prepared
+        # A prepared object, or anything prepare_object takes: a built-in name, a mesh path, a trimesh, a model.
+        self.prepared = prepared if isinstance(prepared, PreparedObject) else prepare_object(prepared, robot=robot)
         self.arms = tuple(check_arm(a) for a in arms)
         self.robot = robot or shared_robot()
         self.params = params or RegraspParams()
-        self.scene = PlanningScene(prepared, self.robot)
+        self.scene = PlanningScene(self.prepared, self.robot)
         self._intermediate: dict[tuple, list[Site]] = {}
 
     # -- sites -----------------------------------------------------------------------------
@@ -209,7 +210,7 @@ class RegraspPlanner:
 class SingleArmPlanner(RegraspPlanner):
     """Plans single-arm regrasp (paper V-A) for one prepared object; tasks say where on the table."""
 
-    def __init__(self, prepared: PreparedObject, arm: str = "right", robot: RobotModel | None = None,
+    def __init__(self, prepared, arm: str = "right", robot: RobotModel | None = None,
                  params: RegraspParams | None = None):
         super().__init__(prepared, (arm,), robot, params)
         self.arm = arm

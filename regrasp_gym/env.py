@@ -4,7 +4,7 @@ Each action is one primitive (see ``regrasp_gym.actions``). A feasible one is pl
 planners' motion primitives (IK, straight approach and retreat, RRT-connect) from the
 robot's current joints and executed in pybullet; an infeasible or masked-out one leaves the
 state as it was, costs ``failure_penalty`` and says why in ``info["failure"]``. The mask
-(``action_masks()``, ``info["action_mask"]``) holds the actions whose preconditions hold
+(``action_masks()`` as booleans, ``info["action_mask"]`` as int8) holds the actions whose preconditions hold
 and whose IK is solved; motion planning can still fail on them.
 
 Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
@@ -33,7 +33,7 @@ from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
 from .playback import GRASPS, Player
-from .world import Camera, World
+from .world import Camera, World, display_available
 
 POSITION_TOLERANCE = 0.01  # m
 ROTATION_TOLERANCE = np.radians(3.0)
@@ -162,7 +162,12 @@ class RegraspEnv(gym.Env):
         box = lambda n, lim: spaces.Box(-lim, lim, (n,), np.float64)  # noqa: E731
         self.observation_space = spaces.Dict({"observation": box(34, 10.0), "achieved_goal": box(9, 10.0),
                                               "desired_goal": box(9, 10.0)})
-        self.world = World(gui=render_mode == "human", camera=Camera(width=camera_width, height=camera_height))
+        gui = render_mode == "human"
+        if gui and not display_available():
+            # Headless machines (CI, clusters) still make 'human' envs, as Gymnasium's checker does: no window.
+            gym.logger.warn("render_mode='human' needs a display (DISPLAY is not set): running without a window")
+            gui = False
+        self.world = World(gui=gui, camera=Camera(width=camera_width, height=camera_height))
         self.world.load_object("object", self.prepared.object.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
                                pieces=self.prepared.object.pieces, mass=mass)
         self.player = Player(self.world, self.prepared.grasps, "object",
@@ -427,7 +432,8 @@ class RegraspEnv(gym.Env):
                 "desired_goal": pose_goal(self._goal[2])}
 
     def _info(self, **kw) -> dict:
-        info = {"action_mask": self._mask.copy(), "is_success": False, "failure": "", "planning_time": 0.0,
+        # int8, as Gymnasium's Discrete.sample(mask=...) takes it (Taxi-v3's convention); action_masks() stays bool.
+        info = {"action_mask": self._mask.astype(np.int8), "is_success": False, "failure": "", "planning_time": 0.0,
                 "execution_time": 0.0, "duration": 0.0, "primitive": ""}
         info.update(kw)
         return info

@@ -100,6 +100,11 @@ FRICTION_SOLVER_ITERATIONS = 150
 CONTACT_TOLERANCE = 2e-4
 
 
+def display_available() -> bool:
+    """Whether a GUI window can open here (on Linux: DISPLAY is set; pybullet would wait for an X server forever)."""
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY"))
+
+
 class World:
     """A pybullet simulation of the HiroNX at its table, with optional objects.
 
@@ -109,7 +114,7 @@ class World:
     def __init__(self, gui: bool = False, table: bool = True, camera: Camera | None = None,
                  time_step: float = 1.0 / 240.0, robot: bool = True):
         self.camera = camera or Camera()
-        if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        if gui and not display_available():
             # pybullet would wait for an X server forever.
             raise RuntimeError("the pybullet GUI needs a display (DISPLAY is not set); use render_mode='rgb_array'")
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)

@@ -119,7 +119,7 @@ def test_a_results_folder_of_another_configuration_is_refused(small, tmp_path):
     assert main(["compare", "--objects", "l_block", "--trials", "2", "--seed", "1", "--out", str(out),
                  "--no-progress"]) == 2
     (out / CONFIG).write_text("{not json")
-    with pytest.raises(ValueError, match="not valid JSON"):
+    with pytest.raises(ValueError, match="cannot be read"):
         run_compare(CompareConfig(objects=("l_block",), trials=2), out, progress=False)
     assert (out / RESULTS).read_bytes() == before  # nothing lost
     with pytest.raises(ValueError, match="planners must be among"):

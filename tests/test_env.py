@@ -41,20 +41,29 @@ def test_make_without_a_prior_import(cache):
 
 @pytest.mark.parametrize("name", ENVS)
 @pytest.mark.parametrize("render_mode", [None, "rgb_array"])
-def test_gymnasium_and_sb3_checkers_pass(name, render_mode, prepared, handovers):
+def test_gymnasium_and_sb3_checkers_pass(name, render_mode, prepared, handovers, monkeypatch):
     from gymnasium.utils.env_checker import check_env
 
+    monkeypatch.delenv("DISPLAY", raising=False)  # headless, whatever the machine: 'human' must still make an env
     env = gym.make(name, object="l_block", render_mode=render_mode)
-    # The checker tries every listed render mode; 'human' needs a display, so list the headless one.
-    env.unwrapped.metadata = {**env.unwrapped.metadata, "render_modes": ["rgb_array"]}
     try:
-        check_env(env.unwrapped, skip_render_check=render_mode is None)
+        check_env(env.unwrapped)  # default arguments: every listed render mode is made and rendered
         pytest.importorskip("stable_baselines3")
         from stable_baselines3.common.env_checker import check_env as sb3_check
 
         sb3_check(env.unwrapped, warn=True)
     finally:
         env.close()
+
+
+def test_the_info_mask_samples_the_action_space(envs):
+    env = envs["SingleArmRegrasp-v0"]
+    _, info = env.reset(seed=2)
+    mask = info["action_mask"]
+    assert mask.dtype == np.int8 and env.unwrapped.action_masks().dtype == bool
+    np.testing.assert_array_equal(mask.astype(bool), env.unwrapped.action_masks())
+    picks = {int(env.action_space.sample(mask=mask)) for _ in range(20)}
+    assert all(env.unwrapped.action_masks()[a] for a in picks)
 
 
 def test_spaces_and_action_decoding(envs):

@@ -122,3 +122,28 @@ def test_plan_command_hands_over(capsys, handovers):
     assert main(["plan", "t_tube", "--planner", "mixed", "--init", "0", "--goal", "0", "--goal-yaw", "90"]) == 0
     out = capsys.readouterr().out
     assert "placement 0 -> 0: plan found" in out and "pick(" in out and "place(" in out
+
+
+def test_the_project_files_are_there_and_say_the_same():
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    root = Path(__file__).resolve().parents[1]
+    meta = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    assert meta["license"] == "MIT" and "MIT License" in (root / "LICENSE").read_text()
+    assert not any("Robot Framework" in c for c in meta["classifiers"])  # a test-automation tool, not us
+    assert "Typing :: Typed" in meta["classifiers"] and meta["urls"]["Paper"].endswith("1509.02302")
+    for package in ("planners", "regrasp_gym", "agents"):
+        assert (root / package / "py.typed").is_file()
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((root / "CITATION.cff").read_text())
+    paper = cff["preferred-citation"]
+    assert paper["title"] == "Developing and Comparing Single-arm and Dual-arm Regrasp"
+    assert [a["family-names"] for a in paper["authors"]] == ["Wan", "Harada"]
+    from planners import __version__
+
+    assert cff["version"] == __version__ and f"## {__version__}" in (root / "CHANGELOG.md").read_text()
+
+
+def test_a_bare_regrasp_is_usage_and_exit_2(capsys):
+    assert main([]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: regrasp") and "a COMMAND is needed" in err

@@ -160,7 +160,9 @@ def test_a_killed_run_leaves_no_workers_and_resumes_to_the_uninterrupted_table(t
 
 @pytest.mark.slow
 def test_ctrl_c_stops_the_workers_and_says_so_in_one_line(tmp_path, prepared):
-    proc = _run_until_rows(tmp_path, 2, start_new_session=True)
+    # As from a terminal: SIGINT at its default, whatever the test runner's workers ignore (children inherit it).
+    proc = _run_until_rows(tmp_path, 2, start_new_session=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     workers = _children(proc.pid)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
     err = proc.communicate(timeout=60)[1].strip()
