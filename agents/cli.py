@@ -185,6 +185,29 @@ def _plan(args: argparse.Namespace) -> int:
     return 0 if plan.success else 1
 
 
+def _prepare(args: argparse.Namespace) -> int:
+    """Fill the disk cache for objects ahead of time: grasps, placements, hand-over tables and reach tables."""
+    from planners.objects import load_object
+    from planners.prepare import prepare_object
+    from planners.registry import make_planner
+    from planners.tasks import WORK_SPOT
+
+    for name in args.objects:
+        t = time.perf_counter()
+        prepared = prepare_object(load_object(name, scale=args.scale, max_faces=args.max_faces))
+        if not len(prepared.placements):
+            return _fail("prepare", f"{prepared.object.name} has no stable placement on the table: it cannot be used "
+                                    "for tasks")
+        mixed = make_planner("mixed", prepared)  # both arms' reach at the intermediate poses, and the hand-over set
+        mixed.intermediate_sites(WORK_SPOT)
+        hs = mixed.handovers
+        print(f"{prepared.object.name}: {len(prepared.grasps)} grasps, {len(prepared.placements)} placements, "
+              f"{len(hs.grasp):,} reachable hand-over entries; "
+              f"{'all from the cache' if prepared.loaded and hs.loaded else 'cache filled'} in "
+              f"{time.perf_counter() - t:.1f} s")
+    return 0
+
+
 def _handover_map(args: argparse.Namespace) -> int:
     """Compute (or load) the hand-over position map, print the chosen position, optionally draw it."""
     from planners.handover import HandoverParams, handover_map
@@ -473,6 +496,11 @@ def build_parser() -> argparse.ArgumentParser:
     choose.add_argument("--model", help="a model file (default: the shipped one)")
     choose.add_argument("--json", action="store_true", help="print JSON")
     choose.set_defaults(func=_choose)
+    prep = sub.add_parser("prepare", help="fill the disk cache for objects ahead of time (before a Ray job, say)")
+    prep.add_argument("objects", nargs="+", help="built-in objects or mesh files")
+    prep.add_argument("--scale", type=_positive, default=1.0, help="multiply the meshes (0.001 for millimetres)")
+    prep.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
+    prep.set_defaults(func=_prepare)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
     hmap.add_argument("--out", type=_path, help="draw the map into this image file (PNG, SVG, PDF)")
     hmap.add_argument("--threshold", type=_positive, default=0.01, help="least manipulability that counts as approaching")

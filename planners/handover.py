@@ -154,8 +154,11 @@ def handover_map(robot: RobotModel | None = None, params: HandoverParams | None 
     params = params or HandoverParams()
     points, shape = grid_points(params)
     keep = ("x_range", "z_range", "grid_step", "map_subdivisions", "map_spins")
-    arrays, _ = cached("handover_map", robot.digest, {k: asdict(params)[k] for k in keep},
-                       lambda: {"manipulability": point_manipulability(robot, points, params)})
+    def compute() -> dict:
+        with ticking(f"hand-over map ({len(points)} grid points; cached once done)"):
+            return {"manipulability": point_manipulability(robot, points, params)}
+
+    arrays, _ = cached("handover_map", robot.digest, {k: asdict(params)[k] for k in keep}, compute)
     return HandoverMap(points, shape, arrays["manipulability"], params.min_manipulability)
 
 

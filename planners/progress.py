@@ -9,11 +9,12 @@ import threading
 class ticking:
     """A context that shows ``message`` and the seconds spent (a tqdm line on stderr) while it lasts.
 
-    ``REGRASP_GYM_QUIET=1`` silences it.
+    The line appears once the work has run ``delay`` seconds (default 2), so that quick work
+    stays quiet. ``REGRASP_GYM_QUIET=1`` silences it.
     """
 
-    def __init__(self, message: str):
-        self.message = message
+    def __init__(self, message: str, delay: float = 2.0):
+        self.message, self.delay = message, delay
 
     def __enter__(self) -> ticking:
         import os
@@ -21,7 +22,7 @@ class ticking:
         from tqdm import tqdm
 
         self._bar = tqdm(desc=self.message, bar_format="{desc}: {elapsed}", file=sys.stderr, leave=True,
-                         disable=bool(os.environ.get("REGRASP_GYM_QUIET")))
+                         disable=bool(os.environ.get("REGRASP_GYM_QUIET")), delay=self.delay)
         self._stop = threading.Event()
 
         def tick():

@@ -23,6 +23,7 @@ from .graph import Site, build_graph, new_plan, search
 from .kinematics import RobotModel, shared_robot
 from .motion import ARM_MARGIN, MotionParams
 from .prepare import PreparedObject, prepare_object
+from .progress import ticking
 from .primitives import Failure, PrimitiveParams, RobotState
 from .reachability import reach_grasps
 from .scene import PlanningScene
@@ -136,7 +137,9 @@ class RegraspPlanner:
     def _stored_sites(self, arm: str, wanted: list[tuple[int, float]], spot) -> dict:
         """An arm's grasps at tabletop sites as flat arrays (site, grasp, q_grasp, q_pre, q_lift), cached on disk."""
         def compute() -> dict:
-            sites = self.table_sites(arm, wanted, np.random.default_rng(0), spot)
+            with ticking(f"{self.prepared.object.name}: {arm} arm's reach at {len(wanted)} tabletop poses "
+                         "(cached once done)"):
+                sites = self.table_sites(arm, wanted, np.random.default_rng(0), spot)
             return {"site": np.concatenate([np.full(len(s.grasps[arm]), n) for n, s in enumerate(sites)]),
                     "grasp": np.concatenate([s.grasps[arm] for s in sites]),
                     **{k: np.concatenate([getattr(s, k)[arm] for s in sites]) for k in ("q_grasp", "q_pre", "q_lift")}}

@@ -147,3 +147,10 @@ def test_a_bare_regrasp_is_usage_and_exit_2(capsys):
     assert main([]) == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: regrasp") and "a COMMAND is needed" in err
+
+
+def test_prepare_fills_the_cache_ahead_of_time(capsys, prepared, handovers):
+    assert main(["prepare", "l_block"]) == 0
+    assert main(["prepare", "l_block", "box_part"]) == 0  # now everything is read back
+    out = capsys.readouterr().out.splitlines()
+    assert out[-2].startswith("l_block: ") and "all from the cache" in out[-2] and out[-1].startswith("box_part: ")
