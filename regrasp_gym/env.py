@@ -248,22 +248,34 @@ class RegraspEnv(gym.Env):
         return obs, reward, self._ended, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
-        """Sparse: 0 at the goal (0.01 m, 3 degrees), else -1. Dense: minus the distance (m + rad / pi).
+        """Sparse: 0 at the goal (0.01 m, 3 degrees) with the object let go, else -1. Dense: minus the
+        distance (m + rad / pi).
 
-        Batched over goals (N, 9) with ``info`` a dict or a sequence of N dicts; an action
-        that could not be done (``info["failure"]`` in PENALISED) costs ``failure_penalty`` more.
+        Batched over goals (N, 9) with ``info`` a dict or a sequence of N dicts. The sparse
+        reward agrees with ``is_success``: a goal reached while a hand still holds the object
+        (``info["released"]`` False) is not reached, so HER's relabelled goals are scored as the
+        episode would be. An action that could not be done (``info["failure"]`` in PENALISED)
+        costs ``failure_penalty`` more.
         """
         pos, rot = goal_distances(achieved_goal, desired_goal)
+        released = self._info_column(info, "released", True, np.shape(pos)).astype(bool)
+        failed = self._info_column(info, "failure", "", np.shape(pos))
         if self.reward_type == "sparse":
-            reward = -((pos > POSITION_TOLERANCE) | (rot > ROTATION_TOLERANCE)).astype(np.float64)
+            reward = np.where((pos <= POSITION_TOLERANCE) & (rot <= ROTATION_TOLERANCE) & released, 0.0, -1.0)
         else:
             reward = -(pos + rot / np.pi)
-        if isinstance(info, dict):  # one info for every goal of the batch
-            return reward - self.failure_penalty * float(info.get("failure") in PENALISED)
-        failed = np.array([i.get("failure") in PENALISED for i in ([] if info is None else list(info))], dtype=float)
-        if len(failed) == np.size(reward):
-            reward = reward - self.failure_penalty * failed.reshape(np.shape(reward))
-        return reward
+        reward = reward - self.failure_penalty * np.isin(failed, PENALISED)
+        return float(reward) if np.ndim(reward) == 0 else reward
+
+    @staticmethod
+    def _info_column(info, key: str, default, shape: tuple) -> np.ndarray:
+        """One info key over a batch of goals: from one dict for all, or from N dicts (else the default)."""
+        if isinstance(info, dict):
+            return np.full(shape, info.get(key, default), dtype=object)
+        infos = [] if info is None else list(info)
+        if len(infos) != int(np.prod(shape)):
+            return np.full(shape, default, dtype=object)
+        return np.array([i.get(key, default) for i in infos], dtype=object).reshape(shape)
 
     def action_masks(self) -> np.ndarray:
         """Feasible actions (n,) booleans: preconditions hold and IK is solved (sb3-contrib's convention)."""
@@ -433,7 +445,7 @@ class RegraspEnv(gym.Env):
 
     def _info(self, **kw) -> dict:
         # int8, as Gymnasium's Discrete.sample(mask=...) takes it (Taxi-v3's convention); action_masks() stays bool.
-        info = {"action_mask": self._mask.astype(np.int8), "is_success": False, "failure": "", "planning_time": 0.0,
+        info = {"action_mask": self._mask.astype(np.int8), "released": self._robot.holder is None, "is_success": False, "failure": "", "planning_time": 0.0,
                 "execution_time": 0.0, "duration": 0.0, "primitive": ""}
         info.update(kw)
         return info

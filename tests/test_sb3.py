@@ -140,3 +140,35 @@ def test_demonstration_returns_are_the_discounted_rewards(cache):
         T = len(r)
         np.testing.assert_allclose(r, [-(1 - 0.5 ** (T - 1 - t)) / (1 - 0.5) for t in range(T)], atol=1e-6)
     assert d.masks[np.arange(len(d)), d.actions].all()
+
+
+def test_her_relabels_goals_as_the_episode_scores_them(cache):
+    import gymnasium as gym
+    from stable_baselines3 import DQN, HerReplayBuffer
+
+    import regrasp_gym  # noqa: F401
+
+    env = gym.make("SingleArmRegrasp-v0", object="l_block")
+    try:
+        model = DQN("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, learning_starts=10**6,
+                    replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future",
+                                          "copy_info_dict": True},  # HER passes the infos to compute_reward
+                    exploration_initial_eps=1.0, seed=0, device="cpu")
+        model.learn(total_timesteps=150)  # transitions only: no gradient step before learning_starts
+        buf, u = model.replay_buffer, env.unwrapped
+        n = buf.pos
+        achieved, desired = buf.next_observations["achieved_goal"][:n, 0], buf.next_observations["desired_goal"][:n, 0]
+        infos = [buf.infos[t][0] for t in range(n)]
+        held = [i for i in range(n) if not infos[i]["released"]]
+        assert held and len(held) < n  # some transitions end with the object in a hand, some with it put down
+        # The stored step rewards are compute_reward's on the real goals ...
+        np.testing.assert_allclose(buf.rewards[:n, 0], u.compute_reward(achieved, desired, infos))
+        # ... and a relabelled goal where the object ended is reached only where the hand let go, as is_success says.
+        relabelled = u.compute_reward(achieved, achieved, infos)
+        penalty = u.failure_penalty * np.array([i["failure"] in ("invalid", "ik", "collision", "motion") for i in infos])
+        np.testing.assert_array_equal(relabelled + penalty, [0.0 if i["released"] else -1.0 for i in infos])
+        # What HER samples, relabelled, agrees with the same rule.
+        batch = buf.sample(64, env=None)
+        assert set(np.unique(batch.rewards.numpy())) <= {0.0, -1.0, -1.0 - u.failure_penalty, -u.failure_penalty}
+    finally:
+        env.close()
