@@ -25,7 +25,7 @@ from planners.description import ARMS, check_arm
 from planners.objects import load_object
 from planners.prepare import prepare_object
 from planners import primitives
-from planners.primitives import Failure
+from planners.primitives import Failure, RobotState
 from planners.handover import HandoverParams
 from planners.regrasp import RegraspParams
 from planners.registry import make_planner
@@ -127,6 +127,8 @@ class RegraspEnv(gym.Env):
                  camera_height: int = 240, yaw_bins: int = 8, handover_subdivisions: int = 1,
                  handover_spins: int = 8, placements: str = "stable", max_placements: int = 4,
                  failure_penalty: float = 1.0, mass: float = 0.1, grasp: str = "fixed", friction: float = 0.5):
+        # What rebuilds this environment (pickling, deepcopy): its own arguments.
+        self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if execution not in ("kinematic", "physics"):
             raise ValueError("execution must be 'kinematic' or 'physics'")
         if grasp not in GRASPS:
@@ -296,6 +298,53 @@ class RegraspEnv(gym.Env):
             world.close()
 
     # -- task and state ---------------------------------------------------------------------
+    # -- snapshots ----------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """The episode's whole state, for ``set_state``: the task, both random generators, the robot, the
+        object and what holds it. Plain numpy and Python values (it pickles)."""
+        if self._task is None:
+            raise gym.error.ResetNeeded("there is no state before reset(); call env.reset() first")
+        o = self._object
+        return {"task": dict(self._task), "goal": (int(self._goal[0]), float(self._goal[1]), self._goal[2].copy()),
+                "episode": self.episode, "last_failure": self.last_failure, "ended": self._ended,
+                "np_random": self.np_random.bit_generator.state, "plan_rng": self._plan_rng.bit_generator.state,
+                "robot": (self._robot.q.copy(), self._robot.jaw.copy(), self._robot.holder), "held": int(self._held),
+                "object": (o.T.copy(), o.on_table, o.placement, o.yaw, o.handover),
+                "object_pose": self.world.pose("object"), "player": self.player.get_state()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a ``get_state`` snapshot: the same observation and mask, and the same future in every
+        discrete outcome (plans, failures, rewards, masks).
+
+        Poses, joints and grips are restored, not the simulator's velocities and contact caches:
+        where physics runs (a released object settling, or physics execution), poses agree to
+        the simulator's precision (about 1e-5 m here), not to the bit.
+        """
+        self._task, (k, yaw, T) = dict(state["task"]), state["goal"]
+        self._goal = (int(k), float(yaw), np.array(T, dtype=float))
+        self.episode, self.last_failure, self._ended = int(state["episode"]), state["last_failure"], state["ended"]
+        for name in ("np_random", "plan_rng"):
+            rng = np.random.default_rng()
+            rng.bit_generator.state = state[name]
+            if name == "np_random":
+                self.np_random = rng
+            else:
+                self._plan_rng = rng
+        q, jaw, holder = state["robot"]
+        self._robot = RobotState(np.array(q, dtype=float), np.array(jaw, dtype=float), holder)
+        self._held = int(state["held"])
+        T, on_table, placement, yaw, handover = state["object"]
+        self._object = ObjectState(np.array(T, dtype=float), on_table, placement, yaw, handover)
+        self.world.set_pose("object", np.array(state["object_pose"], dtype=float))
+        self.player.set_state(state["player"])
+        self._episode_sites = {}
+        self._update_mask()
+
+    def __reduce__(self):
+        # Rebuilt from its arguments and its state: the simulator and collision objects do not pickle.
+        return _rebuild, (type(self), self._init_kwargs, self.get_state() if self._task is not None else None,
+                          self.spec)
+
     @property
     def object_state(self) -> ObjectState:
         """Where the object is now (as the last reset or step left it)."""
@@ -449,6 +498,16 @@ class RegraspEnv(gym.Env):
                 "execution_time": 0.0, "duration": 0.0, "primitive": ""}
         info.update(kw)
         return info
+
+
+def _rebuild(cls: type, kwargs: dict, state: dict | None, spec=None) -> RegraspEnv:
+    """An environment made again from its arguments, then put in a snapshot's state (unpickling, deepcopy)."""
+    env = cls.__new__(cls)
+    RegraspEnv.__init__(env, **kwargs)
+    env.spec = spec
+    if state is not None:
+        env.set_state(state)
+    return env
 
 
 class SingleArmRegrasp(RegraspEnv):

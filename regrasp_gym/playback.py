@@ -104,6 +104,20 @@ class Player:
             self.world.drive(self.q, self.jaw, steps=0)
         self.settle()
 
+    def get_state(self) -> dict:
+        """What the player keeps between steps: joints (rad), jaws (m), who holds the object with which grasp."""
+        return {"q": self.q.copy(), "jaw": self.jaw.copy(), "holder": self.holder, "held_grasp": int(self.held_grasp),
+                "dropped": bool(self.dropped)}
+
+    def set_state(self, state: dict) -> None:
+        """Put the robot where ``state`` says and hold the object as it says (the object's pose set first)."""
+        self.q, self.jaw = np.array(state["q"], dtype=float), np.array(state["jaw"], dtype=float)
+        self.dropped, self.gripping = bool(state["dropped"]), set()
+        self.world.set_joint_positions(self.q, jaw=self.jaw)
+        self._hold(state["holder"], int(state["held_grasp"]))
+        if self.physics:
+            self.world.drive(self.q, self._targets(), steps=0)
+
     def _targets(self) -> np.ndarray:
         """Jaw targets (2,) for driving: NaN for a hand that grips by force."""
         return np.array([np.nan if a in self.gripping else w for a, w in zip(ARMS, self.jaw)])
