@@ -366,26 +366,22 @@ def _fail(command: str, message: str) -> int:
     return 2
 
 
-def _seed(text: str) -> int:
-    """A random seed: a non-negative integer."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
-    return value
+def _integer_at_least(low: int, what: str):
+    """An argparse type: an integer of at least ``low``, named ``what`` in its error."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a {what}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be a {what}, got {value}")
+        return value
+
+    return parse
 
 
-def _count(text: str) -> int:
-    """A count of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value}")
-    return value
+_seed = _integer_at_least(0, "non-negative integer")  # a random seed
+_count = _integer_at_least(1, "positive integer")  # trials, workers, objects, faces
 
 
 def _finite(text: str) -> float:
