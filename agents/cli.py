@@ -37,11 +37,7 @@ def _demo(args: argparse.Namespace) -> int:
             print("regrasp demo: --video needs imageio (pip install 'regrasp-gym[video]')", file=sys.stderr)
             return 2
     render_mode = "human" if args.gui else ("rgb_array" if args.video else None)
-    try:
-        env = gym.make(args.env, object=args.object, render_mode=render_mode)
-    except RuntimeError as e:
-        print(f"regrasp demo: {e}", file=sys.stderr)
-        return 2
+    env = gym.make(args.env, object=args.object, render_mode=render_mode)
     try:
         if args.video:
             count = [0]
@@ -81,15 +77,11 @@ def _info(args: argparse.Namespace) -> int:
     """Describe an object: size, facets, grasps, placements (planned or from the cache)."""
     from planners.facets import cluster_facets
     from planners.grasps import GraspParams
-    from planners.objects import MeshError, load_object
+    from planners.objects import load_object
     from planners.kinematics import shared_robot
     from planners.prepare import prepare_object
 
-    try:
-        obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
-    except MeshError as e:
-        print(f"regrasp info: {e}", file=sys.stderr)
-        return 2
+    obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
     t = time.perf_counter()
     prep = prepare_object(obj)
     seconds = time.perf_counter() - t
@@ -137,16 +129,12 @@ def _info(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace) -> int:
     """Plan a regrasp task for an object between two placements, optionally played back in pybullet."""
-    from planners.objects import MeshError, load_object
+    from planners.objects import load_object
     from planners.prepare import prepare_object
     from planners.registry import make_planner
     from planners.tasks import Task
 
-    try:
-        prepared = prepare_object(load_object(args.object, scale=args.scale, max_faces=args.max_faces))
-    except MeshError as e:
-        print(f"regrasp plan: {e}", file=sys.stderr)
-        return 2
+    prepared = prepare_object(load_object(args.object, scale=args.scale, max_faces=args.max_faces))
     n = len(prepared.placements)
     if not n:
         print(f"regrasp plan: {prepared.object.name} has no stable placement on the table: no task can be set",

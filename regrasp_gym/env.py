@@ -323,13 +323,7 @@ class RegraspEnv(gym.Env):
         self._task, (k, yaw, T) = dict(state["task"]), state["goal"]
         self._goal = (int(k), float(yaw), np.array(T, dtype=float))
         self.episode, self.last_failure, self._ended = int(state["episode"]), state["last_failure"], state["ended"]
-        for name in ("np_random", "plan_rng"):
-            rng = np.random.default_rng()
-            rng.bit_generator.state = state[name]
-            if name == "np_random":
-                self.np_random = rng
-            else:
-                self._plan_rng = rng
+        self.np_random, self._plan_rng = _generator(state["np_random"]), _generator(state["plan_rng"])
         q, jaw, holder = state["robot"]
         self._robot = RobotState(np.array(q, dtype=float), np.array(jaw, dtype=float), holder)
         self._held = int(state["held"])
@@ -498,6 +492,13 @@ class RegraspEnv(gym.Env):
                 "execution_time": 0.0, "duration": 0.0, "primitive": ""}
         info.update(kw)
         return info
+
+
+def _generator(state: dict) -> np.random.Generator:
+    """A numpy generator in a saved bit-generator state."""
+    rng = np.random.default_rng()
+    rng.bit_generator.state = state
+    return rng
 
 
 def _rebuild(cls: type, kwargs: dict, state: dict | None, spec=None) -> RegraspEnv:

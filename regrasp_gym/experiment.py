@@ -285,9 +285,6 @@ def _previous_rows(out: Path, config: CompareConfig) -> list[dict]:
     A folder with a table and no configuration, or another configuration, is refused: its
     rows cannot be told to belong to this run.
     """
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     table = out / RESULTS
     if not (out / CONFIG).exists() and not (table.exists() and table.stat().st_size):
         return []
