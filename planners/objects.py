@@ -21,8 +21,8 @@ from .resources import asset_path
 BUILTIN_OBJECTS = ("t_tube", "l_block", "box_part")
 # Plausible sizes for a tabletop part handled by a 2F-85-class gripper, metres.
 MIN_EXTENT, MAX_EXTENT = 0.005, 1.0
-# The most triangles a mesh may have. A 327,680-triangle mesh took 295 s and 11 GB for `regrasp info`
-# on 2 cores (issue 17's measurement), about linearly in the triangles; the CAD part has 38,400.
+# The most triangles a mesh may have: a judgement (about 2.6 times the CAD part's 38,400, the largest
+# mesh prepared in the tests), since the decomposition and the grasp search grow with the triangles.
 MAX_FACES = 100_000
 
 
