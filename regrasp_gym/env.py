@@ -9,7 +9,8 @@ and whose IK is solved; motion planning can still fail on them.
 
 Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
 whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
-(object position, m, and the first two columns of its rotation matrix).
+(object position, m, the first two columns of its rotation matrix, and 1 when no hand holds
+the object; the desired goal always wants it let go).
 """
 
 from __future__ import annotations
@@ -46,8 +47,15 @@ def pose_goal(T: np.ndarray) -> np.ndarray:
     return np.concatenate([T[..., :3, 3], T[..., :3, 0], T[..., :3, 1]], axis=-1)
 
 
+def goal_vector(T: np.ndarray, released: np.ndarray | float) -> np.ndarray:
+    """(..., 10) goal vector: ``pose_goal(T)`` and 1.0 where the object is let go (no hand holds it), else 0.0."""
+    pose = pose_goal(T)
+    flag = np.broadcast_to(np.asarray(released, dtype=float), pose.shape[:-1])[..., None]
+    return np.concatenate([pose, flag], axis=-1)
+
+
 def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Position (m) and rotation (rad) distances between goal vectors (..., 9), batched."""
+    """Position (m) and rotation (rad) distances between the poses of goal vectors (..., 9 or 10), batched."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     pos = np.linalg.norm(a[..., :3] - b[..., :3], axis=-1)
 
@@ -162,8 +170,8 @@ class RegraspEnv(gym.Env):
         self.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))
         self.action_space = spaces.Discrete(self.actions.n)
         box = lambda n, lim: spaces.Box(-lim, lim, (n,), np.float64)  # noqa: E731
-        self.observation_space = spaces.Dict({"observation": box(34, 10.0), "achieved_goal": box(9, 10.0),
-                                              "desired_goal": box(9, 10.0)})
+        self.observation_space = spaces.Dict({"observation": box(34, 10.0), "achieved_goal": box(10, 10.0),
+                                              "desired_goal": box(10, 10.0)})
         gui = render_mode == "human"
         if gui and not display_available():
             # Headless machines (CI, clusters) still make 'human' envs, as Gymnasium's checker does: no window.
@@ -251,21 +259,25 @@ class RegraspEnv(gym.Env):
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
         """Sparse: 0 at the goal (0.01 m, 3 degrees) with the object let go, else -1. Dense: minus the
-        distance (m + rad / pi).
+        distance (m + rad / pi), and minus 1 more while a hand still holds the object.
 
-        Batched over goals (N, 9) with ``info`` a dict or a sequence of N dicts. The sparse
-        reward agrees with ``is_success``: a goal reached while a hand still holds the object
-        (``info["released"]`` False) is not reached, so HER's relabelled goals are scored as the
-        episode would be. An action that could not be done (``info["failure"]`` in PENALISED)
-        costs ``failure_penalty`` more.
+        Batched over goal vectors (N, 10) with ``info`` a dict or a sequence of N dicts. Whether the
+        object is let go is the achieved goal's last component, so the reward is a function of the goals
+        alone, as HER needs (SB3's ``HerReplayBuffer`` passes empty infos unless
+        ``copy_info_dict=True``), and the sparse reward agrees with ``is_success``. An action that
+        could not be done (``info["failure"]`` in PENALISED) costs ``failure_penalty`` more; that
+        part is in relabelled rewards only where the infos are passed.
         """
+        achieved_goal, desired_goal = np.asarray(achieved_goal, dtype=float), np.asarray(desired_goal, dtype=float)
         pos, rot = goal_distances(achieved_goal, desired_goal)
-        released = self._info_column(info, "released", True, np.shape(pos)).astype(bool)
+        # A goal is reached only with the object let go, as is_success says, also where HER relabels the
+        # desired goal to a pose the object had while held (a goal no episode can succeed at).
+        released = achieved_goal[..., 9] >= 0.5
         failed = self._info_column(info, "failure", "", np.shape(pos))
         if self.reward_type == "sparse":
             reward = np.where((pos <= POSITION_TOLERANCE) & (rot <= ROTATION_TOLERANCE) & released, 0.0, -1.0)
         else:
-            reward = -(pos + rot / np.pi)
+            reward = -(pos + rot / np.pi) - (~released)
         reward = reward - self.failure_penalty * np.isin(failed, PENALISED)
         return float(reward) if np.ndim(reward) == 0 else reward
 
@@ -483,8 +495,9 @@ class RegraspEnv(gym.Env):
         at_handover = float(not self._object.on_table and self._object.handover >= 0)
         q = self._robot.q[self.planner.robot.description.arm_columns] / np.pi
         obs = np.concatenate([pose_goal(T), holder, grasp, [at_handover], q])
-        return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(pose_goal(T), -10, 10),
-                "desired_goal": pose_goal(self._goal[2])}
+        achieved = goal_vector(T, self._robot.holder is None)
+        return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(np.nan_to_num(achieved), -10, 10),
+                "desired_goal": goal_vector(self._goal[2], 1.0)}
 
     def _info(self, **kw) -> dict:
         # int8, as Gymnasium's Discrete.sample(mask=...) takes it (Taxi-v3's convention); action_masks() stays bool.

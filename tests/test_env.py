@@ -87,8 +87,10 @@ def test_compute_reward_is_vectorised(envs):
     a = g.copy()
     a[1, 0] += 0.02  # 2 cm off
     a[2, 3:9] = pose_goal(np.diag([-1.0, -1.0, 1.0, 1.0]) @ np.eye(4))[3:9]  # turned 180 degrees (from identity)
+    a[3, 9] = 0.0  # at the goal pose, but still in a hand
     r = env.compute_reward(a, g, {})
-    assert r.shape == (5,) and r[0] == 0.0 and r[1] == -1.0
+    assert r.shape == (5,) and r[0] == 0.0 and r[1] == -1.0 and r[3] == -1.0 and r[4] == 0.0
+    assert g[:, 9].tolist() == [1.0] * 5  # the goal is always the object let go
     pos, rot = goal_distances(a, g)
     assert pos.shape == rot.shape == (5,) and abs(pos[1] - 0.02) < 1e-12
     # A failed action's penalty holds for every goal of a batch that comes with one info.

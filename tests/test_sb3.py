@@ -11,6 +11,7 @@ pytest.importorskip("sb3_contrib")
 
 from agents.evaluation import evaluate  # noqa: E402
 from agents.sb3 import ModelPolicy, load_model  # noqa: E402
+from regrasp_gym.env import goal_distances  # noqa: E402
 
 pytestmark = pytest.mark.slow  # minutes of episodes and training
 
@@ -142,33 +143,55 @@ def test_demonstration_returns_are_the_discounted_rewards(cache):
     assert d.masks[np.arange(len(d)), d.actions].all()
 
 
-def test_her_relabels_goals_as_the_episode_scores_them(cache):
+@pytest.mark.parametrize("copy_info_dict", [False, True])
+def test_her_relabels_goals_as_the_episode_scores_them(cache, copy_info_dict):
     import gymnasium as gym
     from stable_baselines3 import DQN, HerReplayBuffer
 
     import regrasp_gym  # noqa: F401
 
-    env = gym.make("SingleArmRegrasp-v0", object="l_block")
+    class Infos(gym.Wrapper):  # the step infos, in the order the buffer stores the transitions
+        def step(self, action):
+            out = super().step(action)
+            seen.append(out[4])
+            return out
+
+    seen: list[dict] = []
+    env = Infos(gym.make("SingleArmRegrasp-v0", object="l_block"))
     try:
+        # SB3's default (copy_info_dict=False) gives compute_reward empty infos: the release must be in the goals.
         model = DQN("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, learning_starts=10**6,
                     replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future",
-                                          "copy_info_dict": True},  # HER passes the infos to compute_reward
+                                          "copy_info_dict": copy_info_dict},
                     exploration_initial_eps=1.0, seed=0, device="cpu")
         model.learn(total_timesteps=150)  # transitions only: no gradient step before learning_starts
         buf, u = model.replay_buffer, env.unwrapped
         n = buf.pos
         achieved, desired = buf.next_observations["achieved_goal"][:n, 0], buf.next_observations["desired_goal"][:n, 0]
-        infos = [buf.infos[t][0] for t in range(n)]
+        infos = seen[:n]
         held = [i for i in range(n) if not infos[i]["released"]]
         assert held and len(held) < n  # some transitions end with the object in a hand, some with it put down
+        np.testing.assert_array_equal(achieved[:, 9], [float(i["released"]) for i in infos])
         # The stored step rewards are compute_reward's on the real goals ...
         np.testing.assert_allclose(buf.rewards[:n, 0], u.compute_reward(achieved, desired, infos))
-        # ... and a relabelled goal where the object ended is reached only where the hand let go, as is_success says.
-        relabelled = u.compute_reward(achieved, achieved, infos)
+        # ... and a goal relabelled to where the object ended is reached only where the hand let go, as
+        # is_success says, whether or not the infos come with it.
         penalty = u.failure_penalty * np.array([i["failure"] in ("invalid", "ik", "collision", "motion") for i in infos])
-        np.testing.assert_array_equal(relabelled + penalty, [0.0 if i["released"] else -1.0 for i in infos])
-        # What HER samples, relabelled, agrees with the same rule.
-        batch = buf.sample(64, env=None)
-        assert set(np.unique(batch.rewards.numpy())) <= {0.0, -1.0, -1.0 - u.failure_penalty, -u.failure_penalty}
+        let_go = np.array([0.0 if i["released"] else -1.0 for i in infos])
+        relabelled = np.array([u.compute_reward(achieved[t], np.r_[achieved[t, :9], 1.0], infos[t]) for t in range(n)])
+        np.testing.assert_array_equal(relabelled + penalty, let_go)
+        np.testing.assert_array_equal(u.compute_reward(achieved, np.c_[achieved[:, :9], np.ones(n)], [{}] * n), let_go)
+        # What HER samples: a sampled goal, real or relabelled, scores as reached exactly where its pose is
+        # reached with the object let go.
+        batch = buf.sample(256, env=None)
+        a = batch.next_observations["achieved_goal"].numpy()
+        d = batch.next_observations["desired_goal"].numpy()
+        r = batch.rewards.numpy().ravel()
+        assert (d[:, 9] == 0.0).any()  # some relabelled goals are poses the object had in a hand: never reached
+        pos, rot = goal_distances(a, d)
+        reached = (pos <= 0.01) & (rot <= np.radians(3.0)) & (a[:, 9] == 1.0)
+        p = u.failure_penalty  # a failed action's penalty: in the stored real rewards, and relabelled with the infos
+        assert np.isin(r[reached], [0.0, -p]).all() and np.isin(r[~reached], [-1.0, -1.0 - p]).all()
+        assert reached.any() and not reached.all()  # the future strategy hits some goals and misses some
     finally:
         env.close()
