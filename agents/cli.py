@@ -22,13 +22,13 @@ def _demo(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import regrasp_gym  # noqa: F401
-    from .experts import EXPERTS, rollout
+    from .experts import EXPERTS, check_expert, rollout
 
     expert = args.expert or ("single" if args.env.startswith("Single") else "mixed")
-    if (expert == "single") != args.env.startswith("Single"):
-        print(f"regrasp demo: the {expert} expert needs the {'single' if expert == 'single' else 'dual'}-arm "
-              "environment", file=sys.stderr)
-        return 2
+    try:
+        check_expert(args.env, expert)
+    except ValueError as e:
+        return _fail("demo", str(e))
     frames: list = []
     if args.video:
         try:
@@ -37,22 +37,18 @@ def _demo(args: argparse.Namespace) -> int:
             print("regrasp demo: --video needs imageio (pip install 'regrasp-gym[video]')", file=sys.stderr)
             return 2
     render_mode = "human" if args.gui else ("rgb_array" if args.video else None)
-    env = gym.make(args.env, object=args.object, render_mode=render_mode)
+    size = {"camera_width": args.size[0], "camera_height": args.size[1]} if args.video else {}
+    env = gym.make(args.env, object=args.object, scale=args.scale, render_mode=render_mode, **size)
     try:
         if args.video:
-            count = [0]
-
-            def grab() -> None:
-                count[0] += 1
-                if count[0] % 4 == 0:  # about 12 frames per second of robot motion
-                    frames.append(env.render())
-
-            env.unwrapped.player.on_waypoint = grab
+            env.unwrapped.record_frames(frames.append, args.fps, args.speedup)
         policy = EXPERTS[expert](env, seed=args.seed)
         record = rollout(env, policy, 1, seed=args.seed)[0]
         steps = [s.describe() for s in policy.last_plan.steps] if policy.last_plan is not None else []
         if args.video and frames:
-            imageio.mimsave(args.video, frames, fps=24)
+            # A GIF's frame time is in whole hundredths of a second; imageio takes it in seconds (duration).
+            kw = {"duration": 1.0 / args.fps, "loop": 0} if args.video.lower().endswith(".gif") else {"fps": args.fps}
+            imageio.mimsave(args.video, frames, **kw)
     finally:
         env.close()
     out = {**record, "expert": expert, "env": args.env, "object": args.object, "plan": steps}
@@ -267,7 +263,7 @@ def _compare(args: argparse.Namespace) -> int:
     try:
         config = CompareConfig(objects=tuple(args.objects), planners=tuple(args.planners), trials=trials,
                                seed=args.seed, placements=args.placements, max_placements=args.max_placements,
-                               validate=not args.no_validate)
+                               validate=not args.no_validate, scale=args.scale)
         log = run_compare(config, args.out, workers=args.workers, backend=args.backend,
                           progress=not args.no_progress, ray_address=args.ray_address)
         found = write_outputs(args.out)
@@ -333,8 +329,11 @@ def _choose(args: argparse.Namespace) -> int:
     try:
         from .arm_count import SHIPPED, ArmCountPredictor
 
+        from planners.objects import load_object
+
         model = ArmCountPredictor.load(args.model or SHIPPED)
-        r = model.predict(args.object, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
+        obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
+        r = model.predict(obj, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
     except (ValueError, RuntimeError, FileNotFoundError) as e:
         print(f"regrasp choose: {e}", file=sys.stderr)
         return 2
@@ -345,6 +344,34 @@ def _choose(args: argparse.Namespace) -> int:
           f"{'s' if r['choice'] == 'dual' else ''} (success: single {100 * r['p_single']:.0f}%, dual "
           f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s; "
           f"dual the faster: {100 * r['p_dual_faster']:.0f}%)")
+    return 0
+
+
+def _export_minari(args: argparse.Namespace) -> int:
+    """Write expert episodes as a Minari dataset (agents/minari_export.py); a bad pair or id is one line."""
+    from .minari_export import DatasetExists, export_expert_dataset, require_minari
+
+    try:
+        require_minari()
+    except ImportError as e:
+        return _fail("export-minari", str(e))
+    try:
+        done = export_expert_dataset(args.env, args.object, args.expert, args.episodes, args.dataset_id,
+                                     seed=args.seed, scale=args.scale, overwrite=args.overwrite,
+                                     progress=not args.no_progress)
+    except DatasetExists as e:
+        return _fail("export-minari", f"a dataset {e.dataset_id} already exists ({e.path}): give a new "
+                                      f"--dataset-id (say {e.suggestion}) or --overwrite")
+    seeds = f"seeds {done.seeds[0]}..{done.seeds[-1]}" if done.episodes > 1 else f"seed {done.seeds[0]}"
+    if args.json:
+        print(json.dumps({"dataset_id": done.dataset_id, "path": str(done.path), "episodes": done.episodes,
+                          "steps": done.steps, "successes": done.successes, "seeds": list(done.seeds),
+                          "replaced": done.replaced, "env": args.env, "object": args.object,
+                          "expert": args.expert}, indent=2))
+        return 0
+    print(f"{done.dataset_id}: {done.episodes} episode{'s' if done.episodes > 1 else ''} ({done.successes} "
+          f"successful), {done.steps} steps of the {args.expert} expert on {args.env} with {args.object}, {seeds}"
+          f"{'; replaced the old dataset' if done.replaced else ''}; in {done.path}")
     return 0
 
 
@@ -409,15 +436,40 @@ def _task_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("object", help="a built-in object or a mesh file")
     p.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
     p.add_argument("--goal", type=int, required=True, help="goal placement index")
-    p.add_argument("--init-yaw", type=_finite, default=0.0, help="degrees")
-    p.add_argument("--goal-yaw", type=_finite, default=0.0, help="degrees")
+    p.add_argument("--init-yaw", type=_finite, default=0.0,
+                   help="initial yaw about the vertical, in degrees (the Python API takes radians; default 0)")
+    p.add_argument("--goal-yaw", type=_finite, default=0.0, help="goal yaw about the vertical, in degrees (default 0)")
+
+
+def _mesh_arguments(p: argparse.ArgumentParser, faces: bool = True) -> None:
+    """How a named mesh is read: its scale and, where the command loads it itself, the face limit."""
+    p.add_argument("--scale", type=_positive, default=1.0,
+                   help="multiply the mesh (default 1: metres; 0.001 for a mesh in millimetres)")
+    if faces:
+        p.add_argument("--max-faces", type=_count, default=MAX_FACES,
+                       help=f"refuse meshes with more triangles (default {MAX_FACES:,})")
+
+
+def _size(text: str) -> tuple[int, int]:
+    """An image size WxH in pixels, each from 16 to 4096."""
+    w, _, h = text.lower().partition("x")
+    try:
+        size = (int(w), int(h))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be WIDTHxHEIGHT in pixels, such as 320x240; got {text!r}") from None
+    if not all(16 <= v <= 4096 for v in size):
+        raise argparse.ArgumentTypeError(f"each side must be 16 to 4096 pixels, got {text}")
+    return size
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``regrasp`` and its subcommands."""
     parser = _Parser(
         prog="regrasp",
-        description="Single-arm and dual-arm regrasp planning for a HiroNX robot in pybullet.")
+        description="Single-arm and dual-arm regrasp planning for a HiroNX robot in pybullet.",
+        epilog="Units: lengths in metres (meshes too, unless --scale says otherwise), angles on the command line "
+               "in degrees (radians in the Python API and in JSON output), times in seconds (robot time at the "
+               "planned joint speeds).")
     parser.add_argument("--version", action="version", version=f"regrasp-gym {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     demo = sub.add_parser("demo", help="run an expert episode in an environment (GUI or video)")
@@ -426,14 +478,18 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--expert", choices=PLANNERS,
                       help="default: single on the single-arm env, mixed on the dual-arm env")
     demo.add_argument("--seed", type=_seed, default=0)
+    _mesh_arguments(demo, faces=False)
     demo.add_argument("--video", help="write the episode to this video file (.mp4, .gif)")
+    demo.add_argument("--fps", type=_positive, default=10.0, help="video frames per second (default 10)")
+    demo.add_argument("--speedup", type=_positive, default=4.0,
+                      help="video time against robot time at the planned joint speeds (default 4: 4x faster)")
+    demo.add_argument("--size", type=_size, default=(320, 240), metavar="WxH", help="video size in pixels (default 320x240)")
     demo.add_argument("--json", action="store_true", help="print JSON")
     demo.add_argument("--gui", action="store_true", help="show it in the pybullet GUI")
     demo.set_defaults(func=_demo)
     info = sub.add_parser("info", help="an object's size, grasps and stable placements")
     info.add_argument("object", help="a built-in object (t_tube, l_block, box_part) or a mesh file")
-    info.add_argument("--scale", type=_positive, default=1.0, help="multiply the mesh (0.001 for millimetres)")
-    info.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
+    _mesh_arguments(info)
     info.add_argument("--json", action="store_true", help="print JSON")
     info.set_defaults(func=_info)
     plan = sub.add_parser("plan", help="plan a regrasp between two placements (see 'regrasp info')")
@@ -442,8 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
     plan.add_argument("--arm", choices=ARMS, default="right", help="the single-arm planner's arm")
     plan.add_argument("--seed", type=_seed, default=0)
-    plan.add_argument("--scale", type=_positive, default=1.0)
-    plan.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
+    _mesh_arguments(plan)
     plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
     plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
     plan.add_argument("--json", action="store_true", help="print JSON")
@@ -456,11 +511,12 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
     cmp.add_argument("--placements", choices=["stable", "all"], default="stable",
                      help="the grid: the most stable placements (up to --max-placements) or every one")
-    cmp.add_argument("--max-placements", type=_count, default=4)
+    cmp.add_argument("--max-placements", type=_count, default=4, help="the grid's size with --placements stable (default 4)")
     cmp.add_argument("--workers", type=_count, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
     cmp.add_argument("--backend", choices=["local", "ray"], default="local")
     cmp.add_argument("--ray-address", help="a running Ray cluster (default: start one on this machine)")
     cmp.add_argument("--seed", type=_seed, default=0)
+    _mesh_arguments(cmp, faces=False)
     cmp.add_argument("--out", type=_path, default="compare-results", help="results folder; running again resumes it")
     cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -478,18 +534,32 @@ def build_parser() -> argparse.ArgumentParser:
     choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer")
     _task_arguments(choose)
     choose.add_argument("--model", help="a model file (default: the shipped one)")
+    _mesh_arguments(choose)
     choose.add_argument("--json", action="store_true", help="print JSON")
     choose.set_defaults(func=_choose)
     prep = sub.add_parser("prepare", help="fill the disk cache for objects ahead of time (before a Ray job, say)")
     prep.add_argument("objects", nargs="+", help="built-in objects or mesh files")
-    prep.add_argument("--scale", type=_positive, default=1.0, help="multiply the meshes (0.001 for millimetres)")
-    prep.add_argument("--max-faces", type=_count, default=MAX_FACES, help="refuse meshes with more triangles")
+    _mesh_arguments(prep)
     prep.set_defaults(func=_prepare)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
     hmap.add_argument("--out", type=_path, help="draw the map into this image file (PNG, SVG, PDF)")
-    hmap.add_argument("--threshold", type=_positive, default=0.01, help="least manipulability that counts as approaching")
+    hmap.add_argument("--threshold", type=_positive, default=0.01, help="least manipulability sqrt(det(J J^T)) of an IK solution that counts "
+                                                                     "as approaching (default 0.01)")
     hmap.add_argument("--json", action="store_true", help="print JSON")
     hmap.set_defaults(func=_handover_map)
+    mx = sub.add_parser("export-minari", help="write expert episodes as a Minari dataset (offline RL, imitation)")
+    mx.add_argument("--env", required=True, choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
+    mx.add_argument("--object", required=True, help="a built-in object or a mesh file")
+    mx.add_argument("--expert", required=True, choices=PLANNERS, help="single on the single-arm env; dual or mixed on "
+                                                                      "the dual-arm env")
+    mx.add_argument("--episodes", type=_count, required=True, help="episodes, on reset seeds SEED, SEED + 1, ...")
+    mx.add_argument("--dataset-id", type=_path, required=True, help="the Minari id, such as regrasp/l_block/single-v0")
+    mx.add_argument("--seed", type=_seed, default=0, help="the first episode's reset seed, and the expert's")
+    _mesh_arguments(mx, faces=False)
+    mx.add_argument("--overwrite", action="store_true", help="replace a dataset of the same id")
+    mx.add_argument("--no-progress", action="store_true", help="no progress bar")
+    mx.add_argument("--json", action="store_true", help="print a JSON summary")
+    mx.set_defaults(func=_export_minari)
     return parser
 
 

@@ -2,8 +2,10 @@
 
 A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
 dual-arm environment; ``expert`` there means dual), ``random`` (uniform among the feasible
-actions), or a saved SB3 model (its algorithm read from the file name, as ``agents.training``
-writes them; masked PPO acts under the mask); ``LABEL=POLICY`` names it. Every policy plays
+actions), or a saved SB3 model (its algorithm given, or read from the file name, as
+``agents.training`` writes them, or else from the zip; masked PPO acts under the mask; a model
+trained with env wrappers, VecNormalize or frame stacking acts through them, as saved beside
+it); ``LABEL=POLICY`` names it. Every policy plays
 episodes of seeds seed .. seed + episodes - 1. Per policy: success rate with its Wilson 95%
 interval, mean steps, planning time (the environment's per-step planning plus the policy's
 own) and robot execution time per episode, and the steps and robot time of its successful
@@ -19,15 +21,16 @@ import numpy as np
 from regrasp_gym.stats import wilson_interval
 
 from .experts import EXPERTS, RandomMaskedPolicy, rollout
-from .sb3 import ModelPolicy, load_model, make_env
+from .sb3 import ModelPolicy, make_env
 
 
-def make_policy(spec: str, env, seed: int = 0):
-    """A policy from its name: expert, single, dual, mixed, random, or a model file."""
+def make_policy(spec: str, env, seed: int = 0, algo: str | None = None):
+    """A policy from its name: expert, single, dual, mixed, random, or a model file (of algorithm ``algo``, or
+    as load_model tells it), with the preprocessing saved beside it; run a model's in its ``rollout_env``."""
     named = {**EXPERTS, "expert": EXPERTS["dual" if env.unwrapped.dual else "single"], "random": RandomMaskedPolicy}
     if spec in named:
         return named[spec](env, seed=seed)
-    return ModelPolicy(load_model(spec), env)
+    return ModelPolicy.load(spec, env, algo)
 
 
 def summarise(records: list[dict]) -> dict:
@@ -57,13 +60,17 @@ def parse_spec(spec: str) -> tuple[str, str]:
     return label or Path(policy).name.removesuffix(".zip"), policy
 
 
-def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None) -> dict:
-    """{label: summary} of every policy (LABEL=POLICY or POLICY) on the same seeded episodes."""
+def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None,
+             algo: str | None = None) -> dict:
+    """{label: summary} of every policy (LABEL=POLICY or POLICY) on the same seeded episodes; ``algo`` is the
+    saved models' algorithm when their file names do not tell it (default: read from the zips)."""
     env = make_env(env_id, env_kwargs)
     try:
         table = {}
-        for label, policy in map(parse_spec, policies):
-            table[label] = {"policy": policy, **summarise(rollout(env, make_policy(policy, env, seed), episodes, seed))}
+        for label, spec in map(parse_spec, policies):
+            policy = make_policy(spec, env, seed, algo)
+            played = policy.rollout_env if isinstance(policy, ModelPolicy) else env  # inside the model's wrappers
+            table[label] = {"policy": spec, **summarise(rollout(played, policy, episodes, seed))}
         return table
     finally:
         env.close()

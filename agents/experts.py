@@ -149,6 +149,18 @@ class MixedExpert(PlannerExpert):
 
 
 EXPERTS = {cls.name: cls for cls in (SingleArmExpert, DualArmExpert, MixedExpert)}  # by planner name
+ENV_ARMS = {"SingleArmRegrasp-v0": "single", "DualArmRegrasp-v0": "dual"}  # the environments, by their arms
+
+
+def check_expert(env_id: str, expert: str) -> None:
+    """ValueError unless ``expert`` (single, dual, mixed) can act in the environment ``env_id``."""
+    if env_id not in ENV_ARMS:
+        raise ValueError(f"unknown environment {env_id!r}; the environments are {list(ENV_ARMS)}")
+    if expert not in EXPERTS:
+        raise ValueError(f"unknown expert {expert!r}; the experts are {list(EXPERTS)}")
+    needs = EXPERTS[expert].needs
+    if needs != ENV_ARMS[env_id]:
+        raise ValueError(f"the {expert} expert needs the {needs}-arm environment, not {env_id}")
 
 
 def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = None) -> list[dict]:
@@ -168,7 +180,7 @@ def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = 
         arms: set = set()
         done = False
         while not done:
-            action, _ = policy.predict(obs, deterministic=True)
+            action, _ = policy.predict(obs, episode_start=steps == 0, deterministic=True)
             obs, reward, terminated, truncated, info = env.step(action)
             steps += 1
             failed += bool(info["failure"])

@@ -6,7 +6,7 @@ Importing the package registers ``SingleArmRegrasp-v0`` and ``DualArmRegrasp-v0`
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["Camera", "Contact", "World", "RegraspEnv", "SingleArmRegrasp", "DualArmRegrasp"]
+__all__ = ["Camera", "Contact", "World", "RegraspEnv", "SingleArmRegrasp", "DualArmRegrasp", "RecordVideo"]
 from planners import __version__  # noqa: E402  (the one version string)
 
 MAX_EPISODE_STEPS = 16
@@ -27,4 +27,8 @@ def __getattr__(name: str):
         from . import env
 
         return getattr(env, name)
+    if name == "RecordVideo":
+        from .video import RecordVideo
+
+        return RecordVideo
     raise AttributeError(f"module 'regrasp_gym' has no attribute {name!r}")

@@ -16,6 +16,7 @@ the object; the desired goal always wants it let go).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -120,7 +121,8 @@ class ObjectState:
 class RegraspEnv(gym.Env):
     """Regrasp an object from an initial to a goal pose on the table (see the module docstring).
 
-    ``arms`` ('right',), ('left',) or both; with both, hand-overs are actions too.
+    ``object`` is a built-in name or a mesh file, multiplied by ``scale`` (0.001 for a mesh in
+    millimetres); ``mass`` is in kg. ``arms`` ('right',), ('left',) or both; with both, hand-overs are actions too.
     ``placements`` 'stable' draws tasks among the ``max_placements`` most stable placements
     (the paper's comparison grid), 'all' among every one. With ``execution='physics'``,
     ``grasp='friction'`` holds the object by the fingers alone (closing under the gripper's
@@ -134,7 +136,8 @@ class RegraspEnv(gym.Env):
                  reward_type: str = "sparse", render_mode: str | None = None, camera_width: int = 320,
                  camera_height: int = 240, yaw_bins: int = 8, handover_subdivisions: int = 1,
                  handover_spins: int = 8, placements: str = "stable", max_placements: int = 4,
-                 failure_penalty: float = 1.0, mass: float = 0.1, grasp: str = "fixed", friction: float = 0.5):
+                 failure_penalty: float = 1.0, mass: float = 0.1, grasp: str = "fixed", friction: float = 0.5,
+                 scale: float = 1.0):
         # What rebuilds this environment (pickling, deepcopy): its own arguments.
         self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if execution not in ("kinematic", "physics"):
@@ -154,7 +157,7 @@ class RegraspEnv(gym.Env):
             check_arm(a)
         self.execution, self.reward_type, self.render_mode = execution, reward_type, render_mode
         self.failure_penalty = float(failure_penalty)
-        self.prepared = prepare_object(load_object(object))
+        self.prepared = prepare_object(load_object(object, scale=scale))
         if not len(self.prepared.placements):
             raise ValueError(f"{self.prepared.object.name} has no stable placement on the table: no task can be set")
         params = RegraspParams(yaw_bins=yaw_bins)
@@ -182,6 +185,9 @@ class RegraspEnv(gym.Env):
                                pieces=self.prepared.object.pieces, mass=mass)
         self.player = Player(self.world, self.prepared.grasps, "object",
                              physics=execution == "physics", grasp=grasp, friction=friction)
+        self.player.on_waypoint = self._motion_frame
+        self._frames = None  # (sink, period in robot seconds) while frames are recorded
+        self._next_frame = 0.0  # robot time (s) of the next frame, kept across steps so that none repeats
         self._robot = self.planner.start_state()
         self._object = ObjectState(np.eye(4))
         self._held = -1
@@ -304,6 +310,36 @@ class RegraspEnv(gym.Env):
             return self.world.render()
         return None
 
+    def record_frames(self, sink: Callable[[np.ndarray], object] | None, fps: float | None = None,
+                      speedup: float = 1.0) -> None:
+        """Send the motion of every step to ``sink`` as rgb_array frames (H, W, 3) uint8, one every
+        ``speedup / fps`` seconds of robot time (at the planned joint speeds; ``fps`` defaults to
+        ``metadata["render_fps"]``), so that a video played at ``fps`` runs ``speedup`` times faster
+        than the robot. ``None`` stops. Frames are rendered only while a sink is set, so training
+        with ``render_mode="rgb_array"`` pays nothing for it. ``regrasp_gym.RecordVideo`` uses it.
+        """
+        fps = float(self.metadata["render_fps"] if fps is None else fps)
+        if not (np.isfinite(fps) and fps > 0 and np.isfinite(speedup) and speedup > 0):
+            raise ValueError(f"fps and speedup must be positive, got {fps} and {speedup}")
+        if sink is None:
+            self._frames = None
+            return
+        if self.render_mode != "rgb_array":
+            raise ValueError(f"recording frames needs render_mode='rgb_array', not {self.render_mode!r}")
+        self._frames = (sink, speedup / fps)
+        self._next_frame = max(self._next_frame, self.player.clock)  # nothing for time played unrecorded
+
+    def _motion_frame(self) -> None:
+        """After each played waypoint: the frames due by the robot's clock (a frame repeats where waypoints
+        are further apart than frames, so that the video keeps the robot's timing)."""
+        if self._frames is None or self.player.clock + 1e-9 < self._next_frame:
+            return
+        sink, period = self._frames
+        frame = self.render()
+        while self._next_frame <= self.player.clock + 1e-9:
+            sink(frame)
+            self._next_frame += period
+
     def close(self) -> None:
         world = getattr(self, "world", None)
         if world is not None:
@@ -375,6 +411,7 @@ class RegraspEnv(gym.Env):
         self._episode_sites = {}
         self.world.set_pose("object", T)
         self.player.reset()
+        self._next_frame = 0.0  # the robot's clock starts again
         self._robot = self.planner.start_state()
         self._held = -1
         self._object = self._classify(self.world.pose("object"))

@@ -112,6 +112,7 @@ class CompareConfig:
     max_placements: int = 4
     validate: bool = True
     arm: str = "right"  # the single-arm planner's arm
+    scale: float = 1.0  # multiplies every object's mesh (0.001 for meshes in millimetres)
 
     def __post_init__(self):
         # An object or planner named twice is one: its cells would otherwise be run and counted twice.
@@ -126,12 +127,16 @@ class CompareConfig:
             raise ValueError("trials and max_placements must be at least 1")
         if self.placements not in ("stable", "all"):
             raise ValueError("placements must be 'stable' or 'all'")
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"scale must be a positive number, got {self.scale}")
 
     def identity(self) -> dict:
         """What must match for a results folder to be resumed (the trial count may grow)."""
         d = asdict(self)
         d.pop("trials")
         d["objects"], d["planners"] = list(self.objects), list(self.planners)
+        if self.scale == 1.0:  # as folders written before there was a scale say it, so that they resume
+            d.pop("scale")
         return d
 
 
@@ -177,13 +182,13 @@ class TrialRunner:
     One runner lives in each worker process (or Ray actor) and is reused for all its trials.
     """
 
-    def __init__(self, planners=PLANNERS, validate: bool = True, arm: str = "right"):
-        self.planners, self.validate, self.arm = tuple(planners), bool(validate), arm
+    def __init__(self, planners=PLANNERS, validate: bool = True, arm: str = "right", scale: float = 1.0):
+        self.planners, self.validate, self.arm, self.scale = tuple(planners), bool(validate), arm, float(scale)
         self._objects: dict = {}
 
     def _context(self, obj: str):
         if obj not in self._objects:
-            prepared = prepare_object(load_object(obj))
+            prepared = prepare_object(load_object(obj, scale=self.scale))
             made: dict = {}
             for name in self.planners:
                 # The dual and mixed planners share one hand-over set.
@@ -354,7 +359,7 @@ def _run(config: CompareConfig, out: Path, workers: int, backend: str, progress:
     pending = []
     for obj in config.objects:
         # Fill the disk cache before the workers start, so that they do not each compute it.
-        prepared = prepare_object(load_object(obj))
+        prepared = prepare_object(load_object(obj, scale=config.scale))
         n = len(prepared.placements)
         if not n:
             raise ValueError(f"{obj} has no stable placement: there is no task to compare on it")
@@ -414,7 +419,7 @@ def _progress(total: int, enabled: bool):
 _RUNNER: TrialRunner | None = None
 
 
-def _init_worker(planners, validate, arm) -> None:
+def _init_worker(planners, validate, arm, scale) -> None:
     global _RUNNER  # one runner per worker process, built once: its planners and world are reused
     import signal
     import threading
@@ -422,7 +427,7 @@ def _init_worker(planners, validate, arm) -> None:
     # Ctrl-C reaches the whole process group: the parent stops the pool and says so, once.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
-    _RUNNER = TrialRunner(planners, validate, arm)
+    _RUNNER = TrialRunner(planners, validate, arm, scale)
 
 
 def _exit_with_parent(parent: int, every: float = 0.25) -> None:
@@ -440,14 +445,15 @@ def _run_chunk(trials: list[Trial]) -> list[dict]:
 def _run_local(chunks, config: CompareConfig, workers: int) -> Iterator[list[dict]]:
     """Chunks of trials in this process (one worker) or a pool of processes, rows as they finish."""
     if workers == 1:
-        runner = TrialRunner(config.planners, config.validate, config.arm)
+        runner = TrialRunner(config.planners, config.validate, config.arm, config.scale)
         for c in chunks:
             yield runner.run(c)
         return
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")  # fresh interpreters: no simulator or planner state is inherited
-    with ctx.Pool(workers, initializer=_init_worker, initargs=(config.planners, config.validate, config.arm)) as pool:
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(config.planners, config.validate, config.arm,
+                                                                       config.scale)) as pool:
         yield from pool.imap_unordered(_run_chunk, chunks)
 
 
@@ -464,7 +470,7 @@ def _run_ray(chunks, config: CompareConfig, workers: int, address: str | None) -
                  log_to_driver=False)
     try:
         actor = ray.remote(num_cpus=1)(TrialRunner)
-        pool = ActorPool([actor.remote(config.planners, config.validate, config.arm) for _ in range(workers)])
+        pool = ActorPool([actor.remote(config.planners, config.validate, config.arm, config.scale) for _ in range(workers)])
         yield from pool.map_unordered(lambda a, c: a.run.remote(c), chunks)
     finally:
         if started:

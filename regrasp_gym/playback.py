@@ -89,7 +89,8 @@ class Player:
         self.physics, self.speed, self.grasp, self.grip_force = physics, speed, grasp, grip_force
         if grasp == "friction":
             world.enable_friction_grasps(object_name, friction)
-        self.on_waypoint = None  # called after every waypoint (to record frames, say)
+        self.on_waypoint = None  # called after every waypoint (to record frames, say); ``clock`` says when
+        self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
         self.reset()
 
     def reset(self) -> None:
@@ -98,6 +99,7 @@ class Player:
         self.jaw = np.array([self.world.gripper(a).stroke for a in ARMS])
         self.gripping: set[str] = set()
         self.dropped = False
+        self.clock = 0.0
         self._hold(None, -1)
         self.world.set_joint_positions(self.q, jaw=self.jaw)
         if self.physics:
@@ -168,6 +170,7 @@ class Player:
         found = []
         if self.dropped:
             return found
+        start = self.clock
         if step.kind in ("pick", "receive"):
             self._jaw(step.arm, float(self.grasps.opening[step.grasp]))
         for i in range(len(step.trajectory) - 1):
@@ -177,24 +180,30 @@ class Player:
                 self._hold(None, -1)
                 self._jaw(step.arm, float(self.grasps.opening[step.grasp]))
                 self.settle()
-            found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1])
+            found += self._move(k, i, step.arm, step.trajectory[i], step.trajectory[i + 1],
+                                start + step.times[i], start + step.times[i + 1])
             if self.dropped:
                 return found
         if step.kind == "receive":
             giver, given = self.holder, self.held_grasp
             self._close(step.arm, step.jaw, step.grasp)
             self._jaw(giver, float(self.grasps.opening[given]))
+            start += step.times[-1]
             for i in range(len(step.retreat) - 1):
-                found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1])
+                found += self._move(k, len(step.trajectory) + i, giver, step.retreat[i], step.retreat[i + 1],
+                                    start + step.retreat_times[i], start + step.retreat_times[i + 1])
                 if self.dropped:
                     return found
         return found
 
-    def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray) -> list:
+    def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray, ta: float, tb: float) -> list:
+        """Move an arm from joints a to b (rad), planned from robot time ta to tb (s); the contacts found."""
         cols = self.world.robot.columns(arm)
         found = []
         steps = max(1, int(round(self.resolution / self.speed * 240)))
-        for qa in interpolate(a, b, self.resolution)[1:]:
+        points = interpolate(a, b, self.resolution)[1:]
+        for j, qa in enumerate(points, 1):
+            self.clock = float(ta + (tb - ta) * j / len(points))
             self.q[cols] = qa
             hand = set() if self.holder is None else set(self.world.gripper(self.holder).links)
             if self.physics:

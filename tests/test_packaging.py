@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import agents
@@ -154,3 +155,40 @@ def test_prepare_fills_the_cache_ahead_of_time(capsys, prepared, handovers):
     assert main(["prepare", "l_block", "box_part"]) == 0  # now everything is read back
     out = capsys.readouterr().out.splitlines()
     assert out[-2].startswith("l_block: ") and "all from the cache" in out[-2] and out[-1].startswith("box_part: ")
+
+
+def test_every_command_naming_a_mesh_takes_a_scale_and_says_its_units(capsys, tmp_path, prepared):
+    from agents.cli import build_parser
+    from regrasp_gym.experiment import CompareConfig
+
+    def help_of(*command: str) -> str:
+        with pytest.raises(SystemExit) as done:
+            build_parser().parse_args([*command, "--help"])
+        assert done.value.code == 0
+        return capsys.readouterr().out
+
+    assert "angles on the command line in degrees" in " ".join(help_of().split())
+    for name in ("demo", "info", "plan", "compare", "choose", "prepare", "export-minari"):
+        text = " ".join(help_of(name).split())
+        assert "--scale" in text and "millimetres" in text, name
+        if name in ("plan", "choose"):
+            assert "yaw about the vertical, in degrees" in text
+    # A millimetre copy of the L block, read with --scale 0.001, is the L block.
+    import trimesh
+
+    from planners.objects import load_object
+
+    block = load_object("l_block")
+    block.mesh.copy().apply_scale(1000.0).export(tmp_path / "block_mm.stl")
+    trimesh.Scene([p.copy().apply_scale(1000.0) for p in block.pieces]).export(tmp_path / "block_mm_convex.obj")
+    answers = []
+    for argv in (["l_block"], [str(tmp_path / "block_mm.stl"), "--scale", "0.001"]):
+        assert main(["choose", *argv, "--init", "0", "--goal", "1", "--json"]) == 0
+        answers.append(json.loads(capsys.readouterr().out))
+    assert answers[0]["choice"] == answers[1]["choice"]
+    # Scaling by 1000 and back moves vertices by float rounding, so the grasps may differ in the last digits.
+    np.testing.assert_allclose(answers[0]["p_single"], answers[1]["p_single"], atol=0.01)
+    # A comparison at scale 1 has the identity it had before there was a scale (so old folders resume).
+    assert "scale" not in CompareConfig().identity() and CompareConfig(scale=0.001).identity()["scale"] == 0.001
+    with pytest.raises(ValueError, match="scale"):
+        CompareConfig(scale=0.0)

@@ -1,12 +1,14 @@
 """Evaluate trained policies and the experts on the same seeded episodes: a table and a plot.
 
     python train/evaluate.py --env SingleArmRegrasp-v0 [--object t_tube] [--episodes 50] [--seed 1000]
-                             [--policies expert random MODEL.zip ...] [--plot FILE] [--json FILE]
+                             [--policies expert random MODEL.zip ...] [--algo ALGO] [--plot FILE] [--json FILE]
 
 A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
 dual-arm environment; ``expert`` there means dual), ``random`` (uniform among the feasible
 actions), or a saved SB3 model (its algorithm read from the file name, as train_sb3.py and
-train_bc.py write them; masked PPO acts under the mask); ``LABEL=POLICY`` names it in the
+train_bc.py write them, else from the zip, or given by ``--algo``; masked PPO acts under the
+mask; the env wrappers, observation normalisation and frame stacking it was trained with,
+saved beside it by train_sb3.py or by the RL Zoo, apply); ``LABEL=POLICY`` names it in the
 table. Every policy plays episodes of seeds seed .. seed + episodes - 1. Per policy: success
 rate with its Wilson 95% interval, mean steps, planning time (the environment's per-step
 planning plus the policy's own) and robot execution time per episode, and the steps and
@@ -20,7 +22,7 @@ import json
 from pathlib import Path
 
 from agents.evaluation import evaluate, format_table, plot
-from agents.sb3 import ENV_IDS
+from agents.sb3 import ALGOS, ENV_IDS
 
 
 def main(argv=None) -> dict:
@@ -30,11 +32,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1000, help="first episode seed (training uses 0 up)")
     ap.add_argument("--policies", nargs="+", default=["expert", "random"])
+    ap.add_argument("--algo", choices=ALGOS, help="the saved models' algorithm (default: from the file name or zip)")
     ap.add_argument("--plot")
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     try:
-        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object})
+        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object}, args.algo)
     except (FileNotFoundError, ValueError) as e:
         ap.exit(2, f"evaluate: {e}\n")
     print(f"{args.env}, {args.object}: {args.episodes} episodes from seed {args.seed}\n")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from agents import EXPERTS
 from agents.sb3 import ENV_IDS
-from agents.training import clone, load_config, train
+from agents.training import check_clone_config, clone, load_config, train
 
 CONFIGS = Path(__file__).resolve().parent / "configs"
 
@@ -38,9 +38,13 @@ def main(argv=None) -> Path:
     expert = args.expert or ("single" if args.env.startswith("Single") else "dual")
     if expert != "single" and args.env.startswith("Single"):
         ap.exit(2, f"train_bc: the {expert} expert needs DualArmRegrasp-v0\n")
-    config = load_config(CONFIGS / "maskable_ppo.yml", args.env)
-    if args.object:
-        config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
+    try:
+        config = load_config(CONFIGS / "maskable_ppo.yml", args.env)
+        if args.object:
+            config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
+        check_clone_config(config)
+    except ValueError as e:
+        ap.exit(2, f"train_bc: {e}\n")
     model, demos, losses = clone(args.env, expert, args.episodes, args.out, config, args.seed, args.epochs)
     path = Path(args.out) / f"maskable_ppo_bc_{args.env}.zip"
     print(f"{len(demos)} expert steps from {int(demos.success.sum())} of {len(demos.seeds)} successful episodes; "

@@ -5,15 +5,19 @@
 
 The hyperparameters are RL Zoo style: ``train/configs/<algo>.yml`` holds one entry per
 environment id (``n_timesteps``, ``n_envs``, ``policy``, ``env_kwargs`` and the
-algorithm's own arguments); flags override it. The environments run in ``n_envs``
-processes (``SubprocVecEnv``). Every ``--eval-freq`` steps a separate environment plays
+algorithm's own arguments, and the zoo's ``normalize``, ``frame_stack``, ``env_wrapper``,
+``callback``, ``lin_<v>`` schedules and ``policy_kwargs`` strings: see ``agents/zoo.py``);
+flags override it. A hyperparameter file the zoo reads works here as it is. The
+environments run in ``n_envs`` processes (``SubprocVecEnv``). Every ``--eval-freq`` steps a separate environment plays
 ``--eval-episodes`` seeded episodes and the success rate is printed and logged (masked
 PPO is evaluated under the mask); the best model and periodic checkpoints are kept.
 TensorBoard logs go to OUT/tb when tensorboard is installed. ``--init`` starts from a saved
 model of the same algorithm, such as a behaviour-cloned one (``train/train_bc.py``).
 
 Writes OUT/<algo>_<env>.zip, the best evaluated one as OUT/<algo>_<env>_best.zip,
-OUT/checkpoints/, OUT/evaluations.npz and OUT/config.yml (the hyperparameters used).
+OUT/checkpoints/, OUT/evaluations.npz and OUT/config.yml (the hyperparameters used), and with
+``normalize`` the VecNormalize statistics OUT/vecnormalize.pkl (the best model's as
+OUT/<algo>_<env>_best_vecnormalize.pkl), which evaluation applies.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import argparse
 from pathlib import Path
 
 from agents.sb3 import ALGOS, ENV_IDS
-from agents.training import load_config, model_name, train
+from agents.training import check_config, load_config, model_name, train
 
 CONFIGS = Path(__file__).resolve().parent / "configs"
 
@@ -45,14 +49,15 @@ def main(argv=None) -> Path:
     args = ap.parse_args(argv)
     try:
         config = load_config(args.config or CONFIGS / f"{args.algo}.yml", args.env)
+        if args.timesteps is not None:
+            config["n_timesteps"] = args.timesteps
+        if args.n_envs is not None:
+            config["n_envs"] = args.n_envs
+        if args.object:
+            config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
+        check_config(args.algo, config)
     except ValueError as e:
         ap.exit(2, f"train_sb3: {e}\n")
-    if args.timesteps is not None:
-        config["n_timesteps"] = args.timesteps
-    if args.n_envs is not None:
-        config["n_envs"] = args.n_envs
-    if args.object:
-        config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
     train(args.env, args.algo, config, args.out, args.seed, args.eval_freq, args.eval_episodes,
           args.checkpoint_freq, not args.no_progress, args.init)
     path = Path(args.out) / f"{model_name(args.algo, args.env)}.zip"

@@ -1,5 +1,7 @@
 # DQN on the regrasp environments, RL Zoo style: one entry per environment id.
 # No action mask: infeasible actions cost the failure penalty and leave the state as it was.
+# rl_zoo3 reads this file as it is: python -m rl_zoo3.train --algo dqn --env SingleArmRegrasp-v0
+#   --gym-packages regrasp_gym --conf-file train/configs/dqn.yml
 SingleArmRegrasp-v0:
   policy: MultiInputPolicy
   n_timesteps: 20000
