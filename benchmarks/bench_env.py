@@ -1,11 +1,13 @@
-"""The environments' speed: reset, expert episodes, and primitive steps per second per execution mode.
+"""The environments' speed: reset, episodes, and primitive steps per second per execution mode.
 
-    python benchmarks/bench_env.py [--objects box_part ...] [--episodes 10] [--seed 0]
+    python benchmarks/bench_env.py [--objects box_part ...] [--executions kinematic abstract physics]
+                                   [--episodes 10] [--seed 0]
 
-With a warm disk cache (the first construction fills it): ``reset()`` time; an expert
-episode's wall time (the expert's planning, then every primitive planned and executed
-through ``env.step``); and primitive steps per second in kinematic and physics execution,
-counting executed (feasible) primitives chosen by the expert.
+With a warm disk cache (the first construction fills it): ``reset()`` time; an episode's
+wall time (an expert's planning, then every primitive planned and executed through
+``env.step``); and primitive steps per second in each execution mode, counting the executed
+(feasible) primitives of ``env.step`` alone, for the experts and for the random masked
+policy (a learner's early actions), each as a ratio to kinematic execution in the same run.
 """
 
 from __future__ import annotations
@@ -17,46 +19,60 @@ import gymnasium as gym
 import numpy as np
 
 import regrasp_gym  # noqa: F401
-from agents import DualArmExpert, MixedExpert, SingleArmExpert, rollout
+from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", nargs="+", default=["box_part"])
+    ap.add_argument("--executions", nargs="+", default=["kinematic", "abstract", "physics"],
+                    choices=["abstract", "kinematic", "physics"])
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    print("| object | env | execution | expert | reset median (ms) | episode median (s) | success | "
-          "steps/s (executed primitives) | step median (ms) |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|")
-    for obj, env_id, expert, execution in ((o, e, x, m) for o in args.objects for e, x in (
-            ("SingleArmRegrasp-v0", SingleArmExpert), ("DualArmRegrasp-v0", DualArmExpert),
-            ("DualArmRegrasp-v0", MixedExpert)) for m in ("kinematic", "physics")):
-        env = gym.make(env_id, object=obj, execution=execution)
-        env.reset(seed=args.seed)  # warm: cache loaded, robot model built
-        resets = []
-        for k in range(20):
-            t = time.perf_counter()
-            env.reset(seed=args.seed + k)
-            resets.append(time.perf_counter() - t)
-        policy = expert(env, seed=args.seed)
-        step_times: list = []
-        inner = env.step
+    print("| object | env | execution | policy | reset median (ms) | episode median (s) | success | "
+          "steps/s (executed primitives) | vs kinematic | step median (ms) |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|")
+    for obj, (env_id, policies) in ((o, e) for o in args.objects for e in (
+            ("SingleArmRegrasp-v0", (SingleArmExpert, RandomMaskedPolicy)),
+            ("DualArmRegrasp-v0", (DualArmExpert, MixedExpert, RandomMaskedPolicy)))):
+        for policy_cls in policies:
+            rates = {}
+            for execution in args.executions:
+                row = _measure(env_id, obj, execution, policy_cls, args.episodes, args.seed)
+                rates[execution] = row["rate"]
+                ratio = f"{row['rate'] / rates['kinematic']:.1f}x" if "kinematic" in rates else "-"
+                print(f"| {obj} | {env_id} | {execution} | {policy_cls.__name__} | {row['reset']:.1f} | "
+                      f"{row['episode']:.2f} | {row['success']:.0%} | {row['rate']:.1f} | {ratio} | "
+                      f"{row['step']:.1f} |", flush=True)
 
-        def timed(action, inner=inner):
-            t = time.perf_counter()
-            out = inner(action)
-            if not out[4]["failure"]:
-                step_times.append(time.perf_counter() - t)
-            return out
 
-        env.step = timed
-        records = rollout(env, policy, args.episodes, seed=args.seed)
-        env.close()
-        print(f"| {obj} | {env_id} | {execution} | {expert.__name__} | {1000 * np.median(resets):.0f} | "
-              f"{np.median([r['wall_time'] for r in records]):.2f} | "
-              f"{np.mean([r['success'] for r in records]):.0%} | {len(step_times) / sum(step_times):.1f} | "
-              f"{1000 * np.median(step_times):.0f} |", flush=True)
+def _measure(env_id: str, obj: str, execution: str, policy_cls, episodes: int, seed: int) -> dict:
+    """Reset median (ms), episode median (s), success rate, executed steps per second and step median (ms)."""
+    env = gym.make(env_id, object=obj, execution=execution)
+    env.reset(seed=seed)  # warm: cache loaded, robot model built
+    resets = []
+    for k in range(20):
+        t = time.perf_counter()
+        env.reset(seed=seed + k)
+        resets.append(time.perf_counter() - t)
+    policy = policy_cls(env, seed=seed)
+    step_times: list = []
+    inner = env.step
+
+    def timed(action, inner=inner):
+        t = time.perf_counter()
+        out = inner(action)
+        if not out[4]["failure"]:
+            step_times.append(time.perf_counter() - t)
+        return out
+
+    env.step = timed
+    records = rollout(env, policy, episodes, seed=seed)
+    env.close()
+    return {"reset": 1000 * np.median(resets), "episode": np.median([r["wall_time"] for r in records]),
+            "success": np.mean([r["success"] for r in records]), "rate": len(step_times) / sum(step_times),
+            "step": 1000 * np.median(step_times)}
 
 
 if __name__ == "__main__":

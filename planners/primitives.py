@@ -22,13 +22,27 @@ from .scene import PlanningScene
 from .tasks import Step
 
 
+TRANSITS = ("rrt", "jump")
+
+
 @dataclass(frozen=True)
 class PrimitiveParams:
-    """The free hand's clearance (m) on straight approaches and retreats, and the motion planner's budget."""
+    """The free hand's clearance (m) on straight approaches and retreats, the motion planner's budget, and
+    how free motions are made.
+
+    ``transit`` 'rrt' plans every free motion with RRT-connect; 'jump' (abstract execution, for
+    learning at speed) checks only its two ends for collision and takes the straight joint-space
+    line between them, unchecked. Straight Cartesian segments are planned and checked either way.
+    """
 
     free_margin: float = 0.0015
     # Successful queries here take under 40 iterations; a budget in iterations keeps runs deterministic.
     motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=10.0, max_iterations=400))
+    transit: str = "rrt"
+
+    def __post_init__(self):
+        if self.transit not in TRANSITS:
+            raise ValueError(f"transit must be one of {TRANSITS}, got {self.transit!r}")
 
 
 @dataclass
@@ -170,6 +184,10 @@ def _rrt(scene: PlanningScene, state: RobotState, arm: str, goal, jaw, rng, para
     """A free joint path of one arm from where it is to goal (the rest of the robot still), or a Failure."""
     kin = scene.kin[arm]
     checker = ArmChecker(scene.model, arm, state.q, jaw)
+    if params.transit == "jump":
+        # The ends as RRT-connect checks them (same margin, same failure reason); the line between, unchecked.
+        ends = np.stack([state.q[scene.robot.columns(arm)], np.asarray(goal, dtype=float)])
+        return ends if checker(ends).all() else Failure("collision")
     res = rrt_connect(state.q[scene.robot.columns(arm)], goal, checker, kin.lower, kin.upper, rng, params.motion)
     if not res.success:
         return Failure("collision" if res.reason.endswith("in_collision") else "motion")

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import gymnasium as gym
 import numpy as np
@@ -40,6 +40,7 @@ from .world import Camera, World, display_available
 POSITION_TOLERANCE = 0.01  # m
 ROTATION_TOLERANCE = np.radians(3.0)
 PENALISED = ("invalid", "ik", "collision", "motion")  # failures of the action itself
+EXECUTIONS = ("kinematic", "physics", "abstract")
 
 
 def pose_goal(T: np.ndarray) -> np.ndarray:
@@ -140,8 +141,8 @@ class RegraspEnv(gym.Env):
                  scale: float = 1.0):
         # What rebuilds this environment (pickling, deepcopy): its own arguments.
         self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
-        if execution not in ("kinematic", "physics"):
-            raise ValueError("execution must be 'kinematic' or 'physics'")
+        if execution not in EXECUTIONS:
+            raise ValueError(f"execution must be one of {EXECUTIONS}, got {execution!r}")
         if grasp not in GRASPS:
             raise ValueError(f"grasp must be one of {GRASPS}, got {grasp!r}")
         if grasp == "friction" and execution != "physics":
@@ -167,6 +168,18 @@ class RegraspEnv(gym.Env):
                                     handover_params=HandoverParams(subdivisions=handover_subdivisions,
                                                                    spins=handover_spins))
         self.handovers = getattr(self.planner, "handovers", None)
+        # Abstract execution checks free motions at their ends only (no RRT) and plays nothing back.
+        self._primitive_params = replace(self.planner.params.primitives,
+                                         transit="jump" if execution == "abstract" else "rrt")
+        # Sites that depend only on where the object is, (kind, key) -> Site: kept for the states that
+        # come back to them (bounded, since poses differ per episode), and fixed ones never dropped.
+        self._site_cache: dict = {}
+        self._fixed_sites: dict = {}
+        if execution == "abstract":
+            # A jump puts the object exactly at a place site; at the yaw bins these are the planners' own
+            # intermediate sites, solved once (and cached on disk) for every grasp of every arm.
+            for site in self.planner.intermediate_sites(WORK_SPOT, arms=self.arms):
+                self._fixed_sites[("pick", site.T.tobytes())] = site
         n_handovers = 0 if self.handovers is None else len(self.handovers.rotations)
         G, P = len(self.prepared.grasps), len(self.prepared.placements)
         self.actions = ActionSet(self.arms, G, P, yaw_bins, n_handovers)
@@ -441,8 +454,10 @@ class RegraspEnv(gym.Env):
         o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
         self._sites = {}
         if holder is None and o.on_table:
-            site = self.planner.table_sites(self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0]
-            self._sites["pick"] = site
+            # IK of every grasp where the object lies. An object put down by a jump lies exactly at its
+            # site, so the same pose recurs and its (deterministic) solution is kept.
+            self._sites["pick"] = site = self._cached(("pick", o.T.tobytes()), lambda: self.planner.table_sites(
+                self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0])
             for k, arm in enumerate(self.arms):
                 m[A.start("pick") + k * A.n_grasps + site.grasps[arm]] = True
         elif holder is not None:
@@ -456,11 +471,22 @@ class RegraspEnv(gym.Env):
                 if not o.on_table and o.handover >= 0:
                     other = ARMS[1 - ARMS.index(holder)]
                     air = self.planner.handover_site(o.handover)
-                    site = self.planner.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
+                    site = self._cached(("receive", o.handover, holder, self._held), lambda: self.planner.with_pairs(
+                        air.restrict({holder: [self._held], other: air.grasps[other]})))
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
         self._mask = m
+
+    def _cached(self, key: tuple, make):
+        """The site of a key: a fixed one, a kept one, or ``make()`` (kept). Sites are pure functions of
+        their keys (IK seeded alike every time), so keeping them changes no result."""
+        site = self._fixed_sites.get(key) or self._site_cache.get(key)
+        if site is None:
+            if len(self._site_cache) >= 4096:
+                self._site_cache.clear()
+            site = self._site_cache[key] = make()
+        return site
 
     def _place_sites(self, arm: str) -> list:
         """Every place target (placement-major, yaw bins then the goal's yaw) for the arm's held grasp.
@@ -482,7 +508,7 @@ class RegraspEnv(gym.Env):
     def _plan(self, p: Primitive):
         """The planned Step of a feasible primitive, or None and why not."""
         state, rng = self._robot, self._plan_rng
-        scene, params = self.planner.scene, self.planner.params.primitives
+        scene, params = self.planner.scene, self._primitive_params
         if p.kind == "pick":
             out = primitives.pick(scene, state, p.arm, self._sites["pick"], p.grasp, rng, params)
         elif p.kind == "place":
@@ -500,13 +526,20 @@ class RegraspEnv(gym.Env):
         return out.step, ""
 
     def _execute(self, p: Primitive, step) -> list:
-        """Play a planned step in pybullet and take the new state from the world."""
-        contacts = self.player.execute(step)
+        """Play a planned step in pybullet (or, abstract, put the world where it ends) and take the new state
+        from the world."""
+        if self.execution == "abstract":
+            self.player.jump(step, self._next_robot.q, self._next_robot.jaw)
+            contacts = []
+        else:
+            contacts = self.player.execute(step)
         self._robot = self._next_robot
         self._robot.q = self.player.q.copy()
         if p.kind == "place":
             self._held = -1
-            self._object = self._classify(self.world.pose("object"))
+            # Abstract: exactly where the jump put it (the simulator's pose is rounded through a quaternion).
+            self._object = self._classify(step.object_pose if self.execution == "abstract"
+                                          else self.world.pose("object"))
         else:
             # In a hand: lifted off the table after a pick, at hand-over k after a present or receive.
             self._held = step.grasp

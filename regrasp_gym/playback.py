@@ -196,6 +196,19 @@ class Player:
                     return found
         return found
 
+    def jump(self, step, q: np.ndarray, jaw: np.ndarray) -> None:
+        """Put the world where a step ends without playing it (abstract execution): the robot at joints q
+        (J,) rad and jaws (2,) m, the object in the hand that holds it after the step, or where a place
+        leaves it on the table (no settling). The clock moves on by the step's duration."""
+        holder = None if step.kind == "place" else step.arm
+        self.q, self.jaw, self.gripping = np.array(q, dtype=float), np.array(jaw, dtype=float), set()
+        self.world.set_joint_positions(self.q, jaw=self.jaw)
+        self._hold(holder, step.grasp if holder is not None else -1)
+        pose = step.object_pose if holder is None else (self.world.tcp_pose(holder)
+                                                        @ invert_pose(self.grasps.poses[step.grasp]))
+        self.world.set_pose(self.object_name, pose)
+        self.clock += step.duration
+
     def _move(self, k: int, i: int, arm: str, a: np.ndarray, b: np.ndarray, ta: float, tb: float) -> list:
         """Move an arm from joints a to b (rad), planned from robot time ta to tb (s); the contacts found."""
         cols = self.world.robot.columns(arm)

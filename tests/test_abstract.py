@@ -1,0 +1,90 @@
+"""Abstract execution: no RRT and no playback, and it agrees with kinematic execution action by action."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import regrasp_gym  # noqa: F401
+from agents.agreement import agreement
+from agents.experts import EXPERTS, rollout
+from planners.primitives import PrimitiveParams
+
+ENVS = {"SingleArmRegrasp-v0": "single", "DualArmRegrasp-v0": "dual"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ENVS)
+def test_abstract_and_kinematic_agree_on_expert_and_random_actions(env_id, prepared, handovers):
+    kinematic = gym.make(env_id, object="box_part")
+    abstract = gym.make(env_id, object="box_part", execution="abstract")
+    try:
+        # The issue's measure, on a fixed seeded set: the expert's actions and the random masked policy's.
+        a = agreement(kinematic, abstract, ENVS[env_id], 4, seed=0) + agreement(kinematic, abstract, "random", 4, seed=0)
+    finally:
+        kinematic.close()
+        abstract.close()
+    assert len(a.reference) >= 60 and a.reference.any() and a.other.any()
+    assert a.other_then_reference >= 0.98 and a.reference_then_other >= 0.98, (a.other_then_reference,
+                                                                                a.reference_then_other)
+
+
+def test_an_abstract_episode_jumps_to_each_primitives_end(prepared):
+    env = gym.make("SingleArmRegrasp-v0", object="l_block", execution="abstract")
+    try:
+        u = env.unwrapped
+        record = rollout(env, EXPERTS["single"](env, seed=0), 1, seed=0)[0]
+        assert record["success"] and record["execution_time"] > 0  # robot time: the steps' joint-space lines
+        # Same seed, same episode (the experts' plans are RRT's; the environment's steps are not).
+        again = rollout(env, EXPERTS["single"](env, seed=0), 1, seed=0)[0]
+        assert {k: v for k, v in again.items() if "time" not in k} == {k: v for k, v in record.items()
+                                                                        if "time" not in k}
+        # Where a place leaves the object it lies exactly at the place site, with nothing settling.
+        env.reset(seed=3)
+        expert = EXPERTS["single"](env, seed=0)
+        obs = None
+        while True:
+            action, _ = expert.predict(obs)
+            p = u.actions.decode(action)
+            obs, _, terminated, truncated, info = env.step(action)
+            assert not info["failure"] and info["contacts"] == []
+            if p.kind == "place":
+                break
+        assert u.holder is None and u.object_state.on_table
+        np.testing.assert_allclose(obs["achieved_goal"][:3], u.object_state.T[:3, 3], atol=1e-6)
+    finally:
+        env.close()
+
+
+def test_jump_transits_check_their_ends_only(prepared):
+    from planners import primitives
+    from planners.registry import make_planner
+    from planners.tasks import WORK_SPOT
+
+    planner = make_planner("single", prepared["l_block"])
+    state = planner.start_state()
+    site = planner.table_sites("right", [(0, 0.0)], np.random.default_rng(0), WORK_SPOT)[0]
+    grasp = int(site.grasps["right"][0])
+    jump = PrimitiveParams(transit="jump")
+    out = primitives.pick(planner.scene, state, "right", site, grasp, np.random.default_rng(0), jump)
+    rrt = primitives.pick(planner.scene, state, "right", site, grasp, np.random.default_rng(0), PrimitiveParams())
+    assert isinstance(out, primitives.Motion) and isinstance(rrt, primitives.Motion)
+    # The same end and the same straight approach and lift; the free motion is the joint line's two ends.
+    np.testing.assert_allclose(out.state.q, rrt.state.q)
+    k = out.step.event  # the waypoint where the hand closes: the end of the approach
+    np.testing.assert_allclose(out.step.trajectory[k], rrt.step.trajectory[rrt.step.event])
+    assert out.step.duration <= rrt.step.duration + 1e-9  # the straight line is the shortest path in time
+    with pytest.raises(ValueError, match="transit"):
+        PrimitiveParams(transit="teleport")
+
+
+@pytest.mark.parametrize("env_id", ENVS)
+def test_abstract_envs_pass_the_checkers(env_id, prepared, handovers):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id, object="l_block", execution="abstract")
+    try:
+        check_env(env.unwrapped)
+    finally:
+        env.close()
