@@ -88,3 +88,19 @@ def test_abstract_envs_pass_the_checkers(env_id, prepared, handovers):
         check_env(env.unwrapped)
     finally:
         env.close()
+
+
+def test_async_vector_envs_step_with_their_masks(prepared):
+    envs = gym.make_vec("SingleArmRegrasp-v0", num_envs=2, vectorization_mode="async", object="l_block",
+                        execution="abstract")
+    try:
+        _, infos = envs.reset(seed=0)
+        masks = infos["action_mask"]
+        assert masks.shape == (2, envs.single_action_space.n) and masks.dtype == np.int8
+        for _ in range(3):
+            actions = np.array([np.flatnonzero(m)[0] if m.any() else 0 for m in masks])
+            obs, rewards, terminated, truncated, infos = envs.step(actions)
+            masks = infos["action_mask"]
+            assert np.isfinite(obs["observation"]).all() and (infos["failure"] == "").all()
+    finally:
+        envs.close()
