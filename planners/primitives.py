@@ -11,6 +11,7 @@ lines of the TCP.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,8 +37,9 @@ class PrimitiveParams:
     """
 
     free_margin: float = 0.0015
-    # Successful queries here take under 40 iterations; a budget in iterations keeps runs deterministic.
-    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=10.0, max_iterations=400))
+    # Successful queries here mostly take under 40 iterations; the work is bounded by iterations alone, since a
+    # wall-clock limit would make results depend on the machine's load (a query near the cap, under load).
+    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=math.inf, max_iterations=400))
     transit: str = "rrt"
 
     def __post_init__(self):

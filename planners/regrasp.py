@@ -10,6 +10,7 @@ placement x yaw bins at the work spot) for one arm.
 
 from __future__ import annotations
 
+import math
 import hashlib
 import time
 from dataclasses import dataclass, field
@@ -40,8 +41,9 @@ class RegraspParams:
     max_branch_jump: float = 0.8  # largest joint change between a grasp and its pre-grasp/lift IK
     ik_seeds: tuple = (2, 4)  # IK seeds per round for the grasps (see ArmKinematics.ik)
     free_margin: float = 0.0015  # clearance of the open hand on straight approach and retreat
-    # Successful queries here take under 40 iterations; a budget in iterations keeps runs deterministic.
-    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=10.0, max_iterations=400))
+    # Successful queries here mostly take under 40 iterations; the work is bounded by iterations alone, since a
+    # wall-clock limit would make results depend on the machine's load (a query near the cap, under load).
+    motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=math.inf, max_iterations=400))
     time_limit: float = 30.0
 
     @property
