@@ -1,44 +1,90 @@
-"""Batched IK against pybullet's calculateInverseKinematics, same targets, one run.
+"""IK against pybullet's calculateInverseKinematics (and roboticstoolbox's C++ ik_LM), same targets, one run.
 
     python benchmarks/bench_ik.py [--targets 2000] [--seed 0]
 
 Targets are TCP poses of the right arm made by FK of random in-limit configurations.
 A solve succeeds when its TCP is within 1e-4 m and 1e-3 rad of the target and every joint
-is inside its limits (checked by pybullet's own FK for pybullet's answers). pybullet solves
-the whole chain from the base, so its waist moves too; ours is timed with the waist fixed
-(the planners' setting) and with the waist free (the same 7 joints as pybullet).
+is inside its limits (checked by pybullet's own FK for pybullet's answers, by ours for the
+others'). pybullet solves the whole chain from the base, so its waist moves too; ours is
+timed with the waist fixed (the planners' setting) and with the waist free (the same 7
+joints as pybullet). pybullet and roboticstoolbox take one target per call; ours is timed
+both ways: one target per call (N calls, what the planners' and environments' small calls
+cost) and all targets in one batched call, each with the compiled fast path (the default)
+and with it turned off (``ArmKinematics.FAST_PATH_ROWS = 0``, the numpy path alone).
+roboticstoolbox-python is optional: without it its row is skipped with one line. "ms per
+call" is per target for pybullet's repeated calls; throughput ratios are against pybullet's
+defaults measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
+import warnings
+from contextlib import contextmanager
 
 import numpy as np
 import pybullet as pb
 
-from planners.kinematics import RobotModel
+from planners.kinematics import ArmKinematics, RobotModel
 from planners.resources import HIRONX_URDF, asset_path
-from planners.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_angle
+from planners.transforms import invert_pose, matrix_to_quaternion, quaternion_to_matrix, rotation_angle
 
 POS_TOL, ROT_TOL = 1e-4, 1e-3
 
 
-def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, **kw) -> dict:
+@contextmanager
+def fast_path(on: bool):
+    """Run with the compiled IK fast path on (the default) or off (the numpy path alone)."""
+    saved = ArmKinematics.FAST_PATH_ROWS
+    ArmKinematics.FAST_PATH_ROWS = saved if on else 0
+    try:
+        yield
+    finally:
+        ArmKinematics.FAST_PATH_ROWS = saved
+
+
+def _judge(kin: ArmKinematics, q: np.ndarray, targets: np.ndarray) -> tuple[float, float]:
+    """Fractions of answers q (N, dof), radians, on their world-frame targets: within the tolerances and inside
+    the joint limits (success), and within the tolerances alone."""
+    T = kin.fk(q)
+    near = (np.linalg.norm(T[:, :3, 3] - targets[:, :3, 3], axis=1) < POS_TOL) & \
+           (rotation_angle(T[:, :3, :3], targets[:, :3, :3]) < ROT_TOL)
+    inside = np.all((q >= kin.lower) & (q <= kin.upper), axis=1)
+    return float((near & inside).mean()), float(near.mean())
+
+
+def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fast: bool = True, per_call: int = 0,
+         **kw) -> dict:
+    """Our IK on all targets in one batched call (``per_call=0``) or ``per_call`` targets a call, best of 3 runs.
+
+    The one-off setup is the seed table (built once per arm) plus, on the compiled path, the
+    first call's extra cost: loading the kernels from numba's cache, or compiling them.
+    """
     kin = robot.arm("right", waist_free=waist_free)
     t = time.perf_counter()
     kin._seed_table  # one-off, like loading a URDF; reported apart
     table = time.perf_counter() - t
-    best = np.inf
-    for _ in range(3):
+    size = per_call or len(targets)
+    with fast_path(fast):
+        # The first call's extra cost over a second one: the kernels' loading or compiling.
         t = time.perf_counter()
-        res = kin.ik(targets, np.random.default_rng(seed), **kw)
-        best = min(best, time.perf_counter() - t)
-    T = kin.fk(res.q)
-    ok = (np.linalg.norm(T[:, :3, 3] - targets[:, :3, 3], axis=1) < POS_TOL) & \
-         (rotation_angle(T[:, :3, :3], targets[:, :3, :3]) < ROT_TOL) & \
-         np.all((res.q >= kin.lower) & (res.q <= kin.upper), axis=1)
-    return {"seconds": best, "success": float(ok.mean()), "close": float(ok.mean()), "setup": table}
+        kin.ik(targets[:1], np.random.default_rng(seed), **kw)
+        first = time.perf_counter() - t
+        t = time.perf_counter()
+        kin.ik(targets[:1], np.random.default_rng(seed), **kw)
+        first = max(first - (time.perf_counter() - t), 0.0) if fast else 0.0
+        best = np.inf
+        for _ in range(3):
+            rng = np.random.default_rng(seed)
+            q = []
+            t = time.perf_counter()
+            for i in range(0, len(targets), size):
+                q.append(kin.ik(targets[i:i + size], rng, **kw).q)
+            best = min(best, time.perf_counter() - t)
+    ok, close = _judge(kin, np.concatenate(q), targets)
+    return {"seconds": best, "success": ok, "close": close, "setup": table + first}
 
 
 def pybullet_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict:
@@ -81,6 +127,48 @@ def pybullet_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict:
         pb.disconnect(c)
 
 
+def rtb_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict | None:
+    """roboticstoolbox-python's C++ Levenberg-Marquardt ``ik_LM`` (defaults: 30 iterations, 100 restarts, residual
+    tolerance 1e-6 on 0.5 |e|^2), with the keywords ``kw``; or None when it is not installed.
+
+    Its ETS of the right arm, from the parent joint of the arm's first link to the TCP, keeps the whole
+    robot's joint indices (3..8), with which the C++ solver fails every target without a
+    word; the joints are renumbered 0..5 and the ETS rebuilt. Its base is the chest frame
+    at the waist angle 0 (z = 0), ours the world (the WAIST at z = 0.97): targets are
+    turned into the chest frame before the (untimed) call.
+    """
+    try:
+        import roboticstoolbox as rtb
+    except ImportError:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Robot.URDF's deprecation notice
+        urdf = rtb.Robot.URDF(str(asset_path(*HIRONX_URDF)))
+    kin = robot.arm("right")
+    first_link = robot.urdf.joints[kin.joint_names[0]].child  # the ETS starts with the joint into it
+    chest_link = robot.urdf.joints[robot.description.waist_joint].child
+    joints = iter(range(kin.dof))
+    ets = []
+    for et in urdf.ets(start=first_link, end=kin.tip):
+        et = copy.deepcopy(et)
+        if et.isjoint:
+            et.jindex = next(joints)
+        ets.append(et)
+    ets = rtb.ETS(ets)
+    chest = kin.link_poses(np.zeros(kin.dof))[chest_link][0]  # the chest in the world at waist angle 0
+    local = invert_pose(chest) @ targets
+    if np.abs(ets.eval(np.zeros(kin.dof)) - invert_pose(chest) @ kin.fk(np.zeros(kin.dof))).max() > 1e-9:
+        raise RuntimeError("roboticstoolbox's chain does not match ours")
+    elapsed, q = 0.0, np.zeros((len(targets), kin.dof))
+    for i, T in enumerate(local):
+        t = time.perf_counter()
+        sol = ets.ik_LM(T, **kw)
+        elapsed += time.perf_counter() - t
+        q[i] = sol.q
+    ok, close = _judge(kin, q, targets)
+    return {"seconds": elapsed, "success": ok, "close": close, "setup": 0.0}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--targets", type=int, default=2000)
@@ -89,26 +177,46 @@ def main() -> None:
     robot = RobotModel()
     kin = robot.arm("right")
     targets = kin.fk(kin.random_configurations(np.random.default_rng(args.seed), args.targets))
+    n = len(targets)
     rows = [
-        ("pybullet calculateInverseKinematics (defaults)", pybullet_ik(robot, targets)),
-        ("pybullet calculateInverseKinematics (100 iterations)",
+        ("pybullet calculateInverseKinematics (defaults)", 1, pybullet_ik(robot, targets)),
+        ("pybullet calculateInverseKinematics (100 iterations)", 1,
          pybullet_ik(robot, targets, maxNumIterations=100, residualThreshold=1e-7)),
-        ("pybullet calculateInverseKinematics (null space, joint limits)", pybullet_ik(robot, targets, null_space=True)),
-        ("pybullet calculateInverseKinematics, up to 20 calls per target", pybullet_ik(robot, targets, repeats=20)),
-        ("regrasp-gym batched IK, waist fixed (default)", ours(robot, targets, False, args.seed + 1)),
-        ("regrasp-gym batched IK, waist free (7 joints)", ours(robot, targets, True, args.seed + 1)),
-        ("regrasp-gym batched IK, waist fixed, one seed round",
+        ("pybullet calculateInverseKinematics (null space, joint limits)", 1,
+         pybullet_ik(robot, targets, null_space=True)),
+        ("pybullet calculateInverseKinematics, up to 20 calls per target", 1, pybullet_ik(robot, targets, repeats=20)),
+    ]
+    peer = rtb_ik(robot, targets)
+    if peer is None:
+        print("roboticstoolbox-python is not installed: its ik_LM rows are skipped")
+    else:
+        # Its default tolerance (0.5 |e|^2 < 1e-6) stops about 1e-3 off; 1e-10 (|e| < 1.4e-5) meets ours.
+        rows += [("roboticstoolbox-python ik_LM (C++, defaults)", 1, peer),
+                 ("roboticstoolbox-python ik_LM (C++, tol=1e-10)", 1, rtb_ik(robot, targets, tol=1e-10))]
+    rows += [
+        ("regrasp-gym IK, one target per call (compiled fast path, default)", 1,
+         ours(robot, targets, False, args.seed + 1, per_call=1)),
+        ("regrasp-gym IK, one target per call, numpy path only", 1,
+         ours(robot, targets, False, args.seed + 1, fast=False, per_call=1)),
+        ("regrasp-gym IK, 10 targets per call (compiled fast path)", 10,
+         ours(robot, targets, False, args.seed + 1, per_call=10)),
+        ("regrasp-gym batched IK, waist fixed (default)", n, ours(robot, targets, False, args.seed + 1)),
+        ("regrasp-gym batched IK, waist fixed, numpy path only", n,
+         ours(robot, targets, False, args.seed + 1, fast=False)),
+        ("regrasp-gym batched IK, waist free (7 joints)", n, ours(robot, targets, True, args.seed + 1)),
+        ("regrasp-gym batched IK, waist fixed, one seed round", n,
          ours(robot, targets, False, args.seed + 1, seeds_per_round=(1,), max_iterations=6)),
     ]
-    base = rows[0][1]["seconds"] / len(targets)
-    print(f"{len(targets)} right-arm targets; success = within {POS_TOL} m, {ROT_TOL} rad and joint limits\n")
-    print("| solver | solves/s | success | on target, limits ignored | throughput vs pybullet defaults "
-          "| one-off setup (s) |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for name, r in rows:
-        rate = len(targets) / r["seconds"]
-        print(f"| {name} | {rate:,.0f} | {r['success']:.1%} | {r['close']:.1%} | {rate * base:.1f}x "
-              f"| {r['setup']:.2f} |")
+    base = rows[0][2]["seconds"] / n
+    print(f"{n} right-arm targets; success = within {POS_TOL} m, {ROT_TOL} rad and joint limits\n")
+    print("| solver | targets per call | solves/s | ms per call | success | on target, limits ignored "
+          "| throughput vs pybullet defaults | one-off setup (s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name, per_call, r in rows:
+        rate = n / r["seconds"]
+        ms = r["seconds"] / -(-n // per_call) * 1e3
+        print(f"| {name} | {per_call:,} | {rate:,.0f} | {ms:,.3f} | {r['success']:.1%} | {r['close']:.1%} "
+              f"| {rate * base:.1f}x | {r['setup']:.2f} |")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """The regrasp planning library: robot model, kinematics, collision checking, and planners.
 
-Pure numpy/scipy/python-fcl; it never imports a simulator.
+numpy, scipy and python-fcl (numba for small IK batches); it never imports a simulator.
 """
 
 from .collision import CollisionModel

@@ -7,6 +7,7 @@ code with a different chain.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -64,6 +65,21 @@ def _times_const(R: np.ndarray, M: np.ndarray) -> np.ndarray:
     for k in range(3):
         out[:, k] = _apply_const(R, M[:, k])
     return out
+
+
+@lru_cache(maxsize=1)
+def _ik_kernels():
+    """The compiled IK kernels (``planners.ik_kernels``), or None when numba is missing.
+
+    Imported on first use, not with this module: numba's import costs a few tenths of a
+    second that a process which never solves IK should not pay.
+    """
+    try:
+        from . import ik_kernels
+    except ImportError:
+        logging.getLogger(__name__).info("numba is not installed: IK runs on the numpy path only")
+        return None
+    return ik_kernels
 
 
 def _apply_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -245,6 +261,24 @@ class ArmKinematics:
     _ROTATION_WEIGHT = 0.1  # metres per radian when comparing poses
     _STALL_AFTER = 6  # Newton iterations before a row that is still far off is dropped
     _STALL_ERROR = 0.03  # metres (+ 0.1 m/rad), "far off"
+    # Newton rounds of fewer rows (target, seed) than this run in the compiled kernels
+    # (planners/ik_kernels.py), the same steps row by row; larger rounds stay on the batched
+    # numpy path. Measured on the 2-core development machine, a round of Newton steps costs
+    # per row: 1 row 8 us compiled / 600 us numpy, 64 rows 4 / 32 us, 1,024 rows 3.6 / 6.3 us,
+    # 4,096 rows and more 3.7 / 3.9 us (equal). So the kernels take everything up to where numpy's
+    # vectorised arithmetic catches up. 0 turns the compiled path off (tests compare the two).
+    FAST_PATH_ROWS = 2048
+
+    @cached_property
+    def _kernel_chain(self) -> tuple | None:
+        """The chain as the compiled kernels take it (see ``planners.ik_kernels``), or None
+        when a joint turns about a general axis (the kernels handle principal axes only)."""
+        if min(self._principal) < 0:
+            return None
+        c = np.ascontiguousarray
+        return (c(self._origins[:, :3, :3]), c(self._origins[:, :3, 3]), np.array(self._origin_is_identity),
+                np.array(self._principal, dtype=np.int64), np.array(self._axis_sign), c(self._tip_offset[:3, :3]),
+                c(self._tip_offset[:3, 3]), c(self.lower), c(self.upper))
 
     @cached_property
     def _seed_table(self):
@@ -295,6 +329,9 @@ class ArmKinematics:
         Solutions always lie within the joint limits; ``success`` marks those within the
         tolerances (m, rad). Unreachable targets come back with success False, never an
         exception. With ``waist_free`` the waist is solved for and ``waist`` is ignored.
+        Rounds of fewer than ``FAST_PATH_ROWS`` rows (target, seed) run the same Newton
+        steps compiled (``planners/ik_kernels.py``, when numba is installed): the same
+        success flags and iteration counts, joint values equal to about 1e-11 rad.
         """
         targets, single = _as_poses(targets)
         n = len(targets)
@@ -381,9 +418,20 @@ class ArmKinematics:
 
         Arrays are joint-major (batch last) throughout, and the 6x6 damped normal equations
         of many rows are solved by an unrolled Cholesky factorisation, which numpy runs
-        faster on thousands of small systems than a batched LAPACK call.
+        faster on thousands of small systems than a batched LAPACK call. Fewer than
+        ``FAST_PATH_ROWS`` rows go to the compiled kernel instead (``ik_kernels.newton``).
         """
         rw = self._ROTATION_WEIGHT
+        kernels = _ik_kernels() if len(rows_t) < self.FAST_PATH_ROWS and self._kernel_chain is not None else None
+        if kernels is not None:
+            # Few rows: numpy's per-operation overhead, not arithmetic, is the cost here (a
+            # single target took 1.3 ms), so the same steps run compiled, row by row. The
+            # arrays are made contiguous so that numba never compiles another specialisation.
+            return kernels.newton(*self._kernel_chain, np.ascontiguousarray(targets), np.ascontiguousarray(waist),
+                                  np.ascontiguousarray(rows_t, dtype=np.int64), np.ascontiguousarray(q),
+                                  int(max_iterations), float(pos_tol), float(rot_tol), float(damping), float(rw),
+                                  -1 if self.waist_free else int(self._STALL_AFTER), float(self._STALL_ERROR),
+                                  best_q, best_err, best_pe, best_re, done)
         w = np.array([1, 1, 1, rw, rw, rw])
         tgt_p = targets[rows_t, :3, 3].T.copy()
         tgt_R = targets[rows_t, :3, :3].transpose(1, 2, 0).copy()

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
-from planners.kinematics import RobotModel, mirror_configuration, shared_robot
+from planners import kinematics
+from planners.kinematics import ArmKinematics, RobotModel, mirror_configuration, shared_robot
 from planners.transforms import axis_angle_matrix, make_pose, rotation_angle
 
 HOME = shared_robot().home
@@ -213,3 +217,101 @@ def test_both_arms_in_one_ik_batch(robot):
             kin = model.arm(a)
             assert np.all((res.q[rows] >= kin.lower) & (res.q[rows] <= kin.upper))
             assert np.abs(kin.fk(res.q[rows])[:, :3, 3] - t[rows, :3, 3]).max() < 1e-4
+
+
+# -- the compiled fast path for small batches (planners/ik_kernels.py) against the numpy path --------
+
+
+def _ik_cases(robot):
+    """(name, solve) pairs: seeded IK calls, each run by ``solve()``, as the planners make them."""
+    kin = robot.arm("right")
+    rng = np.random.default_rng(20)
+    q = kin.random_configurations(rng, 80)
+    T = kin.fk(q)
+    far = T[:12].copy()
+    far[:6, :3, 3] += [3.0, 0.0, 0.0]  # out of reach
+    far[6:, :3, 3] += rng.normal(size=(6, 3)) * 0.4  # mostly out of reach, a few on the edge
+    mixed = np.concatenate([T[40:70], far])
+    # A straight TCP line seeded on the joint-space line, one round (primitives._straight).
+    a, b = q[0], np.clip(q[0] + 0.25, kin.lower, kin.upper)
+    t = np.linspace(0.0, 1.0, 12)
+    line = np.repeat(kin.fk(b)[None], 12, axis=0)
+    line[:, :3, 3] = kin.fk(a)[:3, 3] + t[:, None] * (kin.fk(b)[:3, 3] - kin.fk(a)[:3, 3])
+    seeds = a + t[:, None] * (b - a)
+    home = robot.home[robot.columns("right")]
+    cases = [(f"single {i}", lambda i=i: kin.ik(T[i], np.random.default_rng(i))) for i in range(25)]
+    cases += [(f"far {i}", lambda i=i: kin.ik(far[i], np.random.default_rng(i))) for i in range(len(far))]
+    cases += [(f"q0 {i}", lambda i=i: kin.ik(T[25 + i], np.random.default_rng(i), q0=home)) for i in range(10)]
+    cases += [("mixed batch", lambda: kin.ik(mixed, np.random.default_rng(1))),
+              ("straight line", lambda: kin.ik(line, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))),
+              ("turned waist", lambda: kin.ik(kin.fk(q[70:], waist=0.4), np.random.default_rng(2), waist=0.4)),
+              ("waist free", lambda: robot.arm("right", True).ik(T[70:], np.random.default_rng(3)))]
+    return cases
+
+
+def _assert_agree(a, b, what, atol=1e-9):
+    np.testing.assert_array_equal(a.success, b.success, err_msg=what)
+    assert a.iterations == b.iterations, what
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=atol, err_msg=what)
+    np.testing.assert_allclose(a.position_error, b.position_error, rtol=0, atol=1e-9, err_msg=what)
+
+
+def test_ik_fast_path_agrees_with_the_numpy_path(robot, monkeypatch):
+    pytest.importorskip("numba")
+    cases = _ik_cases(robot)
+    fast = [solve() for _, solve in cases]
+    monkeypatch.setattr(ArmKinematics, "FAST_PATH_ROWS", 0)
+    for (name, solve), a in zip(cases, fast):
+        _assert_agree(a, solve(), name)
+    # The set holds both outcomes.
+    success = np.concatenate([np.atleast_1d(r.success) for r in fast])
+    assert success.sum() > 90 and (~success).sum() >= 6
+
+
+def test_ik_fast_path_agrees_on_the_left_arm_mirrored(robot, monkeypatch):
+    pytest.importorskip("numba")
+    right, left = robot.arm("right"), robot.arm("left")
+    rng = np.random.default_rng(21)
+    ql = mirror_configuration(right.random_configurations(rng, 30))
+    T = left.fk(ql)
+    T[25:, :3, 3] += [0.0, 2.0, 0.0]  # out of reach
+    q0 = robot.home[robot.columns("left")]
+    arms = np.array(["left", "right"] * 5)
+    both = np.empty((10, 4, 4))
+    both[0::2], both[1::2] = T[:5], right.fk(mirror_configuration(ql[5:10]))  # left and right targets in turn
+
+    def solve():
+        singles = [robot.ik(np.array(["left"]), T[i:i + 1], np.random.default_rng(i), q0=q0) for i in range(0, 30, 3)]
+        return singles + [robot.ik(arms, both, np.random.default_rng(5)), left.ik(T, np.random.default_rng(6))]
+
+    fast = solve()
+    assert all(np.all((r.q >= left.lower) & (r.q <= left.upper)) for r in fast[:-2])  # mirrored back into its limits
+    monkeypatch.setattr(ArmKinematics, "FAST_PATH_ROWS", 0)
+    for i, (a, b) in enumerate(zip(fast, solve())):
+        _assert_agree(a, b, f"call {i}")
+    assert fast[-1].success[:25].mean() > 0.9 and not fast[-1].success[25:].any()
+
+
+def test_ik_without_numba_falls_back_to_the_numpy_path(robot, monkeypatch):
+    cases = _ik_cases(robot)[::4]
+    monkeypatch.setattr(ArmKinematics, "FAST_PATH_ROWS", 0)
+    numpy_path = [solve() for _, solve in cases]
+    monkeypatch.undo()
+    monkeypatch.setattr(kinematics, "_ik_kernels", lambda: None)  # as if `import numba` failed
+    for (name, solve), b in zip(cases, numpy_path):
+        a = solve()
+        np.testing.assert_array_equal(a.q, b.q, err_msg=name)
+        np.testing.assert_array_equal(a.success, b.success, err_msg=name)
+
+
+def test_ik_kernels_fk_is_bit_identical_and_import_compiles_nothing(robot):
+    ik_kernels = pytest.importorskip("planners.ik_kernels")
+    for waist_free in (False, True):
+        kin = robot.arm("left", waist_free)
+        q = kin.random_configurations(np.random.default_rng(22), 500)
+        qf = np.ascontiguousarray(kin._full_q(q, 0.3))
+        np.testing.assert_array_equal(ik_kernels.forward(*kin._kernel_chain[:7], qf), kin.fk(q, waist=0.3))
+    # Importing the library neither imports numba nor compiles: that waits for the first IK call.
+    code = "import sys, planners; assert 'numba' not in sys.modules and 'planners.ik_kernels' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
