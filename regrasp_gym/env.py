@@ -423,7 +423,8 @@ class RegraspEnv(gym.Env):
         self._goal = (goal, goal_yaw, table_pose(self.prepared.placements.poses[goal], goal_yaw, WORK_SPOT))
         self._episode_sites = {}
         self.world.set_pose("object", T)
-        self.player.reset()
+        # Abstract execution plays no physics: the object stays exactly at its stable placement's pose.
+        self.player.reset(settle=self.execution != "abstract")
         self._next_frame = 0.0  # the robot's clock starts again
         self._robot = self.planner.start_state()
         self._held = -1

@@ -93,8 +93,9 @@ class Player:
         self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
         self.reset()
 
-    def reset(self) -> None:
-        """Both arms home with open hands, nothing held; the object settles where it is."""
+    def reset(self, settle: bool = True) -> None:
+        """Both arms home with open hands, nothing held; the object settles where it is (unless not ``settle``:
+        it stays exactly where it was put)."""
         self.q = self.world.robot.home
         self.jaw = np.array([self.world.gripper(a).stroke for a in ARMS])
         self.gripping: set[str] = set()
@@ -104,7 +105,8 @@ class Player:
         self.world.set_joint_positions(self.q, jaw=self.jaw)
         if self.physics:
             self.world.drive(self.q, self.jaw, steps=0)
-        self.settle()
+        if settle:
+            self.settle()
 
     def get_state(self) -> dict:
         """What the player keeps between steps: joints (rad), jaws (m), who holds the object with which grasp."""
