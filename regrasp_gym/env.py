@@ -125,7 +125,10 @@ class RegraspEnv(gym.Env):
     ``object`` is a built-in name or a mesh file, multiplied by ``scale`` (0.001 for a mesh in
     millimetres); ``mass`` is in kg. ``arms`` ('right',), ('left',) or both; with both, hand-overs are actions too.
     ``placements`` 'stable' draws tasks among the ``max_placements`` most stable placements
-    (the paper's comparison grid), 'all' among every one. With ``execution='physics'``,
+    (the paper's comparison grid), 'all' among every one. ``execution`` 'kinematic' plans every
+    motion and plays it back joint by joint; 'abstract' (for learning at speed) checks free
+    motions at their ends only and jumps to each primitive's end, with nothing played back;
+    'physics' drives the plans in the simulation. With ``execution='physics'``,
     ``grasp='friction'`` holds the object by the fingers alone (closing under the gripper's
     grip force, the pads' Coulomb coefficient ``friction``) instead of a fixed constraint;
     an object that slips from the hand ends the episode with ``info['failure'] == 'dropped'``.
@@ -482,7 +485,8 @@ class RegraspEnv(gym.Env):
     def _cached(self, key: tuple, make):
         """The site of a key: a fixed one, a kept one, or ``make()`` (kept). Sites are pure functions of
         their keys (IK seeded alike every time), so keeping them changes no result."""
-        site = self._fixed_sites.get(key) or self._site_cache.get(key)
+        site = self._fixed_sites.get(key)
+        site = self._site_cache.get(key) if site is None else site
         if site is None:
             if len(self._site_cache) >= 4096:
                 self._site_cache.clear()
