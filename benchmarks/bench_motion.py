@@ -11,19 +11,35 @@ checked in one batch, as ours are); "OMPL, per state" lets OMPL's own discrete m
 validator call the checker one state at a time at the same average spacing. Both planners
 extend 1 rad at most (our default). Ours includes shortcut smoothing in its time; OMPL's path is
 taken as it comes, unsimplified.
+
+"MPlib RRTConnect (its own collision checking)" is an optional peer: MPlib pins numpy<2, so
+it runs in a Python environment of its own (``--mplib-python PATH``, default the
+``MPLIB_PYTHON`` environment variable; without either the row is skipped), where
+``mplib_peer.py`` plans the same queries in the same scene (boxes and table as boxes, the
+other joints held at home, fingers open), range 1 rad, unsimplified, timing MPlib's RRTConnect
+call. MPlib checks with its own model (FCL on the URDF's shapes, no clearance, its own edge
+checking), so the row is the same queries, not the same checker; queries whose start or goal
+MPlib finds in collision count as failures, and their number is printed under the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import trimesh
 
 from planners.collision import CollisionModel
+from planners.description import ARMS
 from planners.kinematics import RobotModel
 from planners.motion import ArmChecker, MotionParams, free_configurations, path_length, rrt_connect
+from planners.resources import HIRONX_SRDF, HIRONX_URDF, asset_path
 from planners.transforms import make_pose
 
 BOXES = [((0.38, -0.12, 1.05), (0.06, 0.06, 0.26)), ((0.50, -0.32, 1.00), (0.10, 0.05, 0.16)),
@@ -104,6 +120,39 @@ def ompl_rows(checker, kin, qs, time_limit, batched: bool):
     return rows
 
 
+def mplib_job(robot, checker, qs, time_limit) -> dict:
+    """The job for mplib_peer.py: the robot, the scene and the queries, every name from the project's description."""
+    model = checker.model
+    values = dict(zip(robot.joint_order, map(float, checker.base)))
+    # The fingers, open as ArmChecker (jaw=None) has them; MPlib plans them as ordinary joints.
+    for a, width in zip(ARMS, robot.open_jaws):
+        fingers = robot.gripper(a).joint_values(width)
+        values.update({n: float(np.asarray(v).reshape(-1)[0]) for n, v in fingers.items()})
+    table = model.table_shapes
+    obstacles = [{"name": f"{name}{k}", "pose": T.tolist(), "size": (2 * h).tolist()}
+                 for k, (name, T, h) in enumerate(zip(table.link, table.origin, table.half))]
+    obstacles += [{"name": f"box{k}", "pose": make_pose(None, c).tolist(), "size": list(size)}
+                  for k, (c, size) in enumerate(BOXES)]
+    return {"urdf": str(asset_path(*HIRONX_URDF)), "srdf": str(asset_path(*HIRONX_SRDF)),
+            "end_link": robot.tcp_link(checker.arm),
+            "arm_joints": list(robot.description.arm(checker.arm).joints), "joint_values": values,
+            "base_pose": robot.base_pose.tolist(), "allowed": sorted(sorted(p) for p in model.allowed),
+            "obstacles": obstacles, "queries": np.asarray(qs).tolist(), "time_limit": time_limit,
+            "range": STEP, "seed": 1}  # OMPL warns on a seed of 0 and uses 1
+
+
+def mplib_rows(python: str, robot, checker, qs, time_limit):
+    """MPlib's rows, planned by mplib_peer.py under another Python (MPlib's own venv), and its result."""
+    with tempfile.TemporaryDirectory() as tmp:
+        job, out = Path(tmp, "job.json"), Path(tmp, "result.json")
+        job.write_text(json.dumps(mplib_job(robot, checker, qs, time_limit)))
+        subprocess.run([python, str(Path(__file__).with_name("mplib_peer.py")), str(job), str(out)],
+                       check=True, stdout=subprocess.DEVNULL)  # MPlib prints per-call chatter
+        result = json.loads(out.read_text())
+    rows = [(r["success"], r["seconds"], np.nan if r["length"] is None else r["length"]) for r in result["rows"]]
+    return rows, result
+
+
 def summary(name, rows):
     ok = np.array([r[0] for r in rows])
     t = np.array([r[1] for r in rows])
@@ -116,6 +165,8 @@ def main() -> None:
     ap.add_argument("--queries", type=int, default=100)
     ap.add_argument("--per-state-queries", type=int, default=20, help="OMPL per-state checking is slow")
     ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--mplib-python", default=os.environ.get("MPLIB_PYTHON"),
+                    help="a Python with mplib installed (default: $MPLIB_PYTHON); adds MPlib's row")
     args = ap.parse_args()
     robot, checker = scene()
     kin = robot.arm("right")
@@ -124,6 +175,16 @@ def main() -> None:
                summary("OMPL RRTConnect + our edge check", ompl_rows(checker, kin, qs, args.time_limit, True)),
                summary("OMPL RRTConnect, per state", ompl_rows(checker, kin, qs[: args.per_state_queries],
                                                                args.time_limit, False))]
+    notes = []
+    if args.mplib_python:
+        rows, result = mplib_rows(args.mplib_python, robot, checker, qs, args.time_limit)
+        results.append(summary("MPlib RRTConnect (its own collision checking)", rows))
+        bad = [r for r in result["rows"] if not (r["start_free"] and r["goal_free"])]
+        pairs = sorted({p for r in bad for p in r["start_collisions"] + r["goal_collisions"]})
+        notes.append(f"MPlib {result['mplib_version']}: {len(bad)} of {len(rows)} queries have a start or goal "
+                     f"in collision in MPlib's own model" + (f" ({', '.join(pairs)})" if pairs else ""))
+    else:
+        notes.append("MPlib row skipped: pass --mplib-python PATH or set MPLIB_PYTHON to a Python with mplib")
     base = results[1]
     print(f"{args.queries} queries, right arm, time limit {args.time_limit} s each\n")
     print("| planner | queries | success | median time (s) | p95 time (s) | median path length (rad) "
@@ -131,6 +192,9 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name, ok, med, p95, length, n in results:
         print(f"| {name} | {n} | {ok:.0%} | {med:.3f} | {p95:.3f} | {length:.2f} | {med / base[2]:.2f}x |")
+    print()
+    for note in notes:
+        print(note)
 
 
 if __name__ == "__main__":
