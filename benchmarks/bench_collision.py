@@ -7,7 +7,11 @@ configuration sets both arms at random within their limits (waist within +-0.5 r
 anywhere in the stroke). pybullet's time per configuration is setting the joints plus
 its contact queries (the robot's self-contacts after collision detection, closest points
 against the table and the object); ours is one batched call, at several batch sizes (a
-motion planner checks an edge's waypoints in one call).
+motion planner checks an edge's waypoints in one call). Our checks run the compiled
+link_poses and broad phase (planners/collision_kernels.py) unless a row says "numpy path"
+(``FAST_PATH_ROWS = 0`` on the robot and the collision model): the small batches the
+planners make (1 and 10 configurations a call) are timed both ways. "ms per call" is a
+call's time (pybullet: one configuration's).
 """
 
 from __future__ import annotations
@@ -53,25 +57,32 @@ def main() -> None:
             theirs[i] = bool(world.contacts("robot", max_distance=0.0))
         pb_time = time.perf_counter() - t
 
-    rows = [("pybullet: set joints + contact queries (self, table, object)", pb_time, theirs)]
-    for phase in ("auto", "fcl"):
+    rows = [("pybullet: set joints + contact queries (self, table, object)", pb_time, theirs, len(q))]
+    for phase, compiled, batches in (("auto", True, (len(q), 64, 10, 1)), ("auto", False, (len(q), 10, 1)),
+                                     ("fcl", True, (len(q),))):
         model = CollisionModel(robot, narrow_phase=phase)
         model.add_obstacle("object", [obj], pose)
-        label = "numpy box test + FCL" if phase == "auto" else "box prune, then FCL for every pair left"
-        for batch in (len(q), 64, 8, 1):
-            model.check(q[:batch], jaw[:batch])  # warm up
+        # The instances' limits switch the compiled paths off for the numpy rows (the class's stay).
+        model.FAST_PATH_ROWS = CollisionModel.FAST_PATH_ROWS if compiled else 0
+        robot.FAST_PATH_ROWS = RobotModel.FAST_PATH_ROWS if compiled else 0
+        label = "box test + FCL" if phase == "auto" else "box prune, then FCL for every pair left"
+        if not compiled:
+            label += ", numpy path"
+        for batch in batches:
+            model.check(q[:batch], jaw[:batch])  # warm up (and compile)
             verdict = np.zeros(len(q), bool)
             t = time.perf_counter()
             for s in range(0, len(q), batch):
                 verdict[s:s + batch] = model.check(q[s:s + batch], jaw[s:s + batch]).collides
-            rows.append((f"regrasp-gym ({label}), batches of {batch}", time.perf_counter() - t, verdict))
-            if phase == "fcl":
-                break
+            rows.append((f"regrasp-gym ({label}), batches of {batch}", time.perf_counter() - t, verdict,
+                         -(-len(q) // batch)))
+    del robot.FAST_PATH_ROWS
     print(f"{len(q)} configurations, {theirs.mean():.1%} of them in collision (pybullet)\n")
-    print("| checker | configs/s | vs pybullet | verdicts equal to pybullet's |")
-    print("|---|---:|---:|---:|")
-    for name, sec, verdict in rows:
-        print(f"| {name} | {len(q) / sec:,.0f} | {pb_time / sec:.1f}x | {(verdict == theirs).mean():.2%} |")
+    print("| checker | configs/s | ms per call | vs pybullet | verdicts equal to pybullet's |")
+    print("|---|---:|---:|---:|---:|")
+    for name, sec, verdict, calls in rows:
+        print(f"| {name} | {len(q) / sec:,.0f} | {1e3 * sec / calls:.3f} | {pb_time / sec:.1f}x | "
+              f"{(verdict == theirs).mean():.2%} |")
 
 
 if __name__ == "__main__":

@@ -4,12 +4,16 @@ Shapes come from the same URDF that pybullet loads. Each check runs in three sta
 world-axis bounding boxes of every shape pair over every configuration (numpy), an exact
 oriented-box separating-axis test for box pairs (numpy, batched), and python-fcl for every
 other pair (cylinders, meshes, the object's convex pieces). ``narrow_phase="fcl"`` sends all
-pairs to FCL instead; the tests use it to check the numpy box test against FCL.
+pairs to FCL instead; the tests use it to check the numpy box test against FCL. The first two
+stages also run compiled (``planners/collision_kernels.py``, when numba is installed), the
+same comparisons on the same values: see ``CollisionModel.FAST_PATH_ROWS``.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 
 import fcl
 import numpy as np
@@ -60,6 +64,16 @@ class _Pairs:
     ga: np.ndarray
     gb: np.ndarray
     offsets: np.ndarray  # (K + 1,)
+
+    @cached_property
+    def kernel_args(self) -> tuple:
+        """half, box, starts, ga, gb, offsets, ia, ib as ``collision_kernels.candidates`` takes them
+        (contiguous, of one dtype each, so that numba compiles one specialisation)."""
+        c = np.ascontiguousarray
+        i = np.int64
+        return (c(self.shapes.half, dtype=float), c(self.shapes.kind == "box", dtype=bool), c(self.starts, dtype=i),
+                c(self.ga, dtype=i), c(self.gb, dtype=i), c(self.offsets, dtype=i), c(self.ia, dtype=i),
+                c(self.ib, dtype=i))
 
 
 GROUP_MIN = 8  # a body of at least this many shapes is tested as a whole first
@@ -180,6 +194,21 @@ def _urdf_entries(urdf, links=None) -> list:
     return out
 
 
+@lru_cache(maxsize=1)
+def _kernels():
+    """The compiled broad phase (``planners.collision_kernels``), or None when numba is missing.
+
+    Imported on first use, not with this module: numba's import costs a few tenths of a
+    second that a process which never checks a collision should not pay.
+    """
+    try:
+        from . import collision_kernels
+    except ImportError:
+        logging.getLogger(__name__).info("numba is not installed: collision checks run on the numpy path only")
+        return None
+    return collision_kernels
+
+
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 
@@ -219,6 +248,15 @@ class CollisionModel:
     (N, 2) (right, left; metres). Obstacles (an object mesh as convex pieces) are added by
     name with a world pose and can be moved or removed.
     """
+
+    # Checks of at most this many configurations run the broad phase and the box test compiled
+    # (planners/collision_kernels.py), with the same verdicts and pairs; FCL's narrow phase for
+    # the other pairs stays in Python. Measured on the 2-core development machine (HiroNX, table,
+    # the T tube's 80 pieces; link_poses compiled in both), a check costs numpy / compiled:
+    # 1 configuration 0.27 / 0.13 ms, 10: 0.53 / 0.22, 40: 1.7 / 0.55, 1,024: 47 / 12, 8,192:
+    # 516 / 153. The compiled test is ahead at every size measured, so it takes them all.
+    # 0 turns the compiled path off (tests compare the two).
+    FAST_PATH_ROWS = 8192
 
     def __init__(self, robot: RobotModel | None = None, table: bool = True, narrow_phase: str = "auto"):
         if narrow_phase not in ("auto", "fcl"):
@@ -430,6 +468,14 @@ class CollisionModel:
         ``first_only`` a configuration's FCL tests stop at its first hit (enough for a verdict).
         """
         S = pairs.shapes
+        kernels = _kernels() if P.shape[0] <= self.FAST_PATH_ROWS else None
+        if kernels is not None:
+            # Few configurations: the broad phase and the box test below pay numpy's overhead per
+            # operation, so the same comparisons on the same values run compiled instead.
+            found = kernels.candidates(np.ascontiguousarray(P, dtype=float), *pairs.kernel_args,
+                                       bool(first_only and self.narrow_phase == "auto"))
+            cfg, a, b = found[:, 0], found[:, 1], found[:, 2]
+            return self._narrow(P, S, cfg, a, b, np.ones(len(cfg), bool), first_only)
         # World-axis bounding boxes of every shape's box, (3, S, N) with the batch last, and
         # of every group: two bodies whose boxes are apart in a configuration skip all their
         # shape pairs there (an object of 80 convex pieces is mostly far from most links).
@@ -462,6 +508,12 @@ class CollisionModel:
         a, b = np.concatenate([pairs.ia[k1], am[keep]]), np.concatenate([pairs.ib[k1], bm[keep]])
         # The exact box test settles box pairs, and prunes the others before FCL.
         hit = obb_overlap(P[cfg, a, :3, 3], P[cfg, a, :3, :3], S.half[a], P[cfg, b, :3, 3], P[cfg, b, :3, :3], S.half[b])
+        return self._narrow(P, S, cfg, a, b, hit, first_only)
+
+    def _narrow(self, P: np.ndarray, S: ShapeSet, cfg, a, b, hit, first_only: bool):
+        """The colliding triples among the candidates (cfg, a, b) whose boxes overlap (``hit``): box
+        pairs are settled, the others go to FCL (with ``first_only``, not in a configuration that
+        collides already)."""
         if self.narrow_phase == "auto":
             exact = (S.kind[a] == "box") & (S.kind[b] == "box")
         else:

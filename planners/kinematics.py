@@ -82,6 +82,18 @@ def _ik_kernels():
     return ik_kernels
 
 
+@lru_cache(maxsize=1)
+def _collision_kernels():
+    """The compiled whole-robot FK and collision kernels (``planners.collision_kernels``), or None
+    when numba is missing; imported on first use, as ``_ik_kernels``."""
+    try:
+        from . import collision_kernels
+    except ImportError:
+        logging.getLogger(__name__).info("numba is not installed: link_poses runs on the numpy path only")
+        return None
+    return collision_kernels
+
+
 def _apply_const(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R @ v (3, N) for joint-major rotations R (3, 3, N) and a constant vector v (3,)."""
     out = np.zeros(R.shape[1:])
@@ -646,11 +658,65 @@ class RobotModel:
         """Every link, root first."""
         return [self.urdf.root] + [j.child for j in self._tree]
 
+    # Batches of at most this many configurations walk the tree in the compiled kernel
+    # (planners/collision_kernels.py), with bit-identical poses; larger ones stay on numpy.
+    # Measured on the 2-core development machine, a call costs numpy / compiled: 1 configuration
+    # 0.18 / 0.05 ms, 10: 0.22 / 0.07, 64: 0.42 / 0.16, 512: 3.0 / 1.1, 8,192: 61 / 29. The
+    # compiled walk is ahead at every size measured, so it takes them all; beyond them numpy
+    # keeps the rest (not measured). 0 turns the compiled path off (tests compare the two).
+    FAST_PATH_ROWS = 8192
+
+    @cached_property
+    def _kernel_tree(self) -> tuple | None:
+        """The tree as ``collision_kernels.link_poses`` takes it, or None: when numba is missing,
+        when the tree holds a joint the kernel does not handle (a prismatic one), or when the
+        kernel's poses are not bit-identical to the numpy path's on random configurations
+        (a BLAS that rounds its 4x4 products otherwise than OpenBLAS's FMA kernels)."""
+        kernels = _collision_kernels()
+        if kernels is None:
+            return None
+        slot = {self.urdf.root: 0} | {j.child: t + 1 for t, j in enumerate(self._tree)}
+        bends = {j.name: k for k, j in enumerate(self._bends)}
+        kind, column = [], []
+        for j in self._tree:
+            if j.name in bends:
+                kind.append(kernels.BEND)
+                column.append(bends[j.name])
+            elif j.name in self._finger or j.type not in ("fixed", "revolute", "continuous"):
+                return None
+            elif j.type == "fixed":
+                kind.append(kernels.FIXED)
+                column.append(0)
+            else:
+                kind.append(kernels.REVOLUTE)
+                column.append(self._rev_index[j.name])
+        c = np.ascontiguousarray
+        tree = (kernels, c(self.base_pose, dtype=float), np.array([slot[j.parent] for j in self._tree], dtype=np.int64),
+                c(np.array([j.origin for j in self._tree], dtype=float)), np.array(kind, dtype=np.int64),
+                np.array(column, dtype=np.int64), c(self._rev_axes, dtype=float), c(self._bend_axes, dtype=float))
+        rng = np.random.default_rng(0)
+        q = rng.uniform(self.lower, self.upper, (64, len(self.lower)))
+        fingers = self._finger_values(rng.uniform(0.0, self.open_jaws.max(), (64, 2)))
+        fast, slow = self._link_poses_compiled(tree, q, fingers), self._link_poses_numpy(q, fingers)
+        if not all(np.array_equal(fast[k], slow[k]) for k in slow):
+            logging.getLogger(__name__).warning("compiled link_poses differ from numpy's here: using numpy only")
+            return None
+        return tree
+
+    def _finger_values(self, jaw: np.ndarray) -> dict[str, np.ndarray]:
+        """Every finger joint's values (N,) at jaw widths (N, 2) (right, left; m)."""
+        fingers = {}
+        for a, arm in enumerate(ARMS):
+            fingers.update(self.grippers[arm].joint_values(jaw[:, a]))
+        return fingers
+
     def link_poses(self, q, jaw=None) -> dict[str, np.ndarray]:
         """World poses (N, 4, 4) of every link for configurations q (N, J) in ``joint_order``.
 
         ``jaw`` (N, 2) holds the right and left jaw widths in metres (default: fully open);
-        the fingers' linkage joints follow from them (see ``Gripper``).
+        the fingers' linkage joints follow from them (see ``Gripper``). Batches of at most
+        ``FAST_PATH_ROWS`` configurations run compiled (``planners/collision_kernels.py``),
+        with bit-identical poses.
         """
         q, _ = _as_batch(q, len(self.joint_order), "q")
         n = len(q)
@@ -659,9 +725,29 @@ class RobotModel:
         jaw = np.broadcast_to(np.asarray(jaw, dtype=float), (n, 2))
         if not np.all(np.isfinite(jaw)):
             raise ValueError("jaw widths contain NaN or infinite values")
-        fingers = {}
-        for a, arm in enumerate(ARMS):
-            fingers.update(self.grippers[arm].joint_values(jaw[:, a]))
+        fingers = self._finger_values(jaw)
+        tree = self._kernel_tree if n <= self.FAST_PATH_ROWS else None
+        if tree is not None:
+            return self._link_poses_compiled(tree, q, fingers)
+        return self._link_poses_numpy(q, fingers)
+
+    def _link_poses_compiled(self, tree: tuple, q: np.ndarray, fingers: dict) -> dict[str, np.ndarray]:
+        """``_link_poses_numpy`` in the compiled kernel: few configurations pay numpy's per-operation
+        overhead (once per joint) many times over their arithmetic. numpy takes the sines and
+        cosines, since its SIMD ones need not match libm's to the last bit."""
+        kernels, base, parent, origin, kind, column, rev_axes, bend_axes = tree
+        rev = q[:, self._rev_cols]
+        bent = np.stack([fingers[j.name] for j in self._bends], axis=1)
+        c = np.ascontiguousarray
+        P = kernels.link_poses(base, parent, origin, kind, column, rev_axes, c(np.cos(rev)), c(np.sin(rev)),
+                               bend_axes, c(np.cos(bent)), c(np.sin(bent)))
+        out = {self.urdf.root: np.broadcast_to(self.base_pose, (len(q), 4, 4))}
+        out.update(zip((j.child for j in self._tree), P[1:]))
+        return out
+
+    def _link_poses_numpy(self, q: np.ndarray, fingers: dict) -> dict[str, np.ndarray]:
+        """World poses (N, 4, 4) of every link at configurations q (N, J) and finger joint values (N,), batched."""
+        n = len(q)
         out = {self.urdf.root: np.broadcast_to(self.base_pose, (n, 4, 4))}
         turns = axis_angle_matrix(self._rev_axes, q[:, self._rev_cols])  # (N, J, 3, 3), all at once
         bend = dict(zip((j.name for j in self._bends), np.moveaxis(axis_angle_matrix(

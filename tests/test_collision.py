@@ -254,3 +254,90 @@ def test_the_body_broad_phase_misses_no_pair(robot, prepared):
     alone = model.check(q, return_pairs=True)
     assert grouped.pairs == alone.pairs
     assert 0 < grouped.collides.sum() < len(q)
+
+
+# -- the compiled broad phase and box test (planners/collision_kernels.py) against the numpy path --
+
+
+def test_compiled_broad_phase_finds_the_numpy_paths_pairs(robot, prepared, monkeypatch):
+    # The T tube's 80 convex pieces on the table and (in turns) held, a cylinder, margins, one arm
+    # moving, scenes without the table, self-collision or the obstacles, both narrow phases:
+    # verdicts and colliding pairs with the compiled path on and off, on seeded configurations.
+    pytest.importorskip("numba")
+    from planners.kinematics import RobotModel
+    from planners.tasks import table_pose
+
+    p = prepared["t_tube"]
+    models = []
+    for phase in ("auto", "fcl"):
+        model = CollisionModel(robot, narrow_phase=phase)
+        model.add_obstacle("tube", list(p.object.pieces), table_pose(p.placements.poses[0], 0.4))
+        model.add_obstacle("object", [_object()], OBJECT_POSE)
+        models.append(model)
+    rng = np.random.default_rng(31)
+    cases = []
+    for i in range(160):
+        n = int(rng.integers(1, 41))
+        q, jaw = _random_configurations(robot, n, 100 + i)
+        near = n // 2  # half of them near home: mostly free of collisions
+        q[:near] = np.clip(HOME + rng.normal(0.0, 0.3, (near, len(HOME))), robot.lower, robot.upper)
+        kw = {"margin": (0.0, 0.0, 0.01, 0.04)[i % 4], "return_pairs": bool(i % 2),
+              "moving": (None, None, "right", "left")[(i // 4) % 4], "table": bool((i // 3) % 4),
+              "self_collision": bool((i // 7) % 3), "obstacles": (True, ["tube"], False, ["object"])[(i // 2) % 4]}
+        cases.append((i % 7 == 0, (i // 5) % 2 == 1, q, jaw, kw))
+
+    def run():
+        out = []
+        for fcl_phase, held, q, jaw, kw in cases:
+            model = models[fcl_phase]
+            if held:
+                model.attach("held", "tube", robot.tcp_link("right"), np.linalg.inv(p.grasps.poses[0]))
+            out.append(model.check(q, jaw, **kw))
+            model.detach("held")
+        return out
+
+    fast = run()
+    monkeypatch.setattr(CollisionModel, "FAST_PATH_ROWS", 0)
+    monkeypatch.setattr(RobotModel, "FAST_PATH_ROWS", 0)
+    for i, (a, b) in enumerate(zip(fast, run())):
+        np.testing.assert_array_equal(a.collides, b.collides, err_msg=f"case {i}")
+        assert a.pairs == b.pairs, f"case {i}"
+    verdicts = np.concatenate([r.collides for r in fast])
+    assert len(verdicts) > 2500 and 0.2 < verdicts.mean() < 0.8
+
+
+def test_compiled_broad_phase_agrees_on_the_free_gripper(robot, prepared, monkeypatch):
+    pytest.importorskip("numba")
+    from planners.tasks import table_pose
+
+    p = prepared["t_tube"]
+    model = CollisionModel(robot)
+    pose = table_pose(p.placements.poses[0], 0.4)
+    model.add_obstacle("tube", list(p.object.pieces), pose)
+    rng = np.random.default_rng(32)
+    cases = []
+    for i in range(60):
+        n = int(rng.integers(1, 41))
+        T = np.tile(pose, (n, 1, 1))
+        T[:, :3, 3] += rng.normal(0.0, 0.08, (n, 3))
+        axes = rng.normal(size=(n, 3))
+        T[:, :3, :3] = axis_angle_matrix(axes / np.linalg.norm(axes, axis=1, keepdims=True), rng.uniform(-3, 3, n))
+        cases.append((T, rng.uniform(0.0, 0.085, n), 0.005 * (i % 3)))
+    fast = [model.gripper_collides(T, w, "tube", return_pairs=True, margin=m) for T, w, m in cases]
+    monkeypatch.setattr(CollisionModel, "FAST_PATH_ROWS", 0)
+    for i, ((T, w, m), (hit, names)) in enumerate(zip(cases, fast)):
+        ref_hit, ref_names = model.gripper_collides(T, w, "tube", return_pairs=True, margin=m)
+        np.testing.assert_array_equal(hit, ref_hit, err_msg=f"case {i}")
+        assert names == ref_names, f"case {i}"
+    verdicts = np.concatenate([h for h, _ in fast])
+    assert 0.1 < verdicts.mean() < 0.9
+
+
+def test_importing_planners_compiles_nothing():
+    # numba and the kernels wait for the first link_poses or check call.
+    import subprocess
+    import sys
+
+    code = ("import sys, planners, planners.collision, planners.kinematics, planners.motion; "
+            "assert 'numba' not in sys.modules and 'planners.collision_kernels' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -315,3 +315,47 @@ def test_ik_kernels_fk_is_bit_identical_and_import_compiles_nothing(robot):
     code = "import sys, planners; assert 'numba' not in sys.modules and 'planners.ik_kernels' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
+
+
+# -- the compiled whole-robot FK (planners/collision_kernels.py) against the numpy path ------------
+
+
+def _link_pose_batches(robot, seed):
+    """Seeded (q, jaw) batches of 1 to 64 configurations, about 3,000 in all: every joint within its
+    limits, jaws anywhere in the stroke and beyond it (clipped), one (2,) jaw pair, or the default."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(90):
+        n = int(rng.integers(1, 65))
+        q = rng.uniform(robot.lower, robot.upper, (n, len(robot.lower)))
+        jaw = (rng.uniform(-0.01, 0.1, (n, 2)), rng.uniform(0.0, 0.085, 2), None)[i % 3]
+        out.append((q, jaw))
+    return out
+
+
+def test_link_poses_fast_path_is_bit_identical(robot, monkeypatch):
+    pytest.importorskip("numba")
+    batches = _link_pose_batches(robot, 23)
+    assert sum(len(q) for q, _ in batches) > 2500
+    fast = [robot.link_poses(q, jaw) for q, jaw in batches]
+    assert robot._kernel_tree is not None  # the compiled path ran (its self-check passed here)
+    monkeypatch.setattr(RobotModel, "FAST_PATH_ROWS", 0)
+    for i, ((q, jaw), a) in enumerate(zip(batches, fast)):
+        b = robot.link_poses(q, jaw)
+        assert a.keys() == b.keys()
+        for name in b:
+            np.testing.assert_array_equal(a[name], b[name], err_msg=f"batch {i}, {name}")
+
+
+def test_link_poses_without_numba_fall_back_to_the_numpy_path(robot, monkeypatch):
+    batches = _link_pose_batches(robot, 24)[::10]
+    monkeypatch.setattr(kinematics, "_collision_kernels", lambda: None)  # as if `import numba` failed
+    model = RobotModel(robot.description)  # a fresh model: the kernel tree is cached per model
+    monkeypatch.setattr(RobotModel, "FAST_PATH_ROWS", 0)
+    reference = [robot.link_poses(q, jaw) for q, jaw in batches]
+    monkeypatch.undo()
+    monkeypatch.setattr(kinematics, "_collision_kernels", lambda: None)
+    for (q, jaw), b in zip(batches, reference):
+        a = model.link_poses(q, jaw)
+        for name in b:
+            np.testing.assert_array_equal(a[name], b[name])

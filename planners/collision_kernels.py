@@ -1,0 +1,223 @@
+"""Compiled (numba) kernels of the collision checks: whole-robot FK and the broad phase.
+
+Two jobs, configuration by configuration in machine code, where the numpy paths pay their
+per-operation overhead once per joint or per array operation (a few tenths of a ms a call
+whatever the batch; the planners check 1 to 40 configurations at a time):
+
+- ``link_poses`` walks the URDF tree (both arms, the head and the grippers' linkage) for
+  ``RobotModel.link_poses``;
+- ``candidates`` runs ``CollisionModel._test``'s world-axis box broad phase and exact
+  oriented-box test; FCL's narrow phase for the other shapes stays in Python.
+
+The FK arithmetic is the numpy path's, operation for operation and in the same order, so the
+poses are bit-identical to it:
+
+- the joint angles' cosines and sines come in computed by numpy (its SIMD sin and cos need
+  not agree with libm's to the last bit);
+- the axis-angle matrices are ``transforms.axis_angle_matrix``'s expressions, evaluated
+  without fused multiply-adds (numpy's element-wise ufuncs round every product);
+- the 4x4 and 3x3 matrix products are those of numpy's ``@``, which runs OpenBLAS's dgemm
+  for every matrix of a stack: a chain of fused multiply-adds over k = 0, 1, 2(, 3) from the
+  first product. ``_matmul`` makes those FMAs explicit (``_fma``). A machine whose BLAS
+  rounds otherwise would break the identity, so ``RobotModel`` compares the two paths on
+  random configurations before it first uses the kernel, and keeps to numpy if they differ.
+
+The broad phase makes the numpy path's comparisons on the same values (the boxes' extents
+summed in the same order), so it finds the same pairs. Frames and units are those of
+``RobotModel``: poses (4, 4) in the world frame, metres, angles in radians. Importing this
+module compiles nothing; each kernel compiles on its first call (or loads numba's on-disk
+cache, ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+FIXED, REVOLUTE, BEND = 0, 1, 2  # joint kinds of ``link_poses``' tree
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """a * b + c rounded once (LLVM's ``llvm.fma.f64``): an explicit fused multiply-add, where
+    letting LLVM contract ``acc + a * b`` would leave it free to fuse either product of a sum."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(f64, [f64, f64, f64]), "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _matmul(A, B, out, n):
+    """out[:n, :n] = A[:n, :n] @ B[:n, :n] as OpenBLAS's dgemm rounds it: each entry the first
+    product, then one fused multiply-add per further k, in order."""
+    for i in range(n):
+        for j in range(n):
+            acc = A[i, 0] * B[0, j]
+            for k in range(1, n):
+                acc = _fma(A[i, k], B[k, j], acc)
+            out[i, j] = acc
+
+
+@njit(cache=True)
+def _axis_angle(x, y, z, c, s, R):
+    """R (3, 3): the rotation about the unit axis (x, y, z) with cosine c and sine s, as
+    ``transforms.axis_angle_matrix`` writes it (every product rounded on its own)."""
+    C = 1.0 - c
+    R[0, 0] = c + x * x * C
+    R[0, 1] = x * y * C - z * s
+    R[0, 2] = x * z * C + y * s
+    R[1, 0] = y * x * C + z * s
+    R[1, 1] = c + y * y * C
+    R[1, 2] = y * z * C - x * s
+    R[2, 0] = z * x * C - y * s
+    R[2, 1] = z * y * C + x * s
+    R[2, 2] = c + z * z * C
+
+
+@njit(cache=True)
+def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_axes, bend_c, bend_s):
+    """World poses (1 + T, N, 4, 4) of the root (``base``, (4, 4)) and the child link of each of T tree joints.
+
+    Joint t (in tree order: every joint after its parent link's joint) hangs from link slot
+    ``parent[t]`` (0 for the root, t' + 1 for the child of joint t') at the fixed ``origin[t]``
+    (4, 4) and is FIXED, REVOLUTE (an arm, waist or head joint turning about
+    ``rev_axes[column[t]]`` (3,)) or BEND (a finger linkage joint about ``bend_axes[column[t]]``).
+    ``rev_c``, ``rev_s`` (N, Jr) and ``bend_c``, ``bend_s`` (N, Jb) are the cosines and sines of
+    the joint angles (rad) per configuration.
+    """
+    T = parent.shape[0]
+    n = rev_c.shape[0]
+    out = np.empty((T + 1, n, 4, 4))
+    P = np.empty((4, 4))
+    R = np.empty((3, 3))
+    Rt = np.empty((3, 3))
+    for r in range(n):
+        out[0, r] = base
+        for t in range(T):
+            # P = parent pose @ origin
+            _matmul(out[parent[t], r], origin[t], P, 4)
+            k = kind[t]
+            if k != FIXED:
+                m = column[t]
+                if k == REVOLUTE:
+                    _axis_angle(rev_axes[m, 0], rev_axes[m, 1], rev_axes[m, 2], rev_c[r, m], rev_s[r, m], R)
+                else:
+                    _axis_angle(bend_axes[m, 0], bend_axes[m, 1], bend_axes[m, 2], bend_c[r, m], bend_s[r, m], R)
+                _matmul(P, R, Rt, 3)
+                P[:3, :3] = Rt
+            out[t + 1, r] = P
+    return out
+
+
+@njit(cache=True)
+def _grow(buf, size):
+    """``buf`` (M, 3) with room for at least ``size`` rows (doubled when full), its first rows kept."""
+    if size <= buf.shape[0]:
+        return buf
+    out = np.empty((2 * size, 3), dtype=np.int64)
+    out[:buf.shape[0]] = buf
+    return out
+
+
+@njit(cache=True)
+def _obb_overlap(P, x, y, ha, hb):
+    """Whether the boxes of shapes x and y (poses P[x], P[y] (4, 4), half extents ha, hb (3,), m) overlap.
+
+    ``collision.obb_overlap`` for one pair, its expressions in its order: R[i, j] = A_i . B_j
+    and the centre offset t in A's frame, then the 15 separating axes.
+    """
+    R = np.empty((3, 3))
+    absR = np.empty((3, 3))
+    t = np.empty(3)
+    d0, d1, d2 = P[y, 0, 3] - P[x, 0, 3], P[y, 1, 3] - P[x, 1, 3], P[y, 2, 3] - P[x, 2, 3]
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = P[x, 0, i] * P[y, 0, j] + P[x, 1, i] * P[y, 1, j] + P[x, 2, i] * P[y, 2, j]
+            # the epsilon keeps near-parallel edge axes from false separations
+            absR[i, j] = abs(R[i, j]) + 1e-12
+        t[i] = P[x, 0, i] * d0 + P[x, 1, i] * d1 + P[x, 2, i] * d2
+    for i in range(3):  # A's face normals
+        if abs(t[i]) > ha[i] + (absR[i, 0] * hb[0] + absR[i, 1] * hb[1] + absR[i, 2] * hb[2]):
+            return False
+    for j in range(3):  # B's
+        if abs(R[0, j] * t[0] + R[1, j] * t[1] + R[2, j] * t[2]) > (
+                absR[0, j] * ha[0] + absR[1, j] * ha[1] + absR[2, j] * ha[2]) + hb[j]:
+            return False
+    for i in range(3):  # edge-edge axes A_i x B_j
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            lhs = abs(t[i2] * R[i1, j] - t[i1] * R[i2, j])
+            rhs = ha[i1] * absR[i2, j] + ha[i2] * absR[i1, j] + hb[j1] * absR[i, j2] + hb[j2] * absR[i, j1]
+            if lhs > rhs:
+                return False
+    return True
+
+
+@njit(cache=True)
+def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
+    """The (configuration, shape a, shape b) triples (M, 3) whose boxes overlap: ``CollisionModel._test``'s
+    broad phase and exact box test, configuration by configuration.
+
+    P (N, S, 4, 4) holds every shape's world pose, ``half`` (S, 3) its box's half extents (m),
+    ``box`` (S,) whether the box is the shape itself (else FCL has the last word on the pair).
+    Shapes form groups starting at ``starts`` (G,); group pair k (groups ``ga[k]``, ``gb[k]``)
+    holds the shape pairs ``ia``, ``ib`` [``offsets[k]``:``offsets[k + 1]``]. A pair is a
+    candidate when its groups' world-axis boxes overlap, then (for groups of several pairs)
+    its shapes' ones, then its oriented boxes. With ``first_only`` a configuration stops at
+    its first box-box candidate: it collides whatever follows. Comparisons are the numpy
+    path's, on the same floating-point values, so the triples are those it finds (the order
+    aside, and with ``first_only`` a subset that gives the same verdicts).
+    """
+    n, S = P.shape[0], P.shape[1]
+    G = starts.shape[0]
+    lo, hi = np.empty((S, 3)), np.empty((S, 3))
+    glo, ghi = np.empty((G, 3)), np.empty((G, 3))
+    out = np.empty((1024, 3), dtype=np.int64)
+    m = 0
+    for r in range(n):
+        Pr = P[r]
+        for s in range(S):
+            for i in range(3):
+                e = abs(Pr[s, i, 0]) * half[s, 0] + abs(Pr[s, i, 1]) * half[s, 1] + abs(Pr[s, i, 2]) * half[s, 2]
+                lo[s, i] = Pr[s, i, 3] - e
+                hi[s, i] = Pr[s, i, 3] + e
+        for g in range(G):
+            end = starts[g + 1] if g + 1 < G else S
+            for i in range(3):
+                a, b = lo[starts[g], i], hi[starts[g], i]
+                for s in range(starts[g] + 1, end):
+                    a = min(a, lo[s, i])
+                    b = max(b, hi[s, i])
+                glo[g, i], ghi[g, i] = a, b
+        done = False
+        for k in range(ga.shape[0]):
+            x, y = ga[k], gb[k]
+            if not (glo[x, 0] <= ghi[y, 0] and glo[y, 0] <= ghi[x, 0] and glo[x, 1] <= ghi[y, 1]
+                    and glo[y, 1] <= ghi[x, 1] and glo[x, 2] <= ghi[y, 2] and glo[y, 2] <= ghi[x, 2]):
+                continue
+            single = offsets[k + 1] - offsets[k] == 1  # a pair of single shapes: its groups' test settles it
+            for p in range(offsets[k], offsets[k + 1]):
+                u, v = ia[p], ib[p]
+                if not single and not (lo[u, 0] <= hi[v, 0] and lo[v, 0] <= hi[u, 0] and lo[u, 1] <= hi[v, 1]
+                                       and lo[v, 1] <= hi[u, 1] and lo[u, 2] <= hi[v, 2] and lo[v, 2] <= hi[u, 2]):
+                    continue
+                if not _obb_overlap(Pr, u, v, half[u], half[v]):
+                    continue
+                out = _grow(out, m + 1)
+                out[m, 0], out[m, 1], out[m, 2] = r, u, v
+                m += 1
+                if first_only and box[u] and box[v]:
+                    done = True
+                    break
+            if done:
+                break
+    return out[:m].copy()
