@@ -47,6 +47,12 @@ def main(argv=None) -> int:
     print(f"{len(rows[0])} rows before, {len(rows[1])} after; columns compared: every one but {', '.join(TIMES)}")
     for column, items in sorted(diff.items()):
         print(f"  {column}: {len(items)} differ, e.g. {items[:3]}")
+        numbers = [(k, x, y) for k, x, y in items if isinstance(x, float) and isinstance(y, float)]
+        if numbers:
+            # Last-bit rounding against a real change: the largest gap, and the rows beyond 1e-9.
+            gap = max(abs(x - y) for _, x, y in numbers)
+            beyond = [(k, x, y) for k, x, y in numbers if abs(x - y) > 1e-9]
+            print(f"    largest difference {gap:.3g}; {len(beyond)} beyond 1e-9, e.g. {beyond[:3]}")
     print("identical" if not diff else "DIFFERENT")
     return 1 if diff else 0
 

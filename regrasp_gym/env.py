@@ -474,13 +474,17 @@ class RegraspEnv(gym.Env):
                 m[A.start("present") + ks] = True
                 if not o.on_table and o.handover >= 0:
                     other = ARMS[1 - ARMS.index(holder)]
-                    air = self.planner.handover_site(o.handover)
-                    site = self._cached(("receive", o.handover, holder, self._held), lambda: self.planner.with_pairs(
-                        air.restrict({holder: [self._held], other: air.grasps[other]})))
+                    site = self._cached(("receive", o.handover, holder, self._held),
+                                        lambda: self._receive_site(o.handover, holder, other))
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
         self._mask = m
+
+    def _receive_site(self, k: int, holder: str, other: str):
+        """Hand-over k as a site where ``other`` takes the held grasp from ``holder``, its blocked pairs marked."""
+        air = self.planner.handover_site(k)
+        return self.planner.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
 
     def _cached(self, key: tuple, make):
         """The site of a key: a fixed one, a kept one, or ``make()`` (kept). Sites are pure functions of
