@@ -37,11 +37,11 @@ def main() -> None:
             ("SingleArmRegrasp-v0", (SingleArmExpert, RandomMaskedPolicy)),
             ("DualArmRegrasp-v0", (DualArmExpert, MixedExpert, RandomMaskedPolicy)))):
         for policy_cls in policies:
-            rates = {}
-            for execution in args.executions:
-                row = _measure(env_id, obj, execution, policy_cls, args.episodes, args.seed)
-                rates[execution] = row["rate"]
-                ratio = f"{row['rate'] / rates['kinematic']:.1f}x" if "kinematic" in rates else "-"
+            # Every mode first, so that each row's ratio has the kinematic rate of the same run.
+            rows = {execution: _measure(env_id, obj, execution, policy_cls, args.episodes, args.seed)
+                    for execution in args.executions}
+            for execution, row in rows.items():
+                ratio = f"{row['rate'] / rows['kinematic']['rate']:.1f}x" if "kinematic" in rows else "-"
                 print(f"| {obj} | {env_id} | {execution} | {policy_cls.__name__} | {row['reset']:.1f} | "
                       f"{row['episode']:.2f} | {row['success']:.0%} | {row['rate']:.1f} | {ratio} | "
                       f"{row['step']:.1f} |", flush=True)

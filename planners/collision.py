@@ -12,6 +12,7 @@ same comparisons on the same values: see ``CollisionModel.FAST_PATH_ROWS``.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
@@ -251,12 +252,11 @@ class CollisionModel:
 
     # Checks of at most this many configurations run the broad phase and the box test compiled
     # (planners/collision_kernels.py), with the same verdicts and pairs; FCL's narrow phase for
-    # the other pairs stays in Python. Measured on the 2-core development machine (HiroNX, table,
-    # the T tube's 80 pieces; link_poses compiled in both), a check costs numpy / compiled:
-    # 1 configuration 0.27 / 0.13 ms, 10: 0.53 / 0.22, 40: 1.7 / 0.55, 1,024: 47 / 12, 8,192:
-    # 516 / 153. The compiled test is ahead at every size measured, so it takes them all.
+    # the other pairs stays in Python, and numpy is the fallback without numba. The compiled test
+    # is ahead at every batch size measured, 3-5x from 2,048 to 32,768 configurations
+    # (``python benchmarks/bench_fast_path.py``, README), so it takes them all.
     # 0 turns the compiled path off (tests compare the two).
-    FAST_PATH_ROWS = 8192
+    FAST_PATH_ROWS = math.inf
 
     def __init__(self, robot: RobotModel | None = None, table: bool = True, narrow_phase: str = "auto"):
         if narrow_phase not in ("auto", "fcl"):

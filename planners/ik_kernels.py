@@ -1,11 +1,11 @@
-"""Compiled (numba) damped Newton steps of ``ArmKinematics.ik``, for small and medium batches.
+"""Compiled (numba) damped Newton steps of ``ArmKinematics.ik``, for batches of any size.
 
 One job: run the rows (target, seed) of one IK round row by row in machine code, where the
 numpy path pays its per-operation overhead once per array operation and Newton iteration
 (about 1.3 ms for a single target). ``ArmKinematics`` keeps the seeds (the pose table and
-the draws from its ``rng``) and sends rounds of fewer than ``FAST_PATH_ROWS`` rows here. The
-arithmetic is the numpy path's, operation for operation and in the same order
-(``ArmKinematics._frames``, ``_tip``, ``_jacobian_rows`` and ``_newton``), so FK and
+the draws from its ``rng``) and sends rounds of fewer than ``FAST_PATH_ROWS`` rows (all of
+them, as shipped) here. The arithmetic is the numpy path's, operation for operation and in the
+same order (``ArmKinematics._frames``, ``_tip``, ``_jacobian_rows`` and ``_newton``), so FK and
 Jacobians are bit-identical to it. Two steps cannot be: the rotation error's arctangent
 (glibc's here, numpy's SIMD one there, 1 ulp apart now and then) and the 6x6 solve (the
 numpy path's Cholesky here; numpy itself calls LAPACK's LU below 600 rows). So answers

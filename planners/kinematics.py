@@ -8,6 +8,7 @@ code with a different chain.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -210,9 +211,18 @@ class ArmKinematics:
         return T
 
     def fk(self, q, waist=0.0) -> np.ndarray:
-        """TCP poses (N, 4, 4) in the world for joint values q (N, dof), radians."""
+        """TCP poses (N, 4, 4) in the world for joint values q (N, dof), radians.
+
+        Batches of fewer than ``FAST_PATH_ROWS`` run compiled (``ik_kernels.forward``, the same
+        operations with libm's cosine and sine: poses equal to about 1e-16).
+        """
         q, single = _as_batch(q, self.dof, "q")
-        T = self._poses(*self._tip(*self._frames(self._full_q(q, waist))))
+        qf = self._full_q(q, waist)
+        kernels = _ik_kernels() if len(q) < self.FAST_PATH_ROWS and self._kernel_chain is not None else None
+        if kernels is not None:
+            T = kernels.forward(*self._kernel_chain[:7], np.ascontiguousarray(qf, dtype=float))
+        else:
+            T = self._poses(*self._tip(*self._frames(qf)))
         return T[0] if single else T
 
     def link_poses(self, q, waist=0.0) -> dict[str, np.ndarray]:
@@ -274,12 +284,11 @@ class ArmKinematics:
     _STALL_AFTER = 6  # Newton iterations before a row that is still far off is dropped
     _STALL_ERROR = 0.03  # metres (+ 0.1 m/rad), "far off"
     # Newton rounds of fewer rows (target, seed) than this run in the compiled kernels
-    # (planners/ik_kernels.py), the same steps row by row; larger rounds stay on the batched
-    # numpy path. Measured on the 2-core development machine, a round of Newton steps costs
-    # per row: 1 row 8 us compiled / 600 us numpy, 64 rows 4 / 32 us, 1,024 rows 3.6 / 6.3 us,
-    # 4,096 rows and more 3.7 / 3.9 us (equal). So the kernels take everything up to where numpy's
-    # vectorised arithmetic catches up. 0 turns the compiled path off (tests compare the two).
-    FAST_PATH_ROWS = 2048
+    # (planners/ik_kernels.py), the same steps row by row; the batched numpy path is the
+    # fallback without numba. ``python benchmarks/bench_fast_path.py`` measures both per batch
+    # size: the compiled rows are ahead at every size, from 1 target to 32,768 (README), so
+    # they take every round. 0 turns the compiled path off (tests compare the two).
+    FAST_PATH_ROWS = math.inf
 
     @cached_property
     def _kernel_chain(self) -> tuple | None:
@@ -431,14 +440,16 @@ class ArmKinematics:
         Arrays are joint-major (batch last) throughout, and the 6x6 damped normal equations
         of many rows are solved by an unrolled Cholesky factorisation, which numpy runs
         faster on thousands of small systems than a batched LAPACK call. Fewer than
-        ``FAST_PATH_ROWS`` rows go to the compiled kernel instead (``ik_kernels.newton``).
+        ``FAST_PATH_ROWS`` rows (as shipped, every round) go to the compiled kernel instead
+        (``ik_kernels.newton``); this numpy path is the one without numba.
         """
         rw = self._ROTATION_WEIGHT
         kernels = _ik_kernels() if len(rows_t) < self.FAST_PATH_ROWS and self._kernel_chain is not None else None
         if kernels is not None:
-            # Few rows: numpy's per-operation overhead, not arithmetic, is the cost here (a
-            # single target took 1.3 ms), so the same steps run compiled, row by row. The
-            # arrays are made contiguous so that numba never compiles another specialisation.
+            # numpy's per-operation overhead, not arithmetic, dominates small rounds (a single
+            # target took 1.3 ms) and its temporaries large ones, so the same steps run compiled,
+            # row by row. The arrays are made contiguous so that numba never compiles another
+            # specialisation.
             return kernels.newton(*self._kernel_chain, np.ascontiguousarray(targets), np.ascontiguousarray(waist),
                                   np.ascontiguousarray(rows_t, dtype=np.int64), np.ascontiguousarray(q),
                                   int(max_iterations), float(pos_tol), float(rot_tol), float(damping), float(rw),
@@ -659,12 +670,10 @@ class RobotModel:
         return [self.urdf.root] + [j.child for j in self._tree]
 
     # Batches of at most this many configurations walk the tree in the compiled kernel
-    # (planners/collision_kernels.py), with bit-identical poses; larger ones stay on numpy.
-    # Measured on the 2-core development machine, a call costs numpy / compiled: 1 configuration
-    # 0.18 / 0.05 ms, 10: 0.22 / 0.07, 64: 0.42 / 0.16, 512: 3.0 / 1.1, 8,192: 61 / 29. The
-    # compiled walk is ahead at every size measured, so it takes them all; beyond them numpy
-    # keeps the rest (not measured). 0 turns the compiled path off (tests compare the two).
-    FAST_PATH_ROWS = 8192
+    # (planners/collision_kernels.py), with bit-identical poses; numpy is the fallback without
+    # numba. The compiled walk is ahead at every batch size measured (bench_collision,
+    # bench_fast_path), so it takes them all. 0 turns the compiled path off (tests compare the two).
+    FAST_PATH_ROWS = math.inf
 
     @cached_property
     def _kernel_tree(self) -> tuple | None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -251,7 +252,12 @@ class ArmChecker:
         self.base = np.asarray(base, dtype=float).copy()
         self.jaw = None if jaw is None else np.asarray(jaw, dtype=float)
         self.margin = margin
-        self.reach = _sweep_radii(model, arm)
+
+    @cached_property
+    def reach(self) -> np.ndarray:
+        """Per arm joint, a bound (m) on how far a point it moves is from it (see ``_sweep_radii``);
+        worked out on first use, since a jump between two ends never asks for waypoints."""
+        return _sweep_radii(self.model, self.arm)
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
         full = np.broadcast_to(self.base, (len(q), len(self.base))).copy()

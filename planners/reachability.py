@@ -23,7 +23,10 @@ from .transforms import make_pose
 
 @dataclass(frozen=True)
 class Reach:
-    """Per candidate row: joints (N, 6) rad at the grasp, the pre-grasp and the lift, and whether all hold."""
+    """Per candidate row: joints (N, 6) rad at the grasp, the pre-grasp and the lift, and whether all hold.
+
+    Rows that are not ok hold no solution: use only ``q[ok]``, ``q_pre[ok]`` and ``q_lift[ok]``.
+    """
 
     q: np.ndarray
     q_pre: np.ndarray
@@ -57,17 +60,26 @@ def reach_grasps(robot: RobotModel, model: CollisionModel, arms: np.ndarray, tcp
         return robot.arm(str(rows_arm[0])).ik(targets, rng, q0=q0, seeds_per_round=per_round)
 
     ik = solve(arms, tcp, home, seeds)
-    pre = tcp @ make_pose(None, (-approach, 0, 0))
-    if lift is None:
-        near = solve(arms, pre, ik.q, (1,))
-        q_pre, q_lift, ok = near.q, ik.q, ik.success & near.success
-    else:
-        up = make_pose(None, (0, 0, lift)) @ tcp
-        near = solve(np.tile(arms, 2), np.concatenate([pre, up]), np.concatenate([ik.q, ik.q]), (1,))
-        q_pre, q_lift = near.q[:n], near.q[n:]
-        ok = ik.success & near.success[:n] & near.success[n:]
-        ok &= np.max(np.abs(q_lift - ik.q), axis=1) <= max_jump
-    ok &= np.max(np.abs(q_pre - ik.q), axis=1) <= max_jump
+    # Only the grasps IK reached go on to their pre-grasp and lift (most candidates are unreachable);
+    # the other rows keep the grasp's joints there and are not ok. Each row's Newton steps are its
+    # own and seed-only rounds draw nothing from rng, so the reached rows come out the same.
+    good = np.flatnonzero(ik.success)
+    m = len(good)
+    q_pre, q_lift, ok = ik.q.copy(), ik.q.copy(), ik.success.copy()
+    if m:
+        pre = tcp[good] @ make_pose(None, (-approach, 0, 0))
+        if lift is None:
+            near = solve(arms[good], pre, ik.q[good], (1,))
+            q_pre[good] = near.q
+            ok[good] &= near.success
+        else:
+            up = make_pose(None, (0, 0, lift)) @ tcp[good]
+            near = solve(np.tile(arms[good], 2), np.concatenate([pre, up]), np.concatenate([ik.q[good], ik.q[good]]),
+                         (1,))
+            q_pre[good], q_lift[good] = near.q[:m], near.q[m:]
+            ok[good] &= near.success[:m] & near.success[m:]
+            ok &= np.max(np.abs(q_lift - ik.q), axis=1) <= max_jump
+        ok &= np.max(np.abs(q_pre - ik.q), axis=1) <= max_jump
     configurations = [(ik.q, margins[0]), (q_pre, margins[1])] + ([(q_lift, margins[2])] if lift is not None else [])
     for qs, margin in configurations:
         for a in ARMS:  # one arm moves from home in each row
