@@ -158,8 +158,14 @@ class Player:
         self._hold(arm, grasp)
 
     def settle(self) -> None:
-        """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps."""
+        """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps.
+
+        Without physics playback the robot is never driven, so it sleeps meanwhile (unless the
+        object touches it).
+        """
         self.world.forget_contacts(self.object_name)
+        if not self.physics:
+            self.world.rest("robot")
         for done in range(0, self.settle_steps, 12):
             self.world.step(min(12, self.settle_steps - done))
             v, w = self.world.velocity(self.object_name)
