@@ -9,6 +9,12 @@ rollouts take them; a warm disk cache. Rows: one environment stepped in this pro
 as steps per second of all environments together and as a ratio to the baseline. The
 issue's target for 2 workers is 1.7x; on a 2-core machine anything else running takes from
 it.
+
+Gymnasium's async vector env steps in lockstep: each ``step`` waits for the slowest
+worker. The "lockstep bound" row says what that alone allows: the baseline's own step
+times, taken N at a time as N workers would run them, each group costing its slowest
+(no pipes, no other process, no shared caches). Step times vary tenfold (an IK solve at a
+new pose, against a cached site), so the bound sits well under N.
 """
 
 from __future__ import annotations
@@ -22,19 +28,23 @@ import numpy as np
 import regrasp_gym  # noqa: F401
 
 
-def rate(env_id: str, obj: str, execution: str, mode: str, n: int, steps: int, seed: int) -> float:
-    """Environment steps per second (all sub-environments together) of random masked actions."""
+def rate(env_id: str, obj: str, execution: str, mode: str, n: int, steps: int, seed: int) -> tuple[float, list]:
+    """Environment steps per second (all sub-environments together) of random masked actions, and
+    the wall time (s) of each ``step`` call."""
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode=mode, object=obj, execution=execution)
     try:
         rng = np.random.default_rng(seed)
         _, infos = envs.reset(seed=seed)
         for _ in range(5):  # warm: the workers' first steps load caches
             _, _, _, _, infos = envs.step(_sample(infos["action_mask"], rng))
-        t0, done = time.perf_counter(), 0
+        t0, done, times = time.perf_counter(), 0, []
         while done < steps:
-            _, _, _, _, infos = envs.step(_sample(infos["action_mask"], rng))
+            actions = _sample(infos["action_mask"], rng)
+            t = time.perf_counter()
+            _, _, _, _, infos = envs.step(actions)
+            times.append(time.perf_counter() - t)
             done += n
-        return done / (time.perf_counter() - t0)
+        return done / (time.perf_counter() - t0), times
     finally:
         envs.close()
 
@@ -59,11 +69,16 @@ def main() -> None:
     args = ap.parse_args()
     if args.workers < 1 or args.steps < 1:
         ap.error("--workers and --steps must be at least 1")
-    base = rate(args.env, args.object, args.execution, "sync", 1, args.steps, args.seed)
+    base, times = rate(args.env, args.object, args.execution, "sync", 1, args.steps, args.seed)
     print(f"| {args.env}, {args.object}, {args.execution} | environments | steps/s | vs one |")
     print("|---|---:|---:|---:|")
     print(f"| sync | 1 | {base:.1f} | 1.0x |", flush=True)
-    fast = rate(args.env, args.object, args.execution, "async", args.workers, args.steps, args.seed)
+    k = len(times) // args.workers * args.workers
+    groups = np.asarray(times[:k]).reshape(-1, args.workers)
+    bound = k / groups.max(axis=1).sum() * (base * np.sum(times) / len(times))  # scaled to the measured rate
+    print(f"| lockstep bound (the baseline's step times, {args.workers} at a time) | {args.workers} | {bound:.1f} | "
+          f"{bound / base:.2f}x |", flush=True)
+    fast, _ = rate(args.env, args.object, args.execution, "async", args.workers, args.steps, args.seed)
     print(f"| async | {args.workers} | {fast:.1f} | {fast / base:.2f}x |")
 
 
