@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import time
 
-import networkx as nx
 import numpy as np
 
 from .handover import HandoverParams, HandoverSet, handover_set
 from .description import ARMS
 from .kinematics import RobotModel
 from .motion import ARM_MARGIN
-from .graph import Site, add_site, build_graph, new_plan
+from .graph import RegraspGraph, Site, build_graph, new_plan
 from .regrasp import RegraspParams, RegraspPlanner
 from .tasks import Plan, Task
 
@@ -152,9 +151,7 @@ class MixedPlanner(HandoverPlanner):
         start, goal = ends
         sites = [start, goal] + self.intermediate_sites(task.spot, yaw_origin=task.yaw_origin)
         t = time.perf_counter()
-        G, where = nx.Graph(), {}
-        for i, site in enumerate(sites):
-            add_site(G, i, site, where)
+        G = RegraspGraph(sites)
         plan.timing["graph"] += time.perf_counter() - t
         steps = self.search(G, sites, rng, plan, t_start)
         if steps is None and plan.failure != "timeout":
@@ -167,18 +164,18 @@ class MixedPlanner(HandoverPlanner):
             t = time.perf_counter()
             # A hand-over grasp that no tabletop site has is a dead end.
             site = self.handover_site(k)
-            site = site.restrict({a: [g for g in site.grasps[a] if (a, int(g)) in where] for a in ARMS})
+            site = site.restrict({a: [g for g in site.grasps[a] if G.sites_with(a, int(g))] for a in ARMS})
             if not all(len(site.grasps[a]) for a in ARMS):
                 plan.timing["graph"] += time.perf_counter() - t
                 continue
-            # Transfers to the hand-over from every tabletop site, without recording it in where.
-            add_site(G, h, self.with_pairs(site), {key: list(at) for key, at in where.items()})
+            # Transfers to the hand-over from every tabletop site; the next hand-over takes its place.
+            G.add_site(h, self.with_pairs(site), record=False)
             plan.timing["graph"] += time.perf_counter() - t
             plan.handovers_tried += 1
             steps = self.search(G, sites + [site], rng, plan, t_start)
             if steps is not None or plan.failure == "timeout":
                 plan.steps = steps or []
                 return plan
-            G.remove_nodes_from([("grasp", h, a, int(g)) for a in ARMS for g in site.grasps[a]])
+            G.remove_site(h)
         plan.failure = "no_path"
         return plan

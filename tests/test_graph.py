@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from planners.graph import GOAL, START, Site, build_graph, new_plan, search
 from planners.tasks import Plan
@@ -67,3 +68,75 @@ def test_search_removes_each_failing_edge_and_searches_again():
 
 def test_a_plan_nobody_planned_has_not_succeeded():
     assert not Plan().success and Plan().failure == "not_planned"
+
+
+def _networkx_graph(sites: list, unrecorded: Site | None = None):
+    """The graph built edge by edge in networkx, as release 0.1 built it: the oracle for RegraspGraph."""
+    nx = pytest.importorskip("networkx")
+    G, where = nx.Graph(), {}
+
+    def add(i, site, where):
+        if site.on_table:
+            G.add_node(("hub", i))
+        for arm, grasps in site.grasps.items():
+            for g in grasps:
+                node = ("grasp", i, arm, int(g))
+                G.add_node(node)
+                if site.on_table:
+                    G.add_edge(("hub", i), node, weight=0.5, kind="transit")
+                at = where.setdefault((arm, int(g)), [])
+                G.add_edges_from(((("grasp", j, arm, int(g)), node) for j in at), weight=1.0, kind="transfer")
+                at.append(i)
+        if site.blocked is not None:
+            r, l = site.grasps["right"], site.grasps["left"]
+            a, b = np.nonzero(~site.blocked)
+            G.add_edges_from(((("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y])))
+                              for x, y in zip(a, b)), weight=1.0, kind="handover")
+
+    for i, site in enumerate(sites):
+        add(i, site, where)
+    if unrecorded is not None:
+        add(len(sites), unrecorded, {k: list(v) for k, v in where.items()})
+    return G
+
+
+def _random_sites(rng, n_table: int, n_air: int, n_grasps: int = 12) -> list:
+    sites = []
+    for k in range(n_table + n_air):
+        grasps = {arm: np.sort(rng.choice(n_grasps, rng.integers(1, n_grasps), replace=False))
+                  for arm in ("right", "left") if k >= n_table or rng.random() < 0.7}
+        if k >= n_table:
+            blocked = rng.random((len(grasps["right"]), len(grasps["left"]))) < 0.6
+        sites.append(_site(k < n_table, grasps, blocked if k >= n_table else None))
+    return sites
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_implicit_graph_is_networkx_graph_and_finds_its_paths(seed):
+    nx = pytest.importorskip("networkx")
+    rng = np.random.default_rng(seed)
+    sites = _random_sites(rng, int(rng.integers(2, 7)), int(rng.integers(0, 3)))
+    extra = _random_sites(rng, 0, 1)[0] if seed % 2 else None  # the mixed planner's unrecorded hand-over
+    ours = build_graph(sites)
+    if extra is not None:
+        ours.add_site(len(sites), extra, record=False)
+    theirs = _networkx_graph(sites, extra)
+    edge = lambda u, v, d: (frozenset((u, v)), d["kind"], d["weight"])  # noqa: E731
+    assert {edge(*e) for e in ours.edges(data=True)} == {edge(*e) for e in theirs.edges(data=True)}
+    assert set(ours.nodes()) == set(theirs.nodes) and all(n in ours for n in theirs.nodes)
+    # Search and trim: the same path every time (ties included), until both have none.
+    for _ in range(40):
+        try:
+            expected = nx.shortest_path(theirs, START, GOAL, weight="weight")
+        except nx.NetworkXNoPath:
+            expected = None
+        assert ours.shortest_path(START, GOAL) == expected
+        if expected is None:
+            break
+        k = int(rng.integers(len(expected) - 1))
+        ours.remove_edge(expected[k], expected[k + 1])
+        theirs.remove_edge(expected[k], expected[k + 1])
+    if extra is not None:  # the hand-over leaves no node or edge behind
+        ours.remove_site(len(sites))
+        theirs.remove_nodes_from([n for n in list(theirs.nodes) if n[1] == len(sites)])
+        assert {edge(*e) for e in ours.edges(data=True)} == {edge(*e) for e in theirs.edges(data=True)}

@@ -32,7 +32,7 @@ def test_every_placement_pair_plans_and_plays_back(planner):
                     # node of the same poses (same seed) has none either.
                     assert plan.researches == 0
                     sites = planner.task_sites(task, np.random.default_rng(10 * i + j))
-                    assert not nx.has_path(build_graph(sites), ("hub", 0), ("hub", 1))
+                    assert build_graph(sites).shortest_path() is None
                 continue
             solved += 1
             assert [s.kind for s in plan.steps] == ["pick", "place"] * (len(plan.steps) // 2)
