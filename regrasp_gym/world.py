@@ -152,8 +152,9 @@ class World:
         # The same allowed pairs as the planners' collision model (SRDF), and the same grippers.
         model = self.robot
         robot = self._bodies["robot"]
-        for pair in model.allowed:
-            a, b = sorted(pair)
+        # In a fixed order: the order of the filters changes Bullet's contact order, and so the last
+        # bits of a simulation (a set's order changes with Python's hash seed, process to process).
+        for a, b in sorted(tuple(sorted(pair)) for pair in model.allowed):
             pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=self._client)
         for arm in ARMS:
             self._link_gripper("robot", arm, model.gripper(arm))

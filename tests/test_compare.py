@@ -164,3 +164,29 @@ def test_wilson_interval_known_values():
     assert wilson_interval(0, 0) == (0.0, 1.0)
     with pytest.raises(ValueError):
         wilson_interval(3, 2)
+
+
+_VALIDATE_ROWS = """
+import sys
+from regrasp_gym.experiment import CompareConfig, TrialRunner, make_trials
+cells = {(1, 1, 2), (3, 1, 0), (2, 1, 6), (3, 0, 8)}
+trials = [t for t in make_trials("l_block", 6, CompareConfig(trials=10)) if (t.init, t.goal, t.index) in cells]
+runner = TrialRunner(planners=("dual",))
+print([(r["position_error"], r["rotation_error"]) for r in (runner.run_one(t, "dual") for t in trials)])
+"""
+
+
+def test_validation_does_not_depend_on_pythons_hash_seed():
+    # The simulator's collision filters were once set in a set's order, which Python's hash seed
+    # changes from process to process; these plans' validated end errors then moved by up to 5e-6 m.
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for seed in ("0", "1"):
+        done = subprocess.run([sys.executable, "-c", _VALIDATE_ROWS], capture_output=True, text=True,
+                              env={**os.environ, "PYTHONHASHSEED": seed, "REGRASP_GYM_QUIET": "1"})
+        assert done.returncode == 0, done.stderr
+        out.append(done.stdout.strip().splitlines()[-1])
+    assert out[0] == out[1]
