@@ -283,7 +283,11 @@ class CollisionModel:
         self._robot_groups = [i for i in range(S) if i in first or i not in inside]
         self._obstacles: dict[str, tuple[ShapeSet, np.ndarray]] = {}
         self._attached: dict[str, tuple[ShapeSet, str, np.ndarray]] = {}
+        # Shape pairs per kind of check and layout of held objects. Holding changes every primitive,
+        # so layouts are kept side by side rather than the cache cleared at each attach; the shape
+        # sets named by id in the keys are kept alive beside them, so that no id is reused.
         self._pair_cache: dict = {}
+        self._pair_shapes: dict[int, ShapeSet] = {}
 
     # -- obstacles ---------------------------------------------------------------------
     def add_obstacle(self, name: str, pieces, pose=None) -> None:
@@ -297,7 +301,7 @@ class CollisionModel:
         if name in ("table",) or name in self.robot.urdf.links:
             raise ValueError(f"obstacle name {name!r} is taken")
         self._obstacles[name] = (_mesh_shapes(name, pieces), np.eye(4))
-        self._pair_cache.clear()
+        self._clear_pairs()
         self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
 
     def attach(self, name: str, pieces, link: str, link_to_object) -> None:
@@ -316,12 +320,10 @@ class CollisionModel:
             raise ValueError("link_to_object must be a finite 4x4 matrix")
         shapes = self._obstacles[pieces][0] if isinstance(pieces, str) else _mesh_shapes(name, pieces)
         self._attached[name] = (shapes, link, T)
-        self._pair_cache.clear()
 
     def detach(self, name: str) -> None:
         """Let go of an attached object (no error if absent)."""
         self._attached.pop(name, None)
-        self._pair_cache.clear()
 
     @property
     def attached(self) -> list[str]:
@@ -342,7 +344,7 @@ class CollisionModel:
     def remove_obstacle(self, name: str) -> None:
         """Remove an obstacle (no error if absent)."""
         self._obstacles.pop(name, None)
-        self._pair_cache.clear()
+        self._clear_pairs()
 
     @property
     def obstacles(self) -> list[str]:
@@ -377,7 +379,7 @@ class CollisionModel:
         static += [self._obstacles[name] for name in names]
         pairs = self._pairs(self_collision, table, tuple(names), moving)
         if margin:
-            key = ("grown", self_collision, table, tuple(names), margin, moving)
+            key = ("grown", self_collision, table, tuple(names), margin, moving, self._layout())
             if key not in self._pair_cache:
                 grown = _grown(pairs.shapes, margin, len(self.robot_shapes.link))
                 self._pair_cache[key] = _Pairs(grown, *(getattr(pairs, f) for f in
@@ -410,9 +412,12 @@ class CollisionModel:
     def _pairs(self, self_collision: bool, table: bool, names: tuple, moving: str | None = None) -> _Pairs:
         """All shapes (robot, then held objects, the table and the named obstacles) and the pairs to test
         (with ``moving``, only those with a shape that moves with that arm)."""
-        key = (self_collision, table, names, moving)
+        key = (self_collision, table, names, moving, self._layout())
         if key not in self._pair_cache:
+            if len(self._pair_cache) > 256:  # objects attached from ever new pieces
+                self._clear_pairs()
             held = list(self._attached.values())
+            self._pair_shapes.update((id(sh), sh) for sh, _, _ in held)
             static = ([self.table_shapes] if table and len(self.table_shapes.link) else [])
             static += [self._obstacles[name][0] for name in names]
             shapes = _concat([self.robot_shapes] + [s for s, _, _ in held] + static)
@@ -448,6 +453,14 @@ class CollisionModel:
                 ia, ib = ia[keep], ib[keep]
             self._pair_cache[key] = _group_pairs(shapes, ia, ib, starts)
         return self._pair_cache[key]
+
+    def _layout(self) -> tuple:
+        """What of the held objects the shape pairs depend on: each one's name, link and shape set."""
+        return tuple((name, link, id(shapes)) for name, (shapes, link, _) in self._attached.items())
+
+    def _clear_pairs(self) -> None:
+        self._pair_cache.clear()
+        self._pair_shapes.clear()
 
     def _holding_links(self, link: str) -> set[str]:
         """The links a held object may touch: the gripper of the arm it hangs from."""
