@@ -223,17 +223,18 @@ class Player:
         found = []
         steps = max(1, int(round(self.resolution / self.speed * 240)))
         points = interpolate(a, b, self.resolution)[1:]
+        # Who holds the object does not change within a move.
+        hand = set() if self.holder is None else set(self.world.gripper(self.holder).links)
+        tcp_to_object = None if self.holder is None else invert_pose(self.grasps.poses[self.held_grasp])
         for j, qa in enumerate(points, 1):
             self.clock = float(ta + (tb - ta) * j / len(points))
             self.q[cols] = qa
-            hand = set() if self.holder is None else set(self.world.gripper(self.holder).links)
             if self.physics:
                 self.world.drive(self.q, self._targets(), steps=steps)
             else:
                 self.world.set_arm_positions(arm, qa)
-                if self.holder is not None:
-                    self.world.set_pose(self.object_name, self.world.tcp_pose(self.holder)
-                                        @ invert_pose(self.grasps.poses[self.held_grasp]))
+                if tcp_to_object is not None:
+                    self.world.set_pose(self.object_name, self.world.tcp_pose(self.holder) @ tcp_to_object)
             found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
             if self.on_waypoint is not None:
                 self.on_waypoint()

@@ -121,7 +121,10 @@ def test_the_implicit_graph_is_networkx_graph_and_finds_its_paths(seed):
     if extra is not None:
         ours.add_site(len(sites), extra, record=False)
     theirs = _networkx_graph(sites, extra)
-    edge = lambda u, v, d: (frozenset((u, v)), d["kind"], d["weight"])  # noqa: E731
+
+    def edge(u, v, d):
+        return frozenset((u, v)), d["kind"], d["weight"]
+
     assert {edge(*e) for e in ours.edges(data=True)} == {edge(*e) for e in theirs.edges(data=True)}
     assert set(ours.nodes()) == set(theirs.nodes) and all(n in ours for n in theirs.nodes)
     # Search and trim: the same path every time (ties included), until both have none.
