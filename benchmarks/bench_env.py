@@ -41,7 +41,8 @@ def main() -> None:
             rows = {execution: _measure(env_id, obj, execution, policy_cls, args.episodes, args.seed)
                     for execution in args.executions}
             for execution, row in rows.items():
-                ratio = f"{row['rate'] / rows['kinematic']['rate']:.1f}x" if "kinematic" in rows else "-"
+                r = row["rate"] / rows["kinematic"]["rate"] if "kinematic" in rows else None
+                ratio = "-" if r is None else f"{r:.2f}x" if r < 1 else f"{r:.1f}x"
                 print(f"| {obj} | {env_id} | {execution} | {policy_cls.__name__} | {row['reset']:.1f} | "
                       f"{row['episode']:.2f} | {row['success']:.0%} | {row['rate']:.1f} | {ratio} | "
                       f"{row['step']:.1f} |", flush=True)
