@@ -9,6 +9,7 @@ first need them: grasps and placements; the hand-over position map (robot-wide, 
 robot); the hand-over tables (the IK of every grasp at every hand-over rotation, and the
 hand-hand matrix), in ``--workers`` processes; the tabletop reach of both arms at every
 placement and yaw bin (the planners' intermediate poses). Then the same from the warm cache.
+The hand-over map belongs to the robot, not to an object: "the object's own" leaves it out.
 Each ``--workers`` value is one run of every object; the ratio compares each to the first.
 """
 
@@ -64,8 +65,8 @@ def main() -> None:
     if any(w < 1 for w in args.workers):
         ap.error("--workers must be at least 1")
     print("| object | hand-over workers | " + " | ".join(f"{s} (s)" for s in STAGES)
-          + " | cold total (s) | vs first run | warm total (s) |")
-    print("|---|---:|" + "---:|" * (len(STAGES) + 3))
+          + " | cold total (s) | the object's own, the map aside (s) | vs first run | warm total (s) |")
+    print("|---|---:|" + "---:|" * (len(STAGES) + 4))
     first: dict = {}
     for workers in args.workers:
         for name in args.objects:
@@ -83,7 +84,8 @@ def main() -> None:
             cold, warm = sum(runs[0].values()), sum(runs[1].values())
             first.setdefault(name, cold)
             print(f"| {name} | {workers} | " + " | ".join(f"{runs[0][s]:.2f}" for s in STAGES)
-                  + f" | {cold:.1f} | {cold / first[name]:.2f}x | {warm:.2f} |", flush=True)
+                  + f" | {cold:.1f} | {cold - runs[0]['hand-over map']:.1f} | {cold / first[name]:.2f}x | {warm:.2f} |",
+                  flush=True)
 
 
 if __name__ == "__main__":
