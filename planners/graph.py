@@ -100,21 +100,20 @@ class RegraspGraph:
 
     def add_site(self, i: int, site: Site, record: bool = True) -> None:
         """Add site i (greater than every site's index so far): its nodes, its hub or hand-overs,
-        and transfers to the sites already recorded. With ``record`` False later sites get no
-        transfers to it (the mixed planner tries hand-over sites one at a time at one index)."""
+        and transfers to the sites already recorded. A site added with ``record`` False is not
+        recorded for others and must stay the last until removed (the mixed planner tries
+        hand-over sites one at a time at one index)."""
         if self.sites and i <= max(self.sites):
             raise ValueError(f"site {i} does not come after the sites already in the graph")
+        if self._linked:
+            raise ValueError("a site added with record=False must be the last one (remove it first)")
         self.sites[i] = site
-        earlier = {}
-        for arm, grasps in site.grasps.items():
-            for g in grasps:
-                key = (arm, int(g))
-                at = self._where.setdefault(key, [])
-                earlier[key] = list(at)
-                if record:
-                    at.append(i)
-        if not record:
-            self._linked[i] = earlier
+        keys = [(arm, int(g)) for arm, grasps in site.grasps.items() for g in grasps]
+        if record:
+            for key in keys:
+                self._where.setdefault(key, []).append(i)
+        else:
+            self._linked[i] = {key: list(self._where.get(key, ())) for key in keys}
         if site.blocked is not None:
             r, l = site.grasps["right"], site.grasps["left"]
             for x, y in zip(*np.nonzero(~site.blocked)):

@@ -427,9 +427,10 @@ class World:
         """Let a body's dynamics sleep until something touches it (Bullet's deactivation).
 
         A body whose joints are set directly and never driven (the robot in kinematic
-        playback) then costs a physics step almost nothing: a step of the HiroNX awake
-        costs about 0.3 ms, asleep 0.03 ms (``benchmarks/physics_floor.py``). An object that
-        touches it wakes it, and the step is then the full one.
+        playback) then costs a physics step almost nothing: with an object lying on the
+        table, a step costs 275 us with the HiroNX awake and 31 us with it asleep
+        (``benchmarks/physics_floor.py``). An object that touches it wakes it, and the step
+        is then the full one.
         """
         uid = self.body_id(name)
         for state in (pb.ACTIVATION_STATE_ENABLE_SLEEPING, pb.ACTIVATION_STATE_SLEEP):
