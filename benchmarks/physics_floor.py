@@ -9,10 +9,6 @@ speed limit the plans are timed with), simulation steps per primitive, the cost 
 (us), the share of ``env.step``'s time spent inside pybullet's step, the primitive steps per
 second measured, and the ceiling: the rate if everything but pybullet's own steps took no
 time at all (1 / (steps per primitive x cost per step)).
-
-Then the cost of one simulation step with the object lying on the table and the robot
-still, awake and asleep (``World.rest``, what kinematic playback does while a released
-object settles), over 240 steps each.
 """
 
 from __future__ import annotations
@@ -26,10 +22,6 @@ import pybullet as pb
 
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, SingleArmExpert, rollout
-from planners.objects import load_object
-from planners.prepare import prepare_object
-from planners.tasks import WORK_SPOT, table_pose
-from regrasp_gym.world import World
 
 
 class _Counted:
@@ -90,24 +82,6 @@ def main() -> None:
             print(f"| {obj} | {env_id} | {stats['steps']} | {stats['robot'] / n:.1f} | {stats['sim'] / n:.0f} | "
                   f"{1e6 * per_step:.0f} | {stats['sim_s'] / max(stats['wall'], 1e-12):.0%} | "
                   f"{stats['steps'] / max(stats['wall'], 1e-12):.2f} | {ceiling:.2f} |", flush=True)
-
-    print("\n| object | us per sim step, robot awake | robot asleep (World.rest) | awake / asleep |")
-    print("|---|---:|---:|---:|")
-    for obj in args.objects:
-        prepared = prepare_object(load_object(obj))
-        cost = []
-        for asleep in (False, True):
-            with World() as world:
-                world.load_object("object", prepared.object.mesh,
-                                  table_pose(prepared.placements.poses[0], 0.0, WORK_SPOT),
-                                  pieces=prepared.object.pieces)
-                world.step(24)  # the object comes to rest on the table
-                if asleep:
-                    world.rest("robot")
-                t = time.perf_counter()
-                world.step(240)
-                cost.append((time.perf_counter() - t) / 240)
-        print(f"| {obj} | {1e6 * cost[0]:.0f} | {1e6 * cost[1]:.0f} | {cost[0] / cost[1]:.1f}x |")
 
 
 if __name__ == "__main__":

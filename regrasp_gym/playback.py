@@ -160,12 +160,11 @@ class Player:
     def settle(self) -> None:
         """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps.
 
-        Without physics playback the robot is never driven, so it sleeps meanwhile (unless the
-        object touches it).
+        The robot stays awake meanwhile, though nothing drives it in kinematic playback: Bullet
+        finds no contacts between two sleeping links, and a robot put to sleep to save the
+        steps' cost went on through itself unseen afterwards (``tests/test_world.py``).
         """
         self.world.forget_contacts(self.object_name)
-        if not self.physics:
-            self.world.rest("robot")
         for done in range(0, self.settle_steps, 12):
             self.world.step(min(12, self.settle_steps - done))
             v, w = self.world.velocity(self.object_name)

@@ -423,19 +423,6 @@ class World:
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
         pb.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
 
-    def rest(self, name: str) -> None:
-        """Let a body's dynamics sleep until something touches it (Bullet's deactivation).
-
-        A body whose joints are set directly and never driven (the robot in kinematic
-        playback) then costs a physics step almost nothing: with an object lying on the
-        table, a step costs 275 us with the HiroNX awake and 31 us with it asleep
-        (``benchmarks/physics_floor.py``). An object that touches it wakes it, and the step
-        is then the full one.
-        """
-        uid = self.body_id(name)
-        for state in (pb.ACTIVATION_STATE_ENABLE_SLEEPING, pb.ACTIVATION_STATE_SLEEP):
-            pb.changeDynamics(uid, -1, activationState=state, physicsClientId=self._client)
-
     def velocity(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """A body's linear (m/s) and angular (rad/s) velocity, world frame."""
         v, w = pb.getBaseVelocity(self.body_id(name), physicsClientId=self._client)

@@ -110,3 +110,28 @@ def test_an_unknown_arm_name_is_refused():
     with World() as world:
         with pytest.raises(ValueError, match="arm"):
             world.set_arm_positions("middle", np.zeros(6))
+
+
+def test_kinematic_playback_sees_self_collisions_after_a_settle():
+    # Bullet finds no contacts between two sleeping links: a robot left asleep after an object
+    # settled would go on through itself unseen. Configurations the planners' model finds
+    # self-colliding must show a self-contact after every settle.
+    from planners.collision import CollisionModel
+    from regrasp_gym.playback import Player
+
+    robot = shared_robot()
+    rng = np.random.default_rng(0)
+    q = np.tile(robot.home, (600, 1))
+    for arm in ("right", "left"):
+        q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
+    bad = q[CollisionModel(robot).check(q, table=False, obstacles=False).collides][:20]
+    assert len(bad) == 20
+    with World() as w:
+        w.load_object("object", trimesh.creation.box((0.05, 0.05, 0.05)), make_pose(None, (0.45, 0.0, 0.95)))
+        player = Player(w, None, "object")  # kinematic playback; settling needs no grasps
+        found = []
+        for qi in bad:
+            player.settle()
+            w.set_joint_positions(qi)
+            found.append(any(c.body_b == "robot" for c in w.contacts("robot")))
+    assert all(found)
