@@ -20,6 +20,7 @@ import numpy as np
 
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout
+from step_timing import time_executed_steps
 
 
 def main() -> None:
@@ -59,16 +60,7 @@ def _measure(env_id: str, obj: str, execution: str, policy_cls, episodes: int, s
         resets.append(time.perf_counter() - t)
     policy = policy_cls(env, seed=seed)
     step_times: list = []
-    inner = env.step
-
-    def timed(action, inner=inner):
-        t = time.perf_counter()
-        out = inner(action)
-        if not out[4]["failure"]:
-            step_times.append(time.perf_counter() - t)
-        return out
-
-    env.step = timed
+    time_executed_steps(env, lambda seconds, out, _: step_times.append(seconds))
     records = rollout(env, policy, episodes, seed=seed)
     env.close()
     return {"reset": 1000 * np.median(resets), "episode": np.median([r["wall_time"] for r in records]),

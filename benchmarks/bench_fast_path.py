@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 
 import numpy as np
@@ -55,6 +56,7 @@ def main() -> None:
     print("|---:|---:|---:|---:|---:|---:|---:|")
     try:
         for n in args.sizes:
+            print(f"batch of {n:,}: IK and collision, compiled and numpy, best of three ...", file=sys.stderr, flush=True)
             cells = []
             for compiled in (True, False):
                 ArmKinematics.FAST_PATH_ROWS = shipped[0] if compiled else 0

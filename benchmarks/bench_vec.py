@@ -75,7 +75,8 @@ def main() -> None:
     print(f"| sync | 1 | {base:.1f} | 1.0x |", flush=True)
     k = len(times) // args.workers * args.workers
     groups = np.asarray(times[:k]).reshape(-1, args.workers)
-    bound = k / groups.max(axis=1).sum() * (base * np.sum(times) / len(times))  # scaled to the measured rate
+    # N steps done in the time of the group's slowest, against N steps one after the other.
+    bound = base * args.workers * groups.mean() / groups.max(axis=1).mean()
     print(f"| lockstep bound (the baseline's step times, {args.workers} at a time) | {args.workers} | {bound:.1f} | "
           f"{bound / base:.2f}x |", flush=True)
     fast, _ = rate(args.env, args.object, args.execution, "async", args.workers, args.steps, args.seed)

@@ -14,6 +14,7 @@ time at all (1 / (steps per primitive x cost per step)).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import gymnasium as gym
@@ -22,6 +23,7 @@ import pybullet as pb
 
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, SingleArmExpert, rollout
+from step_timing import time_executed_steps
 
 
 class _Counted:
@@ -51,25 +53,20 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for obj in args.objects:
         for env_id, expert in (("SingleArmRegrasp-v0", SingleArmExpert), ("DualArmRegrasp-v0", DualArmExpert)):
+            print(f"{obj}, {env_id}: {args.episodes} physics episodes of the expert ...", file=sys.stderr, flush=True)
             env = gym.make(env_id, object=obj, execution="physics")
             env.reset(seed=args.seed)  # warm: cache loaded, robot model built
             counter = _Counted()
-            inner = env.step
             stats = {"steps": 0, "wall": 0.0, "sim": 0, "sim_s": 0.0, "robot": 0.0}
 
-            def timed(action, inner=inner, counter=counter, stats=stats):
-                c0, s0 = counter.calls, counter.seconds
-                t = time.perf_counter()
-                out = inner(action)
-                if not out[4]["failure"]:
-                    stats["wall"] += time.perf_counter() - t
-                    stats["steps"] += 1
-                    stats["sim"] += counter.calls - c0
-                    stats["sim_s"] += counter.seconds - s0
-                    stats["robot"] += out[4]["duration"]
-                return out
+            def record(seconds, out, before, counter=counter, stats=stats):
+                stats["wall"] += seconds
+                stats["steps"] += 1
+                stats["sim"] += counter.calls - before[0]
+                stats["sim_s"] += counter.seconds - before[1]
+                stats["robot"] += out[4]["duration"]
 
-            env.step = timed
+            time_executed_steps(env, record, before=lambda counter=counter: (counter.calls, counter.seconds))
             pb.stepSimulation = counter
             try:
                 rollout(env, expert(env, seed=args.seed), args.episodes, seed=args.seed)
