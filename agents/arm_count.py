@@ -42,6 +42,18 @@ def _network(n_in: int, hidden: int):
 
 
 @dataclass
+class Labels:
+    """What the network learns, per task (N tasks): each mode's success probability (N, 2) in [0, 1] and robot
+    time (N, 2) s (learned where the mode succeeds), the probability that dual arm is the faster (N,) and the
+    weight of that race in the loss (N,), zero where not both modes succeed. Mode 0 single, 1 dual."""
+
+    success: np.ndarray
+    time: np.ndarray
+    dual_faster: np.ndarray
+    race: np.ndarray
+
+
+@dataclass
 class Outcomes:
     """Both modes' outcomes on N tasks: success (N,) and robot time (N,) seconds (meaningful where successful)."""
 
@@ -64,6 +76,16 @@ class Outcomes:
     def decidable(self) -> np.ndarray:
         """Tasks where the choice matters: some mode succeeds (where neither does, both choices fail alike)."""
         return self.single_success | self.dual_success
+
+    def rates(self) -> np.ndarray:
+        """Each mode's success (N, 2) as a rate of its one plan: 0 or 1."""
+        return np.stack([self.single_success, self.dual_success], axis=1).astype(float)
+
+    def labels(self) -> Labels:
+        """One plan per mode and task: successes as 0/1, the race where both succeed."""
+        success = self.rates()
+        return Labels(success, np.stack([self.single_time, self.dual_time], axis=1),
+                      (self.dual_time < self.single_time).astype(float), success.min(axis=1))
 
 
 def evaluate(choice: np.ndarray, out: Outcomes) -> dict:
@@ -107,16 +129,21 @@ class ArmCountPredictor:
         self._objects: dict = {}  # per object: its feature context
 
     # -- learning --------------------------------------------------------------------------
-    def fit(self, features: np.ndarray, out: Outcomes, epochs: int = 100, lr: float = 3e-3,
+    def fit(self, features: np.ndarray, out, epochs: int = 100, lr: float = 3e-3,
             weight_decay: float = 1e-4) -> list[float]:
-        """Train on features (N, F) and both modes' outcomes; the loss per epoch (full batch, Adam)."""
+        """Train on features (N, F) and both modes' outcomes (``Outcomes``, or ``SeededOutcomes`` of several
+        planner seeds, whose success rates and ties are learned as such); the loss per epoch (full batch, Adam)."""
         torch = _torch()
-        self.mean, self.std = features.mean(axis=0), features.std(axis=0) + 1e-9
+        labels = out.labels()
+        # A feature constant over the training tasks says nothing: it is centred, not scaled (scaled by its
+        # zero spread, any other value on an unseen object would be enormous).
+        std = features.std(axis=0)
+        self.mean, self.std = features.mean(axis=0), np.where(std > 1e-6, std, 1.0)
         x = torch.tensor((features - self.mean) / self.std)
-        y = torch.tensor(np.stack([out.single_success, out.dual_success], axis=1).astype(float))
-        t = torch.tensor(np.log1p(np.stack([out.single_time, out.dual_time], axis=1)))
-        both = torch.tensor((out.single_success & out.dual_success).astype(float))
-        faster = torch.tensor((out.dual_time < out.single_time).astype(float))
+        y = torch.tensor(labels.success)
+        t = torch.tensor(np.log1p(np.nan_to_num(labels.time)))
+        both = torch.tensor(labels.race)
+        faster = torch.tensor(labels.dual_faster)
         opt = torch.optim.Adam(self.net.parameters(), lr=lr, weight_decay=weight_decay)
         bce = torch.nn.BCEWithLogitsLoss()
         losses = []
@@ -124,7 +151,8 @@ class ArmCountPredictor:
             opt.zero_grad()
             z = self.net(x)
             # Time is learned only where the mode succeeded (a failure has no robot time).
-            time_loss = (((z[:, 2:4] - t) ** 2) * y).sum() / y.sum().clamp(min=1)
+            seen = (y > 0).double()
+            time_loss = (((z[:, 2:4] - t) ** 2) * seen).sum() / seen.sum().clamp(min=1)
             # Which mode is faster, learned where both succeed: the choice then turns on it.
             race = (torch.nn.functional.binary_cross_entropy_with_logits(z[:, 4], faster, reduction="none")
                     * both).sum() / both.sum().clamp(min=1)
@@ -154,7 +182,7 @@ class ArmCountPredictor:
         Returns {"choice": "single"|"dual", "p_single", "p_dual", "p_dual_faster", "time_single", "time_dual"}
         (times in s).
         """
-        ctx = self._context(obj)
+        ctx = self.context(obj)
         n = len(ctx.prepared.placements)
         for k in (init, goal):
             if not 0 <= k < n:
@@ -163,7 +191,7 @@ class ArmCountPredictor:
         r = self.predict_features(f[None])
         return {"choice": MODES[int(r["choice"][0])], **{k: float(v[0]) for k, v in r.items() if k != "choice"}}
 
-    def _context(self, obj):
+    def context(self, obj):
         """An object's feature context (prepared model, hand-over set, reach tables), kept for the next tasks on it
         (all come from the disk cache after the first time)."""
         from planners.objects import ObjectModel, load_object

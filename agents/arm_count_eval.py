@@ -7,6 +7,12 @@ balanced accuracy against the oracle's choice (where at least one mode succeeds)
 success rate and the regret in success-rate points and robot seconds. A second oracle
 knows each mode's success and number of steps but not its robot time. ``train/train_arm_count.py``
 is the command line.
+
+A dataset collected with several planner seeds per task is learned from its success
+rates and ties (``agents.tie_oracle``), and gets two more comparisons: against the
+tie-aware oracle per task, and per object (``agents.object_choice``): each held-out
+object's success rates with one arm and with two, predicted against measured, and the
+recommendation they give.
 """
 
 from __future__ import annotations
@@ -15,6 +21,18 @@ import numpy as np
 
 from .arm_count import ArmCountPredictor, Outcomes, baselines, evaluate
 from .dataset import load_dataset
+from .object_choice import ObjectRates, object_metrics, object_rates
+from .tie_oracle import SeededOutcomes, evaluate_tie_aware, tie_aware_oracle
+
+
+def seeded(arrays: dict) -> bool:
+    """Whether a dataset has several planner seeds per task (the tie-aware oracle's data)."""
+    return "single_success_seeds" in arrays
+
+
+def outcomes_of(arrays: dict, rows):
+    """What the predictor learns from: every planner seed where there are several, else the one plan."""
+    return SeededOutcomes.of(arrays, rows) if seeded(arrays) else Outcomes.of(arrays, rows)
 
 
 def split_objects(arrays: dict, test_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -55,8 +73,53 @@ def train_and_evaluate(data, test_fraction: float = 0.25, seed: int = 0, epochs:
     arrays, _ = load_dataset(data)
     train, test = split_objects(arrays, test_fraction, seed)
     model = ArmCountPredictor(hidden=hidden, seed=seed)
-    losses = model.fit(arrays["features"][train], Outcomes.of(arrays, train), epochs=epochs)
+    losses = model.fit(arrays["features"][train], outcomes_of(arrays, train), epochs=epochs)
     return model, losses, compare(model, arrays, test), (int(train.sum()), int(test.sum()))
+
+
+def compare_tie_aware(model: ArmCountPredictor, arrays: dict, rows) -> dict:
+    """{method: tie-aware metrics} of the predictor, the trivial rules, the one-plan oracle (the first seed's
+    outcomes) and the tie-aware oracle on the given tasks."""
+    X, out = arrays["features"][rows], SeededOutcomes.of(arrays, rows)
+    table = {"predictor": evaluate_tie_aware(model.predict_features(X)["choice"], out)}
+    for name, choice in baselines(X).items():
+        table[name] = evaluate_tie_aware(choice, out)
+    table["one-plan oracle (first seed)"] = evaluate_tie_aware(Outcomes.of(arrays, rows).oracle(), out)
+    table["tie-aware oracle"] = evaluate_tie_aware(tie_aware_oracle(out), out)
+    return table
+
+
+def compare_objects(model: ArmCountPredictor, arrays: dict, rows, train_rows) -> tuple[ObjectRates, dict]:
+    """Per held-out object (the given tasks), predicted against measured success rates; and {method: object
+    metrics} of the predictor and of the training objects' mean rates given to every object."""
+    r = model.predict_features(arrays["features"][rows])
+    rates = object_rates(arrays["object"][rows], outcomes_of(arrays, rows).rates(),
+                         np.stack([r["p_single"], r["p_dual"]], axis=1), arrays.get("object_names"))
+    train = outcomes_of(arrays, train_rows).rates()
+    train_rates = object_rates(arrays["object"][train_rows], train, train)
+    constant = ObjectRates(rates.names, rates.tasks, rates.measured,
+                           np.tile(train_rates.measured.mean(axis=0), (len(rates.names), 1)))
+    return rates, {"predictor": object_metrics(rates), "training objects' mean rates": object_metrics(constant)}
+
+
+def format_tie_table(table: dict) -> str:
+    """Tie-aware metrics as a Markdown table, a row per method."""
+    lines = ["| method | tie-aware accuracy | success | success regret (points) | time regret (s) |",
+             "|---|---:|---:|---:|---:|"]
+    for name, m in table.items():
+        lines.append(f"| {name} | {100 * m['tie_accuracy']:.1f}% | {100 * m['success']:.1f}% | "
+                     f"{m['success_regret']:.2f} | {m['time_regret']:.2f} |")
+    return "\n".join(lines)
+
+
+def format_object_metrics(table: dict) -> str:
+    """Object-level metrics as a Markdown table, a row per method."""
+    lines = ["| method | objects | mean absolute error (points) | single | dual | recommendation right |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for name, m in table.items():
+        lines.append(f"| {name} | {m['objects']} | {m['mae_points']:.1f} | {m['mae_single_points']:.1f} | "
+                     f"{m['mae_dual_points']:.1f} | {100 * m['recommendation_accuracy']:.0f}% |")
+    return "\n".join(lines)
 
 
 def format_table(table: dict) -> str:

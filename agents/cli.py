@@ -263,7 +263,7 @@ def _compare(args: argparse.Namespace) -> int:
     try:
         config = CompareConfig(objects=tuple(args.objects), planners=tuple(args.planners), trials=trials,
                                seed=args.seed, placements=args.placements, max_placements=args.max_placements,
-                               validate=not args.no_validate, scale=args.scale)
+                               validate=not args.no_validate, scale=args.scale, planner_seeds=args.planner_seeds)
         log = run_compare(config, args.out, workers=args.workers, backend=args.backend,
                           progress=not args.no_progress, ray_address=args.ray_address)
         found = write_outputs(args.out)
@@ -331,8 +331,14 @@ def _choose(args: argparse.Namespace) -> int:
 
         from planners.objects import load_object
 
+        if (args.init is None) != (args.goal is None):
+            raise ValueError("give both --init and --goal for a task, or neither for the whole object")
+        if args.init is not None and args.plot:
+            raise ValueError("--plot draws a whole object's grid: leave out --init and --goal")
         model = ArmCountPredictor.load(args.model or SHIPPED)
         obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
+        if args.init is None:
+            return _choose_object(args, model, obj)
         r = model.predict(obj, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
     except (ValueError, RuntimeError, FileNotFoundError) as e:
         print(f"regrasp choose: {e}", file=sys.stderr)
@@ -344,6 +350,29 @@ def _choose(args: argparse.Namespace) -> int:
           f"{'s' if r['choice'] == 'dual' else ''} (success: single {100 * r['p_single']:.0f}%, dual "
           f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s; "
           f"dual the faster: {100 * r['p_dual_faster']:.0f}%)")
+    return 0
+
+
+def _choose_object(args: argparse.Namespace, model, obj) -> int:
+    """``regrasp choose OBJECT`` without a task: the predicted success rates over the object's placement grid."""
+    from .object_choice import choice_figure, choose_object
+
+    answer = choose_object(model, obj, trials=args.trials, seed=args.seed)
+    answer["object"] = args.object
+    if args.plot:
+        try:
+            written = choice_figure(answer, model.context(obj).prepared, Path(args.plot).with_suffix(""),
+                                    suffixes=(Path(args.plot).suffix or ".png",))
+        except (OSError, ValueError) as e:
+            raise ValueError(f"cannot draw into {args.plot}: {e}") from None
+        answer["figure"] = str(written[0])
+    if args.json:
+        print(json.dumps(answer, indent=2))
+        return 0
+    print(f"{args.object}: {answer['recommendation']} (predicted success over {len(answer['grid']['placements'])}"
+          f" x {len(answer['grid']['placements'])} placement cells, {args.trials} yaws each: single "
+          f"{100 * answer['single']['success_rate']:.0f}%, dual {100 * answer['dual']['success_rate']:.0f}%)"
+          + (f"; figure in {answer['figure']}" if args.plot else ""))
     return 0
 
 
@@ -431,11 +460,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
-def _task_arguments(p: argparse.ArgumentParser) -> None:
+def _task_arguments(p: argparse.ArgumentParser, required: bool = True) -> None:
     """An object and a task on it: placements (see 'regrasp info') and yaws in degrees."""
     p.add_argument("object", help="a built-in object or a mesh file")
-    p.add_argument("--init", type=int, required=True, help="initial placement index (see 'regrasp info')")
-    p.add_argument("--goal", type=int, required=True, help="goal placement index")
+    whole = "" if required else "; without --init and --goal, the whole object's placement grid"
+    p.add_argument("--init", type=int, required=required, help=f"initial placement index (see 'regrasp info'){whole}")
+    p.add_argument("--goal", type=int, required=required, help="goal placement index")
     p.add_argument("--init-yaw", type=_finite, default=0.0,
                    help="initial yaw about the vertical, in degrees (the Python API takes radians; default 0)")
     p.add_argument("--goal-yaw", type=_finite, default=0.0, help="goal yaw about the vertical, in degrees (default 0)")
@@ -509,6 +539,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
     cmp.add_argument("--trials", type=_count, help="random-yaw trials per cell (default 100, or 10 with --quick)")
     cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
+    cmp.add_argument("--planner-seeds", type=_count, default=1,
+                     help="plan every trial this many times, each with its own planner seed (default 1)")
     cmp.add_argument("--placements", choices=["stable", "all"], default="stable",
                      help="the grid: the most stable placements (up to --max-placements) or every one")
     cmp.add_argument("--max-placements", type=_count, default=4, help="the grid's size with --placements stable (default 4)")
@@ -531,9 +563,15 @@ def build_parser() -> argparse.ArgumentParser:
     objs.add_argument("--cad-part", action="store_true",
                       help="write the CAD-like part instead: cad_box.stl, in millimetres, with draft and fillets")
     objs.set_defaults(func=_objects)
-    choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer")
-    _task_arguments(choose)
+    choose = sub.add_parser("choose", help="single or dual arm? the learned arm-count predictor's answer, for a task "
+                                           "or for a whole object")
+    _task_arguments(choose, required=False)
     choose.add_argument("--model", help="a model file (default: the shipped one)")
+    choose.add_argument("--trials", type=_count, default=10,
+                        help="for a whole object: random yaws per (initial, goal) cell (default 10)")
+    choose.add_argument("--seed", type=_seed, default=0, help="for a whole object: the yaws' seed")
+    choose.add_argument("--plot", type=_path, help="for a whole object: draw the per-cell predictions into this "
+                                                   "image file (PNG, SVG, PDF)")
     _mesh_arguments(choose)
     choose.add_argument("--json", action="store_true", help="print JSON")
     choose.set_defaults(func=_choose)

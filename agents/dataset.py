@@ -5,6 +5,10 @@ Built from a comparison run's results table (``regrasp_gym.experiment``): one ro
 (``agents.features``), an index into per-(object, placement) point clouds, and for each
 planner its success, planning time, robot time, failure reason and number of steps. Stored as one NPZ
 beside a JSON of its configuration and the feature version.
+
+A run with several planner seeds per task (``regrasp compare --planner-seeds K``) also gives,
+per planner, ``{planner}_success_seeds``, ``_execution_time_seeds`` and ``_steps_seeds`` of
+shape (tasks, K); the plain arrays are those of the first seed, as a one-seed run has them.
 """
 
 from __future__ import annotations
@@ -31,10 +35,13 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
     rows = read_results(results_dir / RESULTS)
     planners = list(config["planners"])
     objects = list(config["objects"])
-    tasks: dict[tuple, dict] = {}
+    seeds = int(config.get("planner_seeds", 1))
+    runs: dict[tuple, dict] = {}  # task -> (planner, repeat) -> row
     for r in rows:
-        tasks.setdefault(tuple(r[k] for k in TASK_KEY), {})[r["planner"]] = r
-    keys = sorted(k for k, v in tasks.items() if all(p in v for p in planners))  # complete tasks only
+        runs.setdefault(tuple(r[k] for k in TASK_KEY), {})[(r["planner"], r["repeat"])] = r
+    # Complete tasks only: every planner with every seed.
+    keys = sorted(k for k, v in runs.items() if all((p, s) in v for p in planners for s in range(seeds)))
+    tasks = {k: {p: runs[k][(p, 0)] for p in planners} for k in keys}
     clouds, cloud_index, features = [], {}, []
     prepared = {}
     for name in objects:
@@ -66,10 +73,14 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
         arrays[f"{p}_execution_time"] = np.array([tasks[k][p]["execution_time"] for k in keys])
         arrays[f"{p}_failure"] = np.array([tasks[k][p]["failure"] for k in keys], dtype=str)
         arrays[f"{p}_steps"] = np.array([tasks[k][p]["steps"] for k in keys], dtype=np.int64)
+        if seeds > 1:
+            for column, kind in (("success", bool), ("execution_time", np.float64), ("steps", np.int64)):
+                arrays[f"{p}_{column}_seeds"] = np.array(
+                    [[runs[k][(p, s)][column] for s in range(seeds)] for k in keys], dtype=kind).reshape(-1, seeds)
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **arrays)
     meta = {"feature_version": FEATURE_VERSION, "features": list(FEATURES), "cloud_points": cloud_points,
-            "tasks": len(keys), "results": str(results_dir), "config": config}
+            "tasks": len(keys), "planner_seeds": seeds, "results": str(results_dir), "config": config}
     out.with_suffix(".json").write_text(json.dumps(meta, indent=2))
     return arrays
 

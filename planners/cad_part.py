@@ -27,6 +27,48 @@ def rounded_rectangle(length: float, width: float, radius: float, per_corner: in
     return np.concatenate(out)
 
 
+def drafted_loop(length: float, width: float, fillet: float, draft: float, z: float, inset: float,
+                 per_corner: int) -> np.ndarray:
+    """Points (4 * per_corner, 3) around a drafted wall's face at height z, counter-clockwise, centred.
+
+    At z = 0 the face is the rounded rectangle ``length`` x ``width`` with corners of radius
+    ``fillet``, moved inwards by ``inset``; it leans out by ``draft`` (rad) as z rises. The
+    corners' centres stay put, so every point moves along its own normal: the faces between
+    two such loops are planar quads (the convex pieces of a drafted wall are exact).
+    """
+    d = 2 * (z * np.tan(draft) - inset)
+    ring = rounded_rectangle(length + d, width + d, max(fillet + d / 2, 0.5), per_corner)
+    return np.column_stack([ring, np.full(len(ring), z)])
+
+
+def drafted_block(length: float, width: float, height: float, draft: float, fillet: float,
+                  per_corner: int = 6) -> trimesh.Trimesh:
+    """A solid moulded block (millimetres): the rounded rectangle ``length`` x ``width`` (corner radius
+    ``fillet``) at its base, its sides leaning out by ``draft`` (rad) up to ``height``. Convex, so it is its
+    own convex piece."""
+    if not 0 <= draft < np.radians(30) or min(length, width, height) <= 0 or not 0 < fillet < min(length, width) / 2:
+        raise ValueError("the block needs positive sizes, corners rounder than zero and smaller than its "
+                         "width, and a draft under 30 degrees")
+    ends = [drafted_loop(length, width, fillet, draft, z, 0.0, per_corner) for z in (0.0, height)]
+    return trimesh.convex.convex_hull(np.concatenate(ends))
+
+
+def drafted_box_pieces(length: float = 70.0, width: float = 50.0, height: float = 35.0, wall: float = 4.0,
+                       floor: float = 4.0, draft: float = np.radians(5.0), fillet: float = 6.0,
+                       per_corner: int = 96) -> list[trimesh.Trimesh]:
+    """The exact convex pieces of ``drafted_box`` with the same sizes: its floor slab and, between each
+    two neighbouring points of the rim, a segment of the wall from the floor to the rim."""
+    outer = [drafted_loop(length, width, fillet, draft, z, 0.0, per_corner) for z in (floor, height)]
+    inner = [drafted_loop(length, width, fillet, draft, z, wall, per_corner) for z in (floor, height)]
+    base = drafted_loop(length, width, fillet, draft, 0.0, 0.0, per_corner)
+    pieces = [trimesh.convex.convex_hull(np.concatenate([base, outer[0]]))]
+    n = len(base)
+    for i in range(n):
+        k = [i, (i + 1) % n]
+        pieces.append(trimesh.convex.convex_hull(np.concatenate([ring[k] for ring in outer + inner])))
+    return pieces
+
+
 def drafted_box(length: float = 70.0, width: float = 50.0, height: float = 35.0, wall: float = 4.0,
                 floor: float = 4.0, draft: float = np.radians(5.0), fillet: float = 6.0, per_corner: int = 96,
                 rings: int = 24) -> trimesh.Trimesh:
@@ -41,12 +83,9 @@ def drafted_box(length: float = 70.0, width: float = 50.0, height: float = 35.0,
             or fillet <= wall:
         raise ValueError("the box needs positive sizes, a floor below its rim, corners rounder than its wall "
                          "is thick and a draft under 30 degrees")
-    grow = np.tan(draft)
 
     def loop(z: float, inset: float) -> np.ndarray:
-        d = 2 * (z * grow - inset)
-        ring = rounded_rectangle(length + d, width + d, max(fillet + d / 2, 0.5), per_corner)
-        return np.column_stack([ring, np.full(len(ring), z)])
+        return drafted_loop(length, width, fillet, draft, z, inset, per_corner)
 
     n = 4 * per_corner
     # Outer wall from the floor up, rim, pocket wall from the rim down, pocket floor. Both

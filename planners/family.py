@@ -1,5 +1,6 @@
 """A procedural family of objects for learning: L- and T-shapes, U-channels, boxes, open boxes,
-tubes, cylinders, prisms and unions of boxes, each drawn from a seed.
+tubes, cylinders, prisms, unions of boxes, and moulded parts (solid blocks and open boxes with
+draft angles and rounded corners, as injection-moulded CAD parts have), each drawn from a seed.
 
 Dimensions (metres) are drawn so that some of an object's faces are closer together than
 the gripper's stroke and some are not: the hand can take it across its thin sides but not
@@ -20,7 +21,10 @@ import trimesh
 from .kinematics import shared_robot
 from .objects import ObjectModel, load_object, write_pieces
 
-KINDS = ("l_shape", "t_shape", "u_channel", "box", "open_box", "tube", "cylinder", "prism", "box_union")
+KINDS = ("l_shape", "t_shape", "u_channel", "box", "open_box", "tube", "cylinder", "prism", "box_union",
+         "moulded_block", "moulded_box")
+# Draft of moulded parts: the 1-3 degrees that mould makers give faces that slide out of the mould.
+DRAFT_DEGREES = (1.0, 3.0)
 
 
 @dataclass(frozen=True)
@@ -135,6 +139,8 @@ def _draw(kind: str, rng: np.random.Generator):
         sections = 2 * int(rng.integers(10, 17)) if kind == "cylinder" else int(rng.choice([6, 8]))
         mesh = trimesh.creation.cylinder(radius=U(0.015, 0.035), height=U(0.09, 0.15), sections=sections)
         return mesh, [mesh]
+    elif kind in ("moulded_block", "moulded_box"):
+        return _moulded(kind, rng)
     elif kind == "box_union":
         lo = np.zeros(3)
         hi = np.array([U(0.02, 0.06), U(0.02, 0.06), U(0.02, 0.06)])
@@ -148,6 +154,24 @@ def _draw(kind: str, rng: np.random.Generator):
     else:
         raise ValueError(f"unknown kind {kind!r}; the kinds are {KINDS}")
     return box_union_mesh(boxes), [_box(lo, hi) for lo, hi in boxes]
+
+
+def _moulded(kind: str, rng: np.random.Generator) -> tuple[trimesh.Trimesh, list]:
+    """A moulded part and its exact convex pieces, metres (drawn in millimetres, as CAD is, then scaled)."""
+    from .cad_part import drafted_block, drafted_box, drafted_box_pieces
+
+    U = rng.uniform
+    draft = np.radians(U(*DRAFT_DEGREES))
+    if kind == "moulded_block":
+        mesh = drafted_block(U(95, 140), U(25, 60), U(25, 60), draft, U(3, 8))
+        pieces = [mesh]
+    else:
+        wall = U(4, 8)
+        size = dict(length=U(95, 130), width=U(50, 75), height=U(30, 60), wall=wall, floor=U(4, 8), draft=draft,
+                    fillet=U(wall + 2, 12), per_corner=4)
+        mesh, pieces = drafted_box(**size, rings=1), drafted_box_pieces(**size)
+    scale = np.diag([1e-3, 1e-3, 1e-3, 1.0])
+    return mesh.copy().apply_transform(scale), [p.copy().apply_transform(scale) for p in pieces]
 
 
 def _fits_some_but_not_all(mesh: trimesh.Trimesh) -> bool:

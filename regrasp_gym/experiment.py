@@ -71,6 +71,7 @@ class PlanRecord:
     rotation_error: float = np.nan
     contacts: int = 0
     validation_time: float = 0.0
+    repeat: int = 0  # which of the task's planner seeds (0 is the one of a single-seed run)
 
     @classmethod
     def of(cls, trial: Trial, planner: str, plan: Plan, planning_time: float) -> PlanRecord:
@@ -80,7 +81,7 @@ class PlanRecord:
                    *(plan.timing.get(k, 0.0) for k in ("ik", "graph", "search", "motion")),
                    plan.researches, plan.handovers_tried,
                    *(plan.handovers_rejected.get(k, 0) for k in ("grasps", "hands", "arms")),
-                   len(plan.steps), len({s.arm for s in plan.steps}), plan.execution_time)
+                   len(plan.steps), len({s.arm for s in plan.steps}), plan.execution_time, repeat=trial.repeat)
 
     def judged(self, report: PlaybackReport, seconds: float) -> None:
         """Take the judge's verdict on the plan's playback (it took ``seconds``)."""
@@ -91,7 +92,9 @@ class PlanRecord:
 
 
 COLUMNS = tuple(f.name for f in fields(PlanRecord))
-KEY = ("object", "init", "goal", "trial", "planner")
+KEY = ("object", "init", "goal", "trial", "repeat", "planner")
+# A table written before there were planner seeds: every column but the last, each row repeat 0.
+_SINGLE_SEED_COLUMNS = COLUMNS[:-1]
 TIMES = ("planning_time", "time_ik", "time_graph", "time_search", "time_motion", "validation_time")  # wall clock
 _TYPES = {f.name: {"int": int, "float": float, "bool": bool, "str": str}[f.type] for f in fields(PlanRecord)}
 
@@ -102,6 +105,8 @@ class CompareConfig:
 
     ``placements`` 'stable' uses each object's ``max_placements`` most stable placements
     (the paper's grid), 'all' every one. ``validate`` plays every plan back in pybullet.
+    ``planner_seeds`` plans every task (the same yaws) that many times, each with its own
+    planner seed: how much an outcome owes to the planners' randomness (IK seeds, RRT).
     """
 
     objects: tuple = BUILTIN_OBJECTS
@@ -113,6 +118,7 @@ class CompareConfig:
     validate: bool = True
     arm: str = "right"  # the single-arm planner's arm
     scale: float = 1.0  # multiplies every object's mesh (0.001 for meshes in millimetres)
+    planner_seeds: int = 1
 
     def __post_init__(self):
         # An object or planner named twice is one: its cells would otherwise be run and counted twice.
@@ -123,8 +129,8 @@ class CompareConfig:
             raise ValueError(f"planners must be among {PLANNERS}, got {list(self.planners)}")
         if not self.objects:
             raise ValueError("no objects to compare")
-        if self.trials < 1 or self.max_placements < 1:
-            raise ValueError("trials and max_placements must be at least 1")
+        if self.trials < 1 or self.max_placements < 1 or self.planner_seeds < 1:
+            raise ValueError("trials, max_placements and planner_seeds must be at least 1")
         if self.placements not in ("stable", "all"):
             raise ValueError("placements must be 'stable' or 'all'")
         if not (np.isfinite(self.scale) and self.scale > 0):
@@ -135,14 +141,18 @@ class CompareConfig:
         d = asdict(self)
         d.pop("trials")
         d["objects"], d["planners"] = list(self.objects), list(self.planners)
-        if self.scale == 1.0:  # as folders written before there was a scale say it, so that they resume
+        # As folders written before there were these options say it, so that they resume.
+        if self.scale == 1.0:
             d.pop("scale")
+        if self.planner_seeds == 1:
+            d.pop("planner_seeds")
         return d
 
 
 @dataclass(frozen=True)
 class Trial:
-    """One task of the grid: object, cell (placement indices), trial index, yaws (rad), planner seed."""
+    """One task of the grid: object, cell (placement indices), trial index, yaws (rad), planner seed, and which
+    of the task's planner seeds this is (``repeat``)."""
 
     object: str
     init: int
@@ -151,6 +161,7 @@ class Trial:
     init_yaw: float
     goal_yaw: float
     seed: int
+    repeat: int = 0
 
     @property
     def task(self) -> Task:
@@ -172,7 +183,9 @@ def make_trials(obj: str, n_placements: int, config: CompareConfig) -> list[Tria
             for k in range(config.trials):
                 rng = np.random.default_rng([config.seed, tag, i, j, k])
                 yaws = rng.uniform(-np.pi, np.pi, 2)
-                out.append(Trial(obj, i, j, k, float(yaws[0]), float(yaws[1]), int(rng.integers(2**62))))
+                seeds = [int(rng.integers(2**62))] + [int(np.random.default_rng([config.seed, tag, i, j, k, r])
+                                                          .integers(2**62)) for r in range(1, config.planner_seeds)]
+                out += [Trial(obj, i, j, k, float(yaws[0]), float(yaws[1]), s, r) for r, s in enumerate(seeds)]
     return out
 
 
@@ -242,10 +255,11 @@ def read_results(path: Path) -> list[dict]:
         reader = csv.DictReader(f)
         if reader.fieldnames is None:
             return []
-        if tuple(reader.fieldnames) != COLUMNS:
+        if tuple(reader.fieldnames) not in (COLUMNS, _SINGLE_SEED_COLUMNS):
             raise ValueError(f"{path} is not a results table of this version (columns {reader.fieldnames})")
+        single_seed = tuple(reader.fieldnames) == _SINGLE_SEED_COLUMNS
         rows, seen = [], set()
-        for r in (_parse(row) for row in reader):
+        for r in (_parse({**row, "repeat": "0"} if single_seed else row) for row in reader):
             if r is not None and (key := tuple(r[k] for k in KEY)) not in seen:
                 seen.add(key)
                 rows.append(r)
@@ -255,7 +269,8 @@ def read_results(path: Path) -> list[dict]:
 def wanted_rows(rows: list[dict], config: CompareConfig) -> list[dict]:
     """The rows a configuration asks for: its objects and planners, its trials (a folder may hold more)."""
     objects, planners = set(config.objects), set(config.planners)
-    return [r for r in rows if r["object"] in objects and r["planner"] in planners and r["trial"] < config.trials]
+    return [r for r in rows if r["object"] in objects and r["planner"] in planners and r["trial"] < config.trials
+            and r["repeat"] < config.planner_seeds]
 
 
 def _write_rows(path: Path, rows: list[dict], header: bool, mode: str = "a") -> None:
@@ -368,11 +383,11 @@ def _run(config: CompareConfig, out: Path, workers: int, backend: str, progress:
 
             handover_set(prepared)
         pending += [t for t in make_trials(obj, n, config)
-                    if any((obj, t.init, t.goal, t.index, p) not in seen for p in config.planners)]
+                    if any((obj, t.init, t.goal, t.index, t.repeat, p) not in seen for p in config.planners)]
     # The table is rewritten from its whole rows: a line cut short by an interruption goes, and so
     # do the rows of a trial whose planners were only partly stored (it runs again whole).
-    redo = {(t.object, t.init, t.goal, t.index) for t in pending}
-    kept = [r for r in done if tuple(r[k] for k in KEY[:4]) not in redo]
+    redo = {(t.object, t.init, t.goal, t.index, t.repeat) for t in pending}
+    kept = [r for r in done if tuple(r[k] for k in KEY[:5]) not in redo]
     _write_rows(out / "results.tmp", kept, header=True, mode="w")
     os.replace(out / "results.tmp", out / RESULTS)
     log = RunLog(workers=workers, backend=backend, skipped=len(kept))

@@ -48,13 +48,37 @@ def draw_placement(ax, mesh, pose: np.ndarray, colour: str = "#9aa7b8") -> None:
 def comparison_figure(name: str, prepared, grid: list[int], stats: dict[tuple, CellStats], planners,
                       out_stem: Path) -> list[Path]:
     """Draw one object's grid and save it as PNG and SVG (``out_stem`` plus the suffix); the paths."""
+    texts, shades = {}, {}
+    for i in grid:
+        for j in grid:
+            single, dual = stats.get((name, i, j, "single")), stats.get((name, i, j, "dual"))
+            shades[i, j] = verdict(dual, single) if single is not None and dual is not None else 0
+            texts[i, j] = []
+            for p in planners:
+                s = stats.get((name, i, j, p))
+                if s is not None:
+                    t = "—" if np.isnan(s.planning_time) else f"{s.planning_time:.2f}s"
+                    texts[i, j].append((f"{LABELS[p]} {100 * s.rate:.0f}%  {t}", COLOURS[p]))
+    n = next(iter(stats.values())).n if stats else 0
+    legend = ", ".join(f"{LABELS[p]} = {p}" for p in planners)
+    title = (f"{name}: success rate and mean planning time per task ({n} random-yaw trials per cell)\n"
+             f"{legend}; green: dual-arm better than single-arm, purple: worse")
+    return grid_figure(prepared, grid, texts, shades, title, out_stem)
+
+
+def grid_figure(prepared, grid: list[int], texts: dict[tuple, list], shades: dict[tuple, int], title: str,
+                out_stem: Path, suffixes=(".png", ".svg")) -> list[Path]:
+    """An object's grid of (initial, goal) placement cells with the placements drawn along its edges: per
+    cell (i, j) the lines ``texts[i, j]`` as (text, colour) and the shade ``shades[i, j]`` (+1 green, -1
+    purple, 0 white). Saved as ``out_stem`` plus each suffix; the paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     P = len(grid)
-    size = 1.35 + 0.28 * len(planners)
+    lines = max((len(v) for v in texts.values()), default=1)
+    size = 1.35 + 0.28 * lines
     fig = plt.figure(figsize=(1.2 + size * P, 1.4 + size * P))
     gs = fig.add_gridspec(P + 1, P + 1, width_ratios=[0.8] + [1] * P, height_ratios=[0.8] + [1] * P,
                           wspace=0.05, hspace=0.05)
@@ -69,22 +93,13 @@ def comparison_figure(name: str, prepared, grid: list[int], stats: dict[tuple, C
             ax = fig.add_subplot(gs[a + 1, b + 1])
             ax.set_xticks([])
             ax.set_yticks([])
-            single, dual = stats.get((name, i, j, "single")), stats.get((name, i, j, "dual"))
-            shade = verdict(dual, single) if single is not None and dual is not None else 0
-            ax.set_facecolor(SHADES[shade])
-            for line, p in enumerate(planners):
-                s = stats.get((name, i, j, p))
-                if s is None:
-                    continue
-                t = "—" if np.isnan(s.planning_time) else f"{s.planning_time:.2f}s"
-                ax.text(0.5, 0.78 - line * 0.26, f"{LABELS[p]} {100 * s.rate:.0f}%  {t}", color=COLOURS[p],
-                        ha="center", va="center", fontsize=9, transform=ax.transAxes, family="monospace")
-    n = next(iter(stats.values())).n if stats else 0
-    legend = ", ".join(f"{LABELS[p]} = {p}" for p in planners)
-    fig.suptitle(f"{name}: success rate and mean planning time per task ({n} random-yaw trials per cell)\n"
-                 f"{legend}; green: dual-arm better than single-arm, purple: worse", fontsize=10)
+            ax.set_facecolor(SHADES[shades.get((i, j), 0)])
+            for line, (text, colour) in enumerate(texts.get((i, j), [])):
+                ax.text(0.5, 0.78 - line * 0.26, text, color=colour, ha="center", va="center", fontsize=9,
+                        transform=ax.transAxes, family="monospace")
+    fig.suptitle(title, fontsize=10)
     paths = []
-    for suffix in (".png", ".svg"):
+    for suffix in suffixes:
         path = Path(str(out_stem) + suffix)
         fig.savefig(path, dpi=110, bbox_inches="tight")
         paths.append(path)

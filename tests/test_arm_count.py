@@ -128,7 +128,7 @@ def test_object_contexts_are_kept_by_what_the_object_is(monkeypatch):
     monkeypatch.setattr(arm_count, "object_context", lambda prepared: built.append(prepared.object.name) or
                         prepared.object.name)
     p = ArmCountPredictor()
-    assert p._context(load_object("l_block")) == "l_block"
-    assert p._context(load_object("l_block")) == "l_block"  # another model of the same mesh: kept
-    assert p._context(load_object("box_part")) == "box_part"  # whatever id() the new model has
+    assert p.context(load_object("l_block")) == "l_block"
+    assert p.context(load_object("l_block")) == "l_block"  # another model of the same mesh: kept
+    assert p.context(load_object("box_part")) == "box_part"  # whatever id() the new model has
     assert built == ["l_block", "box_part"]

@@ -20,7 +20,7 @@ def collected(tmp_path_factory, cache, train_script):
     collect_rollouts = train_script("collect_rollouts")
     out = tmp_path_factory.mktemp("rollouts")
     path = collect_rollouts.main(["--family", "2", "--trials", "1", "--placements", "stable", "--max-placements",
-                                  "2", "--workers", "1", "--out", str(out), "--no-progress"])
+                                  "2", "--planner-seeds", "2", "--workers", "1", "--out", str(out), "--no-progress"])
     return out, path
 
 
@@ -40,13 +40,22 @@ def test_collection_stores_every_task_with_its_features_and_outcomes(collected):
     assert np.all((f["reorientation"] >= 0) & (f["reorientation"] <= np.pi + 1e-9))
     assert np.all((f["hand_overlap"] >= 0) & (f["hand_overlap"] <= 1))
     # The outcomes are the results table's.
-    rows = {(r["object"], r["init"], r["goal"], r["trial"], r["planner"]): r for r in read_results(out / "runs" / RESULTS)}
+    rows = {(r["object"], r["init"], r["goal"], r["trial"], r["repeat"], r["planner"]): r
+            for r in read_results(out / "runs" / RESULTS)}
     names = arrays["object_names"]
+    assert meta["planner_seeds"] == 2
     for p in ("single", "dual", "mixed"):
+        assert arrays[f"{p}_success_seeds"].shape == (n, 2)
         for t in range(n):
-            r = rows[(str(names[arrays["object"][t]]), int(arrays["init"][t]), int(arrays["goal"][t]),
-                      int(arrays["trial"][t]), p)]
+            task = (str(names[arrays["object"][t]]), int(arrays["init"][t]), int(arrays["goal"][t]),
+                    int(arrays["trial"][t]))
+            r = rows[(*task, 0, p)]  # the plain arrays are the first seed's
             assert arrays[f"{p}_success"][t] == r["success"] and arrays[f"{p}_failure"][t] == r["failure"]
+            for k in range(2):
+                r = rows[(*task, k, p)]
+                assert arrays[f"{p}_success_seeds"][t, k] == r["success"]
+                assert arrays[f"{p}_execution_time_seeds"][t, k] == r["execution_time"]
+                assert arrays[f"{p}_steps_seeds"][t, k] == r["steps"]
     # Each placement's cloud stands on the table (z from 0 up), centred in x and y.
     clouds = arrays["clouds"]
     assert clouds.shape[1:] == (256, 3)
@@ -106,3 +115,26 @@ def test_the_reach_table_is_the_ik_at_its_yaws_and_features_read_the_nearest(pre
                 assert plan.failure == "no_path" and plan.handovers_tried == 0, (i, j, b, plan.summary())
             planned += plan.success
     assert planned >= 3
+
+
+def test_training_on_planner_seeds_reports_the_tie_aware_and_the_object_tables(collected, tmp_path, train_script,
+                                                                                 capsys):
+    _, path = collected
+    train = train_script("train_arm_count")
+    train.main(["--data", str(path), "--test-fraction", "0.5", "--epochs", "5", "--out", str(tmp_path / "m.pt"),
+                "--json"])
+    report = json.loads(capsys.readouterr().out)
+    tie, objects = report["tie_aware"], report["objects"]
+    assert tie["tie-aware oracle"]["tie_accuracy"] == 1.0 and tie["tie-aware oracle"]["success_regret"] == 0.0
+    assert set(tie) >= {"predictor", "always single", "always dual", "single if same placement",
+                        "one-plan oracle (first seed)"}
+    assert objects["predictor"]["objects"] == 1
+    assert 0 <= objects["predictor"]["mae_points"] <= 100
+    # The trained model loads and answers for the held-out object as a whole.
+    from agents.arm_count import ArmCountPredictor
+    from agents.object_choice import choose_object
+
+    arrays, _ = load_dataset(path)
+    answer = choose_object(ArmCountPredictor.load(tmp_path / "m.pt"), str(arrays["object_names"][0]), trials=1,
+                           max_placements=2)
+    assert np.array(answer["grid"]["single"]).shape == (2, 2)

@@ -25,7 +25,8 @@ def test_box_unions_have_known_volumes_and_close():
 
 
 def test_the_same_seed_gives_the_same_family():
-    a, b, c = family(18, seed=4), family(18, seed=4), family(18, seed=5)
+    n = 2 * len(KINDS)
+    a, b, c = family(n, seed=4), family(n, seed=4), family(n, seed=5)
     assert [o.kind for o in a] == list(KINDS) * 2
     for x, y in zip(a, b):
         assert x.name == y.name
@@ -57,7 +58,7 @@ def test_every_generated_mesh_is_a_valid_object(kind):
 def test_family_objects_plan_grasps_and_placements(cache):
     from planners.prepare import prepare_object
 
-    for o in family(9, seed=1):
+    for o in family(len(KINDS), seed=1):
         p = prepare_object(o.model())
         assert len(p.grasps) > 0 and len(p.placements) > 0, o.name
         assert np.all(p.grasps.opening <= GRIPPER.stroke)

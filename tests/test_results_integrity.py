@@ -185,3 +185,32 @@ def test_two_concurrent_runs_one_refused_and_the_table_whole(tmp_path, capsys, p
     rows = read_results(tmp_path / RESULTS)
     lines = (tmp_path / RESULTS).read_text().splitlines()
     assert len(rows) == 32 and len(lines) == 33  # every row once, none written twice
+
+
+def test_planner_seeds_replan_the_same_tasks_and_a_one_seed_table_still_reads(tmp_path, prepared):
+    from regrasp_gym.experiment import COLUMNS, CompareConfig, make_trials
+
+    one, three = (make_trials("l_block", 4, CompareConfig(trials=2, planner_seeds=k)) for k in (1, 3))
+    assert len(three) == 3 * len(one)
+    by_task = {}
+    for t in three:
+        by_task.setdefault((t.init, t.goal, t.index), []).append(t)
+    for t in one:
+        again = by_task[(t.init, t.goal, t.index)]
+        assert [a.repeat for a in again] == [0, 1, 2] and again[0] == t  # seed 0 is the one-seed run's trial
+        assert {(a.init_yaw, a.goal_yaw) for a in again} == {(t.init_yaw, t.goal_yaw)}  # the same task
+        assert len({a.seed for a in again}) == 3
+    # A one-seed folder keeps its identity (it resumes); more seeds are another configuration.
+    assert "planner_seeds" not in CompareConfig().identity()
+    assert CompareConfig(planner_seeds=4).identity()["planner_seeds"] == 4
+    assert _compare(tmp_path / "a", "--trials", "1", "--planner-seeds", "2") == 0
+    rows = read_results(tmp_path / "a" / RESULTS)
+    assert sorted(r["repeat"] for r in rows) == [0, 1]
+    assert len({r["init_yaw"] for r in rows}) == 1
+    # A table written before there were planner seeds (no repeat column) reads as repeat 0.
+    old = tmp_path / "old.csv"
+    lines = (tmp_path / "a" / RESULTS).read_text().splitlines()
+    assert lines[0].split(",") == list(COLUMNS) and COLUMNS[-1] == "repeat"
+    old.write_text("\n".join(line.rsplit(",", 1)[0] for line in lines[:2]) + "\n")
+    assert [r["repeat"] for r in read_results(old)] == [0]
+    assert _compare(tmp_path / "a", "--planner-seeds", "0") == 2

@@ -11,6 +11,11 @@ outcomes: accuracy and balanced accuracy against the oracle's choice (where at l
 mode succeeds), the success rate and the regret in success-rate points and robot seconds.
 A second oracle knows each mode's success and number of steps but not its robot time; its
 balanced accuracy is about what features that foresee the plans' shapes can reach.
+
+A dataset with several planner seeds per task (``collect_rollouts.py --planner-seeds 4``)
+adds the tie-aware table (``agents.tie_oracle``) and the per-object one
+(``agents.object_choice``): predicted against measured success rates of each held-out
+object, and the recommendation they give.
 """
 
 from __future__ import annotations
@@ -18,8 +23,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from agents.arm_count_eval import compare, format_table, plot, train_and_evaluate
+import numpy as np
+
+from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
+                                   format_tie_table, plot, seeded, split_objects, train_and_evaluate)
 from agents.dataset import load_dataset
+from agents.object_choice import format_objects
 
 
 def main(argv=None) -> dict:
@@ -39,13 +48,27 @@ def main(argv=None) -> dict:
     model.save(args.out)
     if args.plot:
         plot(table, args.plot)
+    arrays, _ = load_dataset(args.data)
+    train, test = split_objects(arrays, args.test_fraction, args.seed)
+    tie, objects = None, None
+    if seeded(arrays):
+        tie = compare_tie_aware(model, arrays, test)
+        rates, objects = compare_objects(model, arrays, test, train)
     if args.json:
         print(json.dumps({"train_tasks": n_train, "test_tasks": n_test, "loss": [losses[0], losses[-1]],
-                          "table": table}, indent=2))
+                          "table": table, "tie_aware": tie, "objects": objects}, indent=2))
         return table
-    print(f"{n_train} training tasks, {n_test} test tasks on held-out objects; loss {losses[0]:.3f} -> "
-          f"{losses[-1]:.3f}; model in {args.out}\n")
+    print(f"{n_train} training tasks, {n_test} test tasks on {len(np.unique(arrays['object'][test]))} held-out "
+          f"objects; loss {losses[0]:.3f} -> {losses[-1]:.3f}; model in {args.out}\n")
     print(format_table(table))
+    if tie is not None:
+        print(f"\nAgainst the tie-aware oracle ({arrays['single_success_seeds'].shape[1]} planner seeds per task "
+              "and mode):\n")
+        print(format_tie_table(tie))
+        print("\nPer held-out object:\n")
+        print(format_object_metrics(objects))
+        print()
+        print(format_objects(rates))
     for extra in args.test_data or []:
         arrays, _ = load_dataset(extra)
         print(f"\n{extra}: {len(arrays['object'])} tasks on objects never trained on\n")
