@@ -45,7 +45,8 @@ class PlannerExpert:
     def __init__(self, env, seed: int = 0):
         self.env = env.unwrapped
         self.rng = np.random.default_rng(seed)
-        self.planner = self._make_planner()
+        self._planners: dict = {}  # per object of the environment (it may draw one of several per reset)
+        self.planner = self._planner()
         self.queue: list[int] = []
         self.plans = 0  # how many times it planned
         self.planning_time = 0.0  # seconds, over every plan
@@ -53,6 +54,13 @@ class PlannerExpert:
         self._episode = -1  # the environment's episode the queue was planned for
         self._given_up = False
         self.episode_planned = None
+
+    def _planner(self):
+        """The planner for the environment's current object (made the first time it is seen)."""
+        key = self.env.object_name
+        if key not in self._planners:
+            self._planners[key] = self._make_planner()
+        return self._planners[key]
 
     def _make_planner(self):
         env = self.env
@@ -87,6 +95,7 @@ class PlannerExpert:
         self.queue = []
         if new_episode:
             self._given_up = False
+            self.planner = self._planner()
         o = env.object_state
         if env.holder is not None or not o.on_table:
             return  # mid-plan: the fallback puts the object down first
@@ -190,7 +199,7 @@ def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = 
             if not info["failure"] and p.kind in ("pick", "receive"):
                 arms |= {p.arm} if p.kind == "pick" else {"right", "left"}
             done = terminated or truncated
-        records.append({"seed": seed + k, **env.unwrapped.task, "success": bool(info["is_success"]), "steps": steps,
+        records.append({"seed": seed + k, "object": env.unwrapped.object_name, **env.unwrapped.task, "success": bool(info["is_success"]), "steps": steps,
                         "failed_actions": failed, "final_failure": info["failure"],
                         "planning_time": planning + getattr(policy, "planning_time", 0.0) - before,
                         "execution_time": duration, "wall_time": time.perf_counter() - t0,

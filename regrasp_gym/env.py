@@ -11,6 +11,12 @@ Observations are a Dict: ``observation`` (object pose, which hand holds it with 
 whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
 (object position, m, the first two columns of its rotation matrix, and 1 when no hand holds
 the object; the desired goal always wants it let go).
+
+With ``objects`` (a list of objects), one is drawn per reset. The action space is then
+fixed across them: ``grasp_slots`` grasps and ``placement_slots`` placements, each object's
+own candidates first and the rest masked out. The observation adds what describes the
+candidates (``regrasp_gym.candidates``), so that a policy scoring each candidate with
+shared weights can act on objects it has not seen.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from planners.registry import make_planner
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
+from .candidates import candidate_features, candidate_spaces, hand_reach
 from .playback import GRASPS, Player
 from .world import Camera, World, display_available
 
@@ -70,11 +77,12 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return pos, np.arccos(np.clip(c, -1.0, 1.0))
 
 
-RESET_OPTIONS = ("init_placement", "goal_placement", "init_yaw", "goal_yaw")
+RESET_OPTIONS = ("init_placement", "goal_placement", "init_yaw", "goal_yaw", "object")
 
 
 def _check_options(options, n_placements: int) -> dict:
-    """Reset options checked: known keys, integer placements that exist, finite yaws (rad); ValueError naming the key."""
+    """Reset options checked: known keys, integer placements that exist, finite yaws (rad); ValueError naming the key.
+    (``object`` is checked by the environment, which knows its objects.)"""
     options = dict(options or {})
     unknown = sorted(set(options) - set(RESET_OPTIONS))
     if unknown:
@@ -119,6 +127,21 @@ class ObjectState:
     handover: int = -1
 
 
+@dataclass
+class ObjectSetup:
+    """What the environment keeps per object: the prepared object, the planner whose sites and primitives
+    the actions use, its hand-over set (dual arm), the task placements, and the sites kept for it."""
+
+    name: str
+    prepared: object
+    planner: object = None
+    handovers: object = None
+    task_placements: np.ndarray = None
+    fixed_sites: dict = None
+    site_cache: dict = None
+    reach: np.ndarray = None  # (2, hand-overs, grasps): which grasps each arm reaches at each hand-over
+
+
 class RegraspEnv(gym.Env):
     """Regrasp an object from an initial to a goal pose on the table (see the module docstring).
 
@@ -132,6 +155,11 @@ class RegraspEnv(gym.Env):
     ``grasp='friction'`` holds the object by the fingers alone (closing under the gripper's
     grip force, the pads' Coulomb coefficient ``friction``) instead of a fixed constraint;
     an object that slips from the hand ends the episode with ``info['failure'] == 'dropped'``.
+
+    ``objects`` (a list of built-in names or mesh files, instead of ``object``) draws one per
+    reset, or the reset option ``object`` (its index or name) picks it. Actions have room
+    for ``grasp_slots`` grasps and ``placement_slots`` placements (default: the most any
+    object has; an object with more is refused), and observations describe the candidates.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
@@ -141,7 +169,8 @@ class RegraspEnv(gym.Env):
                  camera_height: int = 240, yaw_bins: int = 8, handover_subdivisions: int = 1,
                  handover_spins: int = 8, placements: str = "stable", max_placements: int = 4,
                  failure_penalty: float = 1.0, mass: float = 0.1, grasp: str = "fixed", friction: float = 0.5,
-                 scale: float = 1.0):
+                 scale: float = 1.0, objects=None, grasp_slots: int | None = None,
+                 placement_slots: int | None = None):
         # What rebuilds this environment (pickling, deepcopy): its own arguments.
         self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if execution not in EXECUTIONS:
@@ -161,44 +190,43 @@ class RegraspEnv(gym.Env):
             check_arm(a)
         self.execution, self.reward_type, self.render_mode = execution, reward_type, render_mode
         self.failure_penalty = float(failure_penalty)
-        self.prepared = prepare_object(load_object(object, scale=scale))
-        if not len(self.prepared.placements):
-            raise ValueError(f"{self.prepared.object.name} has no stable placement on the table: no task can be set")
-        params = RegraspParams(yaw_bins=yaw_bins)
+        self.multi = objects is not None
+        names = [str(o) for o in objects] if self.multi else [object]
+        if not names:
+            raise ValueError("objects is empty: name at least one object")
+        self._setups = [ObjectSetup(n, prepare_object(load_object(n, scale=scale))) for n in dict.fromkeys(names)]
+        for setup in self._setups:
+            if not len(setup.prepared.placements):
+                raise ValueError(f"{setup.prepared.object.name} has no stable placement on the table: no task can "
+                                 "be set")
+        self._task_grid = (placements, max_placements)
+        self._params = RegraspParams(yaw_bins=yaw_bins)
+        self._handover_params = HandoverParams(subdivisions=handover_subdivisions, spins=handover_spins)
+        self._mass = mass
         self.dual = len(self.arms) == 2
-        # The planner whose sites and primitives the actions use (the experts plan with their own).
-        self.planner = make_planner("dual" if self.dual else "single", self.prepared, arm=self.arms[0], params=params,
-                                    handover_params=HandoverParams(subdivisions=handover_subdivisions,
-                                                                   spins=handover_spins))
-        self.handovers = getattr(self.planner, "handovers", None)
-        # Abstract execution checks free motions at their ends only (no RRT) and plays nothing back.
-        self._primitive_params = replace(self.planner.params.primitives,
-                                         transit="jump" if execution == "abstract" else "rrt")
-        # Sites that depend only on where the object is, (kind, key) -> Site: kept for the states that
-        # come back to them (bounded, since poses differ per episode), and fixed ones never dropped.
-        self._site_cache: dict = {}
-        self._fixed_sites: dict = {}
-        if execution == "abstract":
-            # A jump puts the object exactly at a place site; at the yaw bins these are the planners' own
-            # intermediate sites, solved once (and cached on disk) for every grasp of every arm.
-            for site in self.planner.intermediate_sites(WORK_SPOT, arms=self.arms):
-                self._fixed_sites[("pick", site.T.tobytes())] = site
+        self._current = -1
+        self._setup(0)  # the first object's planner: the hand-over count and the rest follow from it
+        G = max(len(o.prepared.grasps) for o in self._setups) if grasp_slots is None else int(grasp_slots)
+        P = max(len(o.prepared.placements) for o in self._setups) if placement_slots is None else int(placement_slots)
+        for o in self._setups:
+            for what, have, room in (("grasps", len(o.prepared.grasps), G), ("placements", len(o.prepared.placements), P)):
+                if have > room:
+                    raise ValueError(f"{o.name} has {have} {what}, more than the {room} the actions have room for: "
+                                     f"raise {what[:-1]}_slots")
         n_handovers = 0 if self.handovers is None else len(self.handovers.rotations)
-        G, P = len(self.prepared.grasps), len(self.prepared.placements)
         self.actions = ActionSet(self.arms, G, P, yaw_bins, n_handovers)
-        self.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))
         self.action_space = spaces.Discrete(self.actions.n)
         box = lambda n, lim: spaces.Box(-lim, lim, (n,), np.float64)  # noqa: E731
         self.observation_space = spaces.Dict({"observation": box(34, 10.0), "achieved_goal": box(10, 10.0),
-                                              "desired_goal": box(10, 10.0)})
+                                              "desired_goal": box(10, 10.0),
+                                              **(candidate_spaces(self.actions) if self.multi else {})})
         gui = render_mode == "human"
         if gui and not display_available():
             # Headless machines (CI, clusters) still make 'human' envs, as Gymnasium's checker does: no window.
             gym.logger.warn("render_mode='human' needs a display (DISPLAY is not set): running without a window")
             gui = False
         self.world = World(gui=gui, camera=Camera(width=camera_width, height=camera_height))
-        self.world.load_object("object", self.prepared.object.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
-                               pieces=self.prepared.object.pieces, mass=mass)
+        self._load_body()
         self.player = Player(self.world, self.prepared.grasps, "object",
                              physics=execution == "physics", grasp=grasp, friction=friction)
         self.player.on_waypoint = self._motion_frame
@@ -217,14 +245,88 @@ class RegraspEnv(gym.Env):
         self.episode = 0  # resets so far, so that policies see a new episode
         self.last_failure = ""
 
+    # -- objects ------------------------------------------------------------------------------
+    def _setup(self, k: int) -> None:
+        """Make object k the current one: its planner (built on first use), sites and candidates."""
+        o = self._setups[k]
+        if o.planner is None:
+            o.planner = make_planner("dual" if self.dual else "single", o.prepared, arm=self.arms[0],
+                                     params=self._params, handover_params=self._handover_params)
+            o.handovers = getattr(o.planner, "handovers", None)
+            if o.handovers is not None:
+                o.reach = hand_reach(o.handovers, len(o.prepared.grasps))
+            placements, max_placements = self._task_grid
+            P = len(o.prepared.placements)
+            o.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))
+            # Sites that depend only on where the object is, (kind, key) -> Site: kept for the states that
+            # come back to them (bounded, since poses differ per episode), and fixed ones never dropped.
+            o.site_cache, o.fixed_sites = {}, {}
+            if self.execution == "abstract":
+                # A jump puts the object exactly at a place site; at the yaw bins these are the planners' own
+                # intermediate sites, solved once (and cached on disk) for every grasp of every arm.
+                for site in o.planner.intermediate_sites(WORK_SPOT, arms=self.arms):
+                    o.fixed_sites[("pick", site.T.tobytes())] = site
+            if self._current >= 0 and o.handovers is not None and \
+                    len(o.handovers.rotations) != self.actions.n_handovers:
+                raise ValueError(f"{o.name} has {len(o.handovers.rotations)} hand-over configurations, the "
+                                 f"first object {self.actions.n_handovers}")
+        self.prepared, self.planner, self.handovers = o.prepared, o.planner, o.handovers
+        self.task_placements, self._fixed_sites, self._site_cache = o.task_placements, o.fixed_sites, o.site_cache
+        # Abstract execution checks free motions at their ends only (no RRT) and plays nothing back.
+        self._primitive_params = replace(self.planner.params.primitives,
+                                         transit="jump" if self.execution == "abstract" else "rrt")
+        switched = self._current not in (-1, k)
+        self._current = k
+        if switched:
+            self.world.remove("object")
+            self._load_body()
+            self.player.use_object(self.prepared.grasps)
+
+    def _load_body(self) -> None:
+        obj = self.prepared.object
+        self.world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
+                               pieces=obj.pieces, mass=self._mass)
+
+    @property
+    def object_names(self) -> list[str]:
+        """The environment's objects, as given (one, or the ``objects`` list)."""
+        return [o.name for o in self._setups]
+
+    @property
+    def object_name(self) -> str:
+        """The current episode's object."""
+        return self._setups[self._current].name
+
+    def _object_option(self, want) -> int:
+        """The index of the reset option ``object`` (an index or a name of the environment's objects)."""
+        names = self.object_names
+        if not self.multi:
+            raise ValueError("reset option object needs an environment made with objects=[...]")
+        if isinstance(want, str) and want in names:
+            return names.index(want)
+        if isinstance(want, (int, np.integer)) and not isinstance(want, (bool, np.bool_)) and 0 <= want < len(names):
+            return int(want)
+        raise ValueError(f"reset option object must be one of the environment's {len(names)} objects, by index "
+                         f"(0..{len(names) - 1}) or name, got {want!r}")
+
     # -- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        options = _check_options(options, len(self.prepared.placements))
+        # Every option is checked before anything changes: a bad one leaves the episode as it was.
+        options = dict(options or {})
+        chosen = self._object_option(options.pop("object")) if "object" in options else None
+        known = self._setups[chosen if chosen is not None else 0] if chosen is not None or not self.multi else None
+        # A drawn object's placements are checked once it is drawn.
+        options = _check_options(options, len(known.prepared.placements) if known is not None else 10**9)
         super().reset(seed=seed)
+        rng = self.np_random
+        if self.multi:
+            k = int(rng.integers(len(self._setups)))  # drawn whatever the option, so that a seed gives the same rest
+            k = k if chosen is None else chosen
+            options = _check_options(options, len(self._setups[k].prepared.placements))
+            self._setup(k)
         self.episode += 1
         self.last_failure = ""
         self._ended = False
-        rng = self.np_random
         for _ in range(100):  # tasks whose start offers some action (the T tube lying flat has none)
             # Every draw is made whatever the options say, so that a seed gives the same rest.
             drawn = {"init_placement": rng.choice(self.task_placements), "goal_placement": rng.choice(self.task_placements),
@@ -369,7 +471,8 @@ class RegraspEnv(gym.Env):
         if self._task is None:
             raise gym.error.ResetNeeded("there is no state before reset(); call env.reset() first")
         o = self._object
-        return {"task": dict(self._task), "goal": (int(self._goal[0]), float(self._goal[1]), self._goal[2].copy()),
+        return {"object_index": self._current,
+                "task": dict(self._task), "goal": (int(self._goal[0]), float(self._goal[1]), self._goal[2].copy()),
                 "episode": self.episode, "last_failure": self.last_failure, "ended": self._ended,
                 "np_random": self.np_random.bit_generator.state, "plan_rng": self._plan_rng.bit_generator.state,
                 "robot": (self._robot.q.copy(), self._robot.jaw.copy(), self._robot.holder), "held": int(self._held),
@@ -384,6 +487,7 @@ class RegraspEnv(gym.Env):
         where physics runs (a released object settling, or physics execution), poses agree to
         the simulator's precision (about 1e-5 m here), not to the bit.
         """
+        self._setup(int(state.get("object_index", 0)))
         self._task, (k, yaw, T) = dict(state["task"]), state["goal"]
         self._goal = (int(k), float(yaw), np.array(T, dtype=float))
         self.episode, self.last_failure, self._ended = int(state["episode"]), state["last_failure"], state["ended"]
@@ -446,6 +550,9 @@ class RegraspEnv(gym.Env):
     def _precondition(self, p: Primitive) -> bool:
         """Whether the state allows the primitive at all (before IK)."""
         o, holder = self._object, self._robot.holder
+        # Slots past this object's own grasps and placements (several objects) are no candidates.
+        if p.grasp >= len(self.prepared.grasps) or p.placement >= len(self.prepared.placements):
+            return False
         if p.kind == "pick":
             return holder is None and o.on_table
         if p.kind in ("place", "present"):
@@ -467,7 +574,7 @@ class RegraspEnv(gym.Env):
         elif holder is not None:
             sites = self._place_sites(holder)
             self._sites["place"] = sites
-            m[A.start("place"):A.start("present")] = [self._held in s.grasps[holder] for s in sites]
+            m[A.start("place"):A.start("place") + len(sites)] = [self._held in s.grasps[holder] for s in sites]
             if self.dual:
                 hs = self.handovers
                 ks = hs.rotation[(hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)]
@@ -507,12 +614,13 @@ class RegraspEnv(gym.Env):
         fixed = self.planner.intermediate_sites(WORK_SPOT, arms=(arm,))
         key = (arm, self._held)
         if key not in self._episode_sites:
-            wanted = [(k, self._goal[1]) for k in range(self.actions.n_placements)]
+            wanted = [(k, self._goal[1]) for k in range(len(self.prepared.placements))]
             self._episode_sites[key] = self.planner.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT,
                                                                only=[self._held])
         goal = self._episode_sites[key]
         B = self.actions.yaw_bins
-        return [fixed[k * B + b] if b < B else goal[k] for k in range(self.actions.n_placements) for b in range(B + 1)]
+        return [fixed[k * B + b] if b < B else goal[k] for k in range(len(self.prepared.placements))
+                for b in range(B + 1)]
 
     def _plan(self, p: Primitive):
         """The planned Step of a feasible primitive, or None and why not."""
@@ -575,13 +683,23 @@ class RegraspEnv(gym.Env):
         q = self._robot.q[self.planner.robot.description.arm_columns] / np.pi
         obs = np.concatenate([pose_goal(T), holder, grasp, [at_handover], q])
         achieved = goal_vector(T, self._robot.holder is None)
-        return {"observation": np.clip(np.nan_to_num(obs), -10, 10), "achieved_goal": np.clip(np.nan_to_num(achieved), -10, 10),
-                "desired_goal": goal_vector(self._goal[2], 1.0)}
+        out = {"observation": np.clip(np.nan_to_num(obs), -10, 10),
+               "achieved_goal": np.clip(np.nan_to_num(achieved), -10, 10),
+               "desired_goal": goal_vector(self._goal[2], 1.0)}
+        if self.multi:
+            o = self._object
+            lying = o.placement if o.on_table and self._robot.holder is None else -1
+            out.update(candidate_features(self.actions, self.prepared, self._setups[self._current].reach, T,
+                                          self._goal[2], self._goal[1], self._goal[0], lying, self._held,
+                                          self.planner.robot.gripper(self.arms[0]).stroke))
+        return out
 
     def _info(self, **kw) -> dict:
         # int8, as Gymnasium's Discrete.sample(mask=...) takes it (Taxi-v3's convention); action_masks() stays bool.
         info = {"action_mask": self._mask.astype(np.int8), "released": self._robot.holder is None, "is_success": False, "failure": "", "planning_time": 0.0,
                 "execution_time": 0.0, "duration": 0.0, "primitive": ""}
+        if self.multi:
+            info["object"] = self.object_name
         info.update(kw)
         return info
 

@@ -89,9 +89,16 @@ class Player:
         self.physics, self.speed, self.grasp, self.grip_force = physics, speed, grasp, grip_force
         if grasp == "friction":
             world.enable_friction_grasps(object_name, friction)
+        self.friction = friction
         self.on_waypoint = None  # called after every waypoint (to record frames, say); ``clock`` says when
         self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
         self.reset()
+
+    def use_object(self, grasps) -> None:
+        """Play a new object, loaded into the world under the same name, with its grasps (call ``reset`` next)."""
+        self.grasps = grasps
+        if self.grasp == "friction":
+            self.world.enable_friction_grasps(self.object_name, self.friction)
 
     def reset(self, settle: bool = True) -> None:
         """Both arms home with open hands, nothing held; the object settles where it is (unless not ``settle``:

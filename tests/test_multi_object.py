@@ -1,0 +1,174 @@
+"""Environments over several objects: one fixed action space of padded, masked candidates, observations that
+describe them, both checkers, determinism, and a shared-weight policy acting on an object it never saw."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import regrasp_gym  # noqa: F401
+from agents import RandomMaskedPolicy, SingleArmExpert, rollout
+from regrasp_gym.actions import Primitive
+
+TRAIN, UNSEEN = ["l_block", "box_part"], "t_tube"
+SLOTS = {"grasp_slots": 700, "placement_slots": 8}  # room for the three built-in objects
+
+
+def _make(env_id: str = "SingleArmRegrasp-v0", objects=TRAIN, **kw):
+    return gym.make(env_id, objects=objects, execution="abstract", **SLOTS, **kw)
+
+
+@pytest.mark.parametrize("env_id", ["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
+def test_multi_object_envs_pass_both_checkers(env_id, handovers):
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = _make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the checkers' advice on unbounded boxes and the like
+        gym_check(env.unwrapped, skip_render_check=True)
+        sb3_check(env.unwrapped, warn=False)
+    spaces = env.observation_space.spaces
+    assert spaces["grasps"].shape == (700, 12) and spaces["placements"].shape == (8, 7)
+    assert ("handovers" in spaces) == (env_id == "DualArmRegrasp-v0")
+    env.close()
+
+
+def test_each_object_fills_its_own_slots_and_the_rest_are_masked_out(handovers):
+    env = _make()
+    u = env.unwrapped
+    A = u.actions
+    assert env.action_space.n == A.n == 700 + 8 * 9
+    seen = set()
+    for seed in range(12):
+        obs, info = env.reset(seed=seed)
+        seen.add(info["object"])
+        G, P = len(u.prepared.grasps), len(u.prepared.placements)
+        assert obs["grasps"][:G, 0].all() and not obs["grasps"][G:].any()
+        assert obs["placements"][:P, 0].all() and not obs["placements"][P:].any()
+        mask = u.action_masks()
+        assert mask.any() and not mask[G:700].any()  # picks of padded grasp slots
+        for v in obs.values():
+            assert np.isfinite(v).all() and env.observation_space.contains(obs)
+        # A padded slot is an action of the space: refused, nothing changes.
+        before = u.get_state()
+        obs2, reward, terminated, truncated, info2 = env.step(A.encode(Primitive("pick", arm="right", grasp=699)))
+        # (A start within the goal's tolerance, as seed 6's, is a success whatever is done.)
+        assert info2["failure"] == "invalid" and terminated == info2["is_success"]
+        assert reward == u.compute_reward(obs2["achieved_goal"], obs2["desired_goal"], {}) - u.failure_penalty
+        assert u.get_state()["task"] == before["task"] and u.holder is None
+        np.testing.assert_array_equal(obs2["observation"], obs["observation"])
+    assert seen == set(TRAIN)
+    # The reset option picks an object by name or index; a bad one is refused before anything changes.
+    _, info = env.reset(seed=0, options={"object": "box_part"})
+    assert info["object"] == "box_part" == u.object_name
+    _, info = env.reset(seed=0, options={"object": 0})
+    assert info["object"] == "l_block"
+    task = u.task
+    with pytest.raises(ValueError, match="one of the environment's 2 objects"):
+        env.reset(seed=1, options={"object": "t_tube"})
+    assert u.task == task and u.object_name == "l_block"
+    with pytest.raises(ValueError, match="objects=\\[...\\]"):
+        gym.make("SingleArmRegrasp-v0", object="l_block", execution="abstract").reset(options={"object": 0})
+    with pytest.raises(ValueError, match="raise grasp_slots"):
+        gym.make("SingleArmRegrasp-v0", objects=TRAIN, execution="abstract", grasp_slots=10)
+    env.close()
+
+
+def test_the_same_seed_gives_the_same_episodes(handovers):
+    def run():
+        env = _make("DualArmRegrasp-v0")
+        policy = RandomMaskedPolicy(env, seed=3)
+        out = []
+        for seed in range(4):
+            obs, info = env.reset(seed=seed)
+            out.append((info["object"], env.unwrapped.task))
+            for _ in range(4):
+                obs, reward, terminated, truncated, info = env.step(policy.predict(obs)[0])
+                out.append((reward, info["failure"], {k: v.copy() for k, v in obs.items()}))
+                if terminated:
+                    break
+        env.close()
+        return out
+
+    a, b = run(), run()
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        if isinstance(x[-1], dict):
+            assert x[:2] == y[:2]
+            for k in x[-1]:
+                np.testing.assert_array_equal(x[-1][k], y[-1][k])
+        else:
+            assert x == y
+
+
+def test_the_expert_solves_tasks_on_every_object_and_snapshots_cross_objects(handovers):
+    env = _make()
+    records = rollout(env, SingleArmExpert(env, seed=0), 8, seed=0)
+    for name in TRAIN:
+        mine = [r for r in records if r["object"] == name]
+        assert mine and any(r["success"] for r in mine), name
+    # A snapshot taken on one object comes back after an episode on the other.
+    u = env.unwrapped
+    env.reset(seed=0, options={"object": "box_part"})
+    state, mask = u.get_state(), u.action_masks()
+    env.reset(seed=1, options={"object": "l_block"})
+    u.set_state(state)
+    assert u.object_name == "box_part" and u.get_state()["task"] == state["task"]
+    np.testing.assert_array_equal(u.action_masks(), mask)
+    assert mask.any()
+    env.close()
+
+
+def test_a_shared_weight_policy_acts_on_an_object_it_was_not_trained_on(handovers, tmp_path):
+    torch = pytest.importorskip("torch")
+    from sb3_contrib import MaskablePPO
+
+    from agents.bc import behaviour_clone, collect_demonstrations
+    from agents.candidate_policy import CandidatePolicy
+
+    env = _make()
+
+    def clone():
+        model = MaskablePPO(CandidatePolicy, env, seed=0, device="cpu", n_steps=32, batch_size=16)
+        demos = collect_demonstrations(env, SingleArmExpert(env, seed=0), range(4))
+        losses = behaviour_clone(model, demos, epochs=4, seed=0)
+        return model, demos, losses
+
+    model, demos, losses = clone()
+    assert len(demos) > 0 and losses[-1] < losses[0]
+    model.save(tmp_path / "policy.zip")
+    # The same seed, the same weights.
+    again, _, _ = clone()
+    for p, q in zip(model.policy.parameters(), again.policy.parameters()):
+        assert torch.equal(p, q)
+    unseen = _make(objects=[UNSEEN])
+    loaded = MaskablePPO.load(tmp_path / "policy.zip", env=unseen, device="cpu")
+    obs, _ = unseen.reset(seed=0)
+    for _ in range(4):
+        mask = unseen.unwrapped.action_masks()
+        action, _ = loaded.predict(obs, action_masks=mask, deterministic=True)
+        assert mask[int(action)]  # a feasible action of the object it never saw
+        obs, _, terminated, _, info = unseen.step(int(action))
+        assert info["failure"] in ("", "motion", "collision")
+        if terminated:
+            break
+    # Shared weights: a candidate's logit does not depend on how many slots pad the space.
+    wider = gym.make("SingleArmRegrasp-v0", objects=[UNSEEN], execution="abstract", grasp_slots=760,
+                     placement_slots=8)
+    o1, _ = unseen.reset(seed=5)
+    o2, _ = wider.reset(seed=5)
+    G = len(unseen.unwrapped.prepared.grasps)
+    with torch.no_grad():
+        l1 = loaded.policy.get_distribution(loaded.policy.obs_to_tensor(o1)[0]).distribution.logits[0]
+        policy2 = CandidatePolicy(wider.observation_space, wider.action_space, lambda _: 1e-3)
+        policy2.load_state_dict(loaded.policy.state_dict())
+        l2 = policy2.get_distribution(policy2.obs_to_tensor(o2)[0]).distribution.logits[0]
+    # Logits are log-probabilities: compare the real grasps' picks up to the normalising constant.
+    d1, d2 = l1[:G] - l1[0], l2[:G] - l2[0]
+    np.testing.assert_allclose(d1.numpy(), d2.numpy(), atol=1e-5)
+    for e in (env, unseen, wider):
+        e.close()
