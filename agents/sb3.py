@@ -142,7 +142,8 @@ class ModelPolicy:
                  frame_stack: int | None = None, env_wrappers: tuple[Spec, ...] = ()):
         self.rollout_env = wrap_env(env, tuple(env_wrappers))
         self.model, self.env, self.deterministic = model, env.unwrapped, deterministic
-        self.masked = "Maskable" in type(model.policy).__name__
+        # Masked PPO's policies (its own, or one built on them, such as the candidate policy) take the mask.
+        self.masked = any("Maskable" in c.__name__ for c in type(model.policy).__mro__)
         self.normalizer = normalizer
         self.stack = None
         if frame_stack is not None:

@@ -3,6 +3,7 @@ describe them, both checkers, determinism, and a shared-weight policy acting on 
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import gymnasium as gym
@@ -172,3 +173,22 @@ def test_a_shared_weight_policy_acts_on_an_object_it_was_not_trained_on(handover
     np.testing.assert_allclose(d1.numpy(), d2.numpy(), atol=1e-5)
     for e in (env, unseen, wider):
         e.close()
+
+
+@pytest.mark.slow
+def test_the_multi_object_training_script_clones_fine_tunes_and_evaluates_on_held_out_objects(tmp_path, cache,
+                                                                                             train_script):
+    script = train_script("train_multi_object")
+    out = tmp_path / "run"
+    results = script.main(["--family", "3", "--held-out", "1", "--episodes", "4", "--epochs", "2", "--finetune",
+                           "128", "--eval-episodes", "2", "--eval-execution", "abstract", "--out", str(out),
+                           "--no-progress"])
+    assert len(results["train_objects"]) == 2 and len(results["held_out"]) == 1
+    assert set(results["held_out"]).isdisjoint(results["train_objects"])
+    held = results["tables"]["held-out objects"]
+    assert set(held) == {"expert", "random", "BC", "BC + masked PPO"}
+    for row in held.values():
+        assert row["episodes"] == 2 and 0 <= row["low"] <= row["high"] <= 1
+    assert json.loads((out / "results.json").read_text())["tables"]["held-out objects"]["BC"]["episodes"] == 2
+    with pytest.raises(SystemExit):
+        script.main(["--family", "3", "--held-out", "3", "--out", str(out)])
