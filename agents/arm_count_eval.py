@@ -89,16 +89,20 @@ def compare_tie_aware(model: ArmCountPredictor, arrays: dict, rows) -> dict:
     return table
 
 
-def compare_objects(model: ArmCountPredictor, arrays: dict, rows, train_rows) -> tuple[ObjectRates, dict]:
-    """Per held-out object (the given tasks), predicted against measured success rates; and {method: object
-    metrics} of the predictor and of the training objects' mean rates given to every object."""
+def mean_object_rates(arrays: dict, rows) -> np.ndarray:
+    """The mean over the given tasks' objects of their measured success rates (2,): single, dual."""
+    measured = outcomes_of(arrays, rows).rates()
+    return object_rates(arrays["object"][rows], measured, measured).measured.mean(axis=0)
+
+
+def compare_objects(model: ArmCountPredictor, arrays: dict, rows, prior: np.ndarray) -> tuple[ObjectRates, dict]:
+    """Per object of the given tasks, predicted against measured success rates; and {method: object metrics}
+    of the predictor and of ``prior`` (the training objects' mean rates, ``mean_object_rates``) given to every
+    object."""
     r = model.predict_features(arrays["features"][rows])
     rates = object_rates(arrays["object"][rows], outcomes_of(arrays, rows).rates(),
                          np.stack([r["p_single"], r["p_dual"]], axis=1), arrays.get("object_names"))
-    train = outcomes_of(arrays, train_rows).rates()
-    train_rates = object_rates(arrays["object"][train_rows], train, train)
-    constant = ObjectRates(rates.names, rates.tasks, rates.measured,
-                           np.tile(train_rates.measured.mean(axis=0), (len(rates.names), 1)))
+    constant = ObjectRates(rates.names, rates.tasks, rates.measured, np.tile(prior, (len(rates.names), 1)))
     return rates, {"predictor": object_metrics(rates), "training objects' mean rates": object_metrics(constant)}
 
 

@@ -58,3 +58,38 @@ def test_any_options_and_actions_leave_the_env_well(env, seed, options, actions,
         obs, reward, terminated, truncated, info = env.step(a)
         _well(env, obs, reward)
         done = terminated or truncated
+
+
+@pytest.fixture(scope="module")
+def multi_env(prepared):
+    e = gym.make("SingleArmRegrasp-v0", objects=["l_block", "box_part"], execution="abstract")
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
+          derandomize=True)
+@given(seed=st.integers(0, 2**31 - 1), obj=st.one_of(ANY_NUMBER, st.sampled_from(["l_block", "box_part", "x"])),
+       actions=st.lists(st.one_of(st.integers(-2, 3000), st.integers(0, 3000).map(np.int64)), max_size=4),
+       masked=st.lists(st.integers(0, 10**6), max_size=3))
+def test_any_object_option_and_actions_leave_a_multi_object_env_well(multi_env, seed, obj, actions, masked):
+    env = multi_env
+    try:
+        obs, info = env.reset(seed=seed, options={"object": obj})
+    except ValueError:
+        obs, info = env.reset(seed=seed)
+    _well(env, obs)
+    assert info["object"] in ("l_block", "box_part")
+    done = False
+    for a in actions + [None] * len(masked):
+        if done:
+            break
+        if a is None:
+            feasible = np.flatnonzero(env.unwrapped.action_masks())
+            if not len(feasible):
+                break
+            a = int(feasible[masked.pop() % len(feasible)])
+        obs, reward, terminated, truncated, info = env.step(a)
+        _well(env, obs, reward)
+        done = terminated or truncated

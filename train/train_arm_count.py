@@ -26,7 +26,8 @@ import json
 import numpy as np
 
 from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
-                                   format_tie_table, plot, seeded, split_objects, train_and_evaluate)
+                                   format_tie_table, mean_object_rates, plot, seeded, split_objects,
+                                   train_and_evaluate)
 from agents.dataset import load_dataset
 from agents.object_choice import format_objects
 
@@ -51,9 +52,10 @@ def main(argv=None) -> dict:
     arrays, _ = load_dataset(args.data)
     train, test = split_objects(arrays, args.test_fraction, args.seed)
     tie, objects = None, None
+    prior = mean_object_rates(arrays, train)
     if seeded(arrays):
         tie = compare_tie_aware(model, arrays, test)
-        rates, objects = compare_objects(model, arrays, test, train)
+        rates, objects = compare_objects(model, arrays, test, prior)
     if args.json:
         print(json.dumps({"train_tasks": n_train, "test_tasks": n_test, "loss": [losses[0], losses[-1]],
                           "table": table, "tie_aware": tie, "objects": objects}, indent=2))
@@ -70,9 +72,14 @@ def main(argv=None) -> dict:
         print()
         print(format_objects(rates))
     for extra in args.test_data or []:
-        arrays, _ = load_dataset(extra)
-        print(f"\n{extra}: {len(arrays['object'])} tasks on objects never trained on\n")
-        print(format_table(compare(model, arrays, slice(None))))
+        other, _ = load_dataset(extra)
+        print(f"\n{extra}: {len(other['object'])} tasks on objects never trained on\n")
+        print(format_table(compare(model, other, slice(None))))
+        rates, metrics = compare_objects(model, other, np.ones(len(other["object"]), bool), prior)
+        print(f"\nPer object ({'every planner seed' if seeded(other) else 'one plan per task'}):\n")
+        print(format_object_metrics(metrics))
+        print()
+        print(format_objects(rates))
     return table
 
 
