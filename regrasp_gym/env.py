@@ -80,9 +80,10 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
 RESET_OPTIONS = ("init_placement", "goal_placement", "init_yaw", "goal_yaw", "object")
 
 
-def _check_options(options, n_placements: int) -> dict:
-    """Reset options checked: known keys, integer placements that exist, finite yaws (rad); ValueError naming the key.
-    (``object`` is checked by the environment, which knows its objects.)"""
+def _check_options(options, n_placements: int | None) -> dict:
+    """Reset options checked: known keys, integer placements that exist (of ``n_placements``; None: not yet
+    known, any index), finite yaws (rad); ValueError naming the key. (``object`` is checked by the environment,
+    which knows its objects.)"""
     options = dict(options or {})
     unknown = sorted(set(options) - set(RESET_OPTIONS))
     if unknown:
@@ -92,7 +93,7 @@ def _check_options(options, n_placements: int) -> dict:
             k = options[key]
             if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
                 raise ValueError(f"reset option {key} must be an integer placement index, got {k!r}")
-            if not 0 <= k < n_placements:
+            if n_placements is not None and not 0 <= k < n_placements:
                 raise ValueError(f"reset option {key}: placement {k} does not exist; the object has {n_placements} "
                                  f"(0..{n_placements - 1})")
     for key in ("init_yaw", "goal_yaw"):
@@ -314,9 +315,8 @@ class RegraspEnv(gym.Env):
         # Every option is checked before anything changes: a bad one leaves the episode as it was.
         options = dict(options or {})
         chosen = self._object_option(options.pop("object")) if "object" in options else None
-        known = self._setups[chosen if chosen is not None else 0] if chosen is not None or not self.multi else None
-        # A drawn object's placements are checked once it is drawn.
-        options = _check_options(options, len(known.prepared.placements) if known is not None else 10**9)
+        known = chosen if chosen is not None else (None if self.multi else 0)  # a drawn object: checked once drawn
+        options = _check_options(options, None if known is None else len(self._setups[known].prepared.placements))
         super().reset(seed=seed)
         rng = self.np_random
         if self.multi:
