@@ -100,7 +100,8 @@ def task_features(ctx: ObjectContext, init: int, goal: int, init_yaw: float, goa
     # What each arm reaches at the two poses (0 right, 1 left), from the nearest yaw of the table.
     (r0, l0), (r1, l1) = ctx.reach[:, init, yaw_bin(init_yaw)], ctx.reach[:, goal, yaw_bin(goal_yaw)]
     # Single arm through one intermediate pose: a grasp from the start and one to the goal both work there.
-    inter = ctx.reach[0][:, ctx.planner_bins].reshape(-1, ctx.reach.shape[-1])
+    inter = ctx.reach[0][:, ctx.planner_bins]
+    inter = inter.reshape(inter.shape[0] * inter.shape[1], inter.shape[2])  # (poses, grasps), also of no grasps
     via = (inter[:, r0].any(axis=1) & inter[:, r1].any(axis=1)).mean() if r0.any() and r1.any() else 0.0
     # Hand-overs, either arm giving: the giver keeps a start grasp, the taker takes one it can place.
     R0, L0, R1, L1 = (np.flatnonzero(x) for x in (r0, l0, r1, l1))
