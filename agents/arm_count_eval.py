@@ -89,6 +89,20 @@ def compare_tie_aware(model: ArmCountPredictor, arrays: dict, rows) -> dict:
     return table
 
 
+def tie_diagnostics(model: ArmCountPredictor, arrays: dict, rows) -> dict:
+    """Where the predictor's choices go wrong against the tie-aware oracle on the given tasks: decidable tasks,
+    ties, wrong choices, and the wrong ones by the shape of the first seed's plans ("S vs D" steps)."""
+    out = SeededOutcomes.of(arrays, rows)
+    choice = model.predict_features(arrays["features"][rows])["choice"]
+    right, d = out.right(), out.decidable()
+    wrong = d & ~right[np.arange(len(choice)), choice]
+    shapes: dict[str, int] = {}
+    for s, t in zip(arrays["single_steps"][rows][wrong], arrays["dual_steps"][rows][wrong]):
+        shapes[f"{s} vs {t}"] = shapes.get(f"{s} vs {t}", 0) + 1
+    return {"decidable": int(d.sum()), "ties": int((d & right.all(axis=1)).sum()), "wrong": int(wrong.sum()),
+            "wrong_by_steps": dict(sorted(shapes.items(), key=lambda kv: -kv[1]))}
+
+
 def mean_object_rates(arrays: dict, rows) -> np.ndarray:
     """The mean over the given tasks' objects of their measured success rates (2,): single, dual."""
     measured = outcomes_of(arrays, rows).rates()
@@ -118,11 +132,12 @@ def format_tie_table(table: dict) -> str:
 
 def format_object_metrics(table: dict) -> str:
     """Object-level metrics as a Markdown table, a row per method."""
-    lines = ["| method | objects | mean absolute error (points) | single | dual | recommendation right |",
-             "|---|---:|---:|---:|---:|---:|"]
+    lines = ["| method | objects | mean absolute error (points) | single | dual | recommendation right | "
+             "\"dual adds 5 points or more\" right |", "|---|---:|---:|---:|---:|---:|---:|"]
     for name, m in table.items():
         lines.append(f"| {name} | {m['objects']} | {m['mae_points']:.1f} | {m['mae_single_points']:.1f} | "
-                     f"{m['mae_dual_points']:.1f} | {100 * m['recommendation_accuracy']:.0f}% |")
+                     f"{m['mae_dual_points']:.1f} | {100 * m['recommendation_accuracy']:.0f}% | "
+                     f"{100 * m['dual_gain_accuracy']:.0f}% |")
     return "\n".join(lines)
 
 

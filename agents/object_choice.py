@@ -54,12 +54,15 @@ def object_metrics(rates: ObjectRates) -> dict:
     modes, and the share of objects whose recommendation from the predicted rates is the measured rates' one."""
     if not len(rates.names):
         return {"objects": 0, **dict.fromkeys(("mae_points", "mae_single_points", "mae_dual_points",
-                                                "recommendation_accuracy"), float("nan"))}
+                                                "recommendation_accuracy", "dual_gain_accuracy"), float("nan"))}
     right = [recommendation(*p) == recommendation(*m) for p, m in zip(rates.predicted, rates.measured)]
+    # The two-way question alone: do two arms add at least GAIN_POINTS?
+    two_way = [(recommendation(*p) == RECOMMENDATIONS[1]) == (recommendation(*m) == RECOMMENDATIONS[1])
+               for p, m in zip(rates.predicted, rates.measured)]
     return {"objects": len(rates.names), "mae_points": float(100 * np.abs(rates.predicted - rates.measured).mean()),
             "mae_single_points": float(100 * np.abs(rates.predicted[:, 0] - rates.measured[:, 0]).mean()),
             "mae_dual_points": float(100 * np.abs(rates.predicted[:, 1] - rates.measured[:, 1]).mean()),
-            "recommendation_accuracy": float(np.mean(right))}
+            "recommendation_accuracy": float(np.mean(right)), "dual_gain_accuracy": float(np.mean(two_way))}
 
 
 def format_objects(rates: ObjectRates) -> str:

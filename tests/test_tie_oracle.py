@@ -68,12 +68,14 @@ def test_object_level_metrics_known_answers():
     assert m["mae_points"] == pytest.approx(100 * (0 + 0.15 + 0.05 + 0.075) / 4)
     assert m["mae_single_points"] == pytest.approx(2.5) and m["mae_dual_points"] == pytest.approx(11.25)
     assert m["recommendation_accuracy"] == 1.0  # a: dual (measured +50, predicted +35); b: single
+    assert m["dual_gain_accuracy"] == 1.0
     assert recommendation(0.5, 1.0) == "dual" and recommendation(1.0, 1.0) == "single"
     assert recommendation(0.9, 0.93) == RECOMMENDATIONS[2] == "dual adds less than 5 points"
     assert recommendation(0.90, 0.95) == "dual" and recommendation(0.95, 0.9) == "single"
     wrong = object_rates(objects, measured, predicted[:, ::-1])
     # a: predicted single (-35 points) against dual; b: predicted +2.5 points against single.
     assert object_metrics(wrong)["recommendation_accuracy"] == 0.0
+    assert object_metrics(wrong)["dual_gain_accuracy"] == 0.5  # b: neither says dual adds 5 points
 
 
 def test_regrasp_choose_answers_for_a_whole_object(handovers, capsys, tmp_path):

@@ -27,7 +27,7 @@ import numpy as np
 
 from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
                                    format_tie_table, mean_object_rates, plot, seeded, split_objects,
-                                   train_and_evaluate)
+                                   tie_diagnostics, train_and_evaluate)
 from agents.dataset import load_dataset
 from agents.object_choice import format_objects
 
@@ -67,6 +67,12 @@ def main(argv=None) -> dict:
         print(f"\nAgainst the tie-aware oracle ({arrays['single_success_seeds'].shape[1]} planner seeds per task "
               "and mode):\n")
         print(format_tie_table(tie))
+        fit = compare_tie_aware(model, arrays, train)["predictor"]["tie_accuracy"]
+        why = tie_diagnostics(model, arrays, test)
+        print(f"\nOn its own training tasks the predictor's tie-aware accuracy is {100 * fit:.1f}%. Of the "
+              f"{why['decidable']} decidable test tasks {why['ties']} are ties; its {why['wrong']} wrong choices by "
+              "the first seed's plans (single vs dual steps): "
+              + ", ".join(f"{k}: {v}" for k, v in why["wrong_by_steps"].items()))
         print("\nPer held-out object:\n")
         print(format_object_metrics(objects))
         print()
