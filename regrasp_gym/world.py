@@ -123,6 +123,7 @@ class World:
         self._closed = False
         self.robot = shared_robot()  # the description the simulated robot is loaded from (read-only)
         self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
+        self._loads = 0  # bodies loaded from files so far: each load writes files of its own
         self._bodies: dict[str, _Body] = {}
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
         self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
@@ -252,10 +253,14 @@ class World:
         pieces = [mesh.convex_hull] if pieces is None else list(pieces)
         if not pieces:
             raise ValueError("an object needs at least one collision piece")
-        visual_file = Path(self._tmp.name) / f"{name}_visual.obj"
+        # pybullet caches meshes by file name for the life of the client: a body loaded again under the
+        # same name (another object in its place) must not be given the first one's shapes.
+        self._loads += 1
+        stem = Path(self._tmp.name) / f"{name}_{self._loads}"
+        visual_file = stem.with_name(stem.name + "_visual.obj")
         mesh.export(visual_file)
         # pybullet reads each object ('o') of an OBJ file as one convex hull of a compound.
-        pieces_file = Path(self._tmp.name) / f"{name}_pieces.obj"
+        pieces_file = stem.with_name(stem.name + "_pieces.obj")
         pieces_file.write_text(_pieces_obj(pieces))
         col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(pieces_file), physicsClientId=self._client)
         vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(visual_file), rgbaColor=list(rgba),

@@ -28,6 +28,22 @@ def env(prepared):
     e.close()
 
 
+def _play(env, actions: list, masked: list) -> None:
+    """Arbitrary actions, then some the mask allows (those that plan and move the robot), each leaving it well."""
+    done = False
+    for a in actions + [None] * len(masked):
+        if done:
+            break
+        if a is None:
+            feasible = np.flatnonzero(env.unwrapped.action_masks())
+            if not len(feasible):
+                break
+            a = int(feasible[masked.pop() % len(feasible)])
+        obs, reward, terminated, truncated, info = env.step(a)
+        _well(env, obs, reward)
+        done = terminated or truncated
+
+
 def _well(env, obs, reward=0.0) -> None:
     assert env.observation_space.contains(obs)
     assert all(np.all(np.isfinite(v)) for v in obs.values()) and np.isfinite(reward)
@@ -45,19 +61,7 @@ def test_any_options_and_actions_leave_the_env_well(env, seed, options, actions,
     except ValueError:  # the documented refusal of bad options: the env stays usable
         obs, info = env.reset(seed=seed)
     _well(env, obs)
-    done = False
-    # Arbitrary actions, then some the mask allows (those that plan and move the robot).
-    for a in actions + [None] * len(masked):
-        if done:
-            break
-        if a is None:
-            feasible = np.flatnonzero(env.unwrapped.action_masks())
-            if not len(feasible):
-                break
-            a = int(feasible[masked.pop() % len(feasible)])
-        obs, reward, terminated, truncated, info = env.step(a)
-        _well(env, obs, reward)
-        done = terminated or truncated
+    _play(env, actions, masked)
 
 
 @pytest.fixture(scope="module")
@@ -81,15 +85,4 @@ def test_any_object_option_and_actions_leave_a_multi_object_env_well(multi_env, 
         obs, info = env.reset(seed=seed)
     _well(env, obs)
     assert info["object"] in ("l_block", "box_part")
-    done = False
-    for a in actions + [None] * len(masked):
-        if done:
-            break
-        if a is None:
-            feasible = np.flatnonzero(env.unwrapped.action_masks())
-            if not len(feasible):
-                break
-            a = int(feasible[masked.pop() % len(feasible)])
-        obs, reward, terminated, truncated, info = env.step(a)
-        _well(env, obs, reward)
-        done = terminated or truncated
+    _play(env, actions, masked)

@@ -192,3 +192,16 @@ def test_the_multi_object_training_script_clones_fine_tunes_and_evaluates_on_hel
     assert json.loads((out / "results.json").read_text())["tables"]["held-out objects"]["BC"]["episodes"] == 2
     with pytest.raises(SystemExit):
         script.main(["--family", "3", "--held-out", "3", "--out", str(out)])
+
+
+def test_an_object_loaded_in_the_place_of_another_collides_as_itself(handovers):
+    # pybullet caches meshes by file name: a body loaded again under the same name once kept the
+    # first object's shapes, and the box part then rested 15 mm lower, on the L block's.
+    multi = gym.make("SingleArmRegrasp-v0", objects=["l_block", "box_part"], execution="kinematic")
+    alone = gym.make("SingleArmRegrasp-v0", objects=["box_part"], execution="kinematic")
+    multi.reset(seed=0, options={"object": "l_block"})
+    multi.reset(seed=0, options={"object": "box_part", "init_placement": 2, "init_yaw": 0.5})
+    alone.reset(seed=0, options={"init_placement": 2, "init_yaw": 0.5})
+    np.testing.assert_allclose(multi.unwrapped.world.pose("object"), alone.unwrapped.world.pose("object"), atol=1e-9)
+    for e in (multi, alone):
+        e.close()
