@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from agents.evaluation import evaluate, format_table
@@ -67,6 +68,7 @@ def main(argv=None) -> dict:
     if min(args.episodes, args.epochs, args.eval_episodes) < 1 or args.finetune < 0:
         ap.error("--episodes, --epochs and --eval-episodes must be at least 1, --finetune at least 0")
     out = Path(args.out)
+    started = time.perf_counter()
     paths = [str(p) for p in write_family(family(args.family, args.seed), out / "objects")]
     train_objects, held_out = paths[:-args.held_out], paths[-args.held_out:]
     room = slots(paths)
@@ -101,7 +103,9 @@ def main(argv=None) -> dict:
         print(format_table(table))
         print("\nshare of the expert's success: " + ", ".join(
             f"{k} {100 * v['of_expert']:.0f}%" for k, v in table.items() if v["of_expert"] is not None))
+    results["wall_time_s"] = time.perf_counter() - started
     (out / "results.json").write_text(json.dumps(results, indent=2))
+    print(f"\n{results['wall_time_s']:.0f} s in all; tables in {out / 'results.json'}")
     return results
 
 
