@@ -155,9 +155,6 @@ class CandidatePolicy(MaskableActorCriticPolicy):
         kwargs.pop("net_arch", None)  # the scorer is the architecture
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
-    def _get_constructor_parameters(self) -> dict:
-        return {**super()._get_constructor_parameters(), "hidden": self.hidden}
-
     def _build(self, lr_schedule) -> None:
         self.mlp_extractor = CandidateScorer(self.features_extractor.layout, int(self.action_space.n), self.hidden)
         # The scorer's logits are the distribution's: no layer over all the actions, which would tie
