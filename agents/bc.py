@@ -12,6 +12,7 @@ instead of a random one, whose first updates would undo the clone.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,7 +104,8 @@ def behaviour_clone(model, demos: Demonstrations, epochs: int = 100, batch_size:
     returns = torch.as_tensor(demos.returns, dtype=torch.float32, device=policy.device)
     rng = np.random.default_rng(seed)
     losses = []
-    for _ in range(epochs):
+    every = max(1, epochs // 10)
+    for epoch in range(epochs):
         order = rng.permutation(len(demos))
         total = 0.0
         for start in range(0, len(order), batch_size):
@@ -116,5 +118,7 @@ def behaviour_clone(model, demos: Demonstrations, epochs: int = 100, batch_size:
             opt.step()
             total += float(loss.detach()) * len(b)
         losses.append(total / len(demos))
+        if epoch % every == every - 1 or epoch == epochs - 1:
+            print(f"behaviour cloning: epoch {epoch + 1}/{epochs}, loss {losses[-1]:.3f}", file=sys.stderr, flush=True)
     policy.set_training_mode(False)
     return losses

@@ -57,8 +57,7 @@ def object_context(prepared, handovers=None) -> ObjectContext:
     for n, site in enumerate(planner.intermediate_sites(WORK_SPOT)):  # placement-major, then yaw
         for a, arm in enumerate(ARMS):
             reach[a, n // REACH_BINS, n % REACH_BINS, site.grasps[arm]] = True
-    hand_reach = np.zeros((2, len(handovers.rotations), G), bool)
-    hand_reach[handovers.arm, handovers.rotation, handovers.grasp] = True
+    hand_reach = handovers.reach_table(G)
     step = REACH_BINS // RegraspParams().yaw_bins
     return ObjectContext(prepared, handovers, reach, hand_reach, np.arange(0, REACH_BINS, step))
 

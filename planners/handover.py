@@ -248,6 +248,13 @@ class HandoverSet:
         """World pose (4, 4) of the object at configuration k."""
         return make_pose(self.rotations[k], self.position)
 
+    def reach_table(self, n_grasps: int) -> np.ndarray:
+        """(2, configurations, n_grasps) bool: which grasps each arm (0 right, 1 left) reaches at each
+        configuration."""
+        out = np.zeros((2, len(self.rotations), n_grasps), bool)
+        out[self.arm, self.rotation, self.grasp] = True
+        return out
+
     def reachable(self, k: int, arm: str) -> np.ndarray:
         """Indices into the flat arrays of configuration k's grasps for an arm."""
         return np.flatnonzero((self.rotation == k) & (self.arm == ARMS.index(arm)))

@@ -43,13 +43,6 @@ def candidate_spaces(actions: ActionSet) -> dict:
     return out
 
 
-def hand_reach(handovers, n_grasps: int) -> np.ndarray:
-    """(2, configurations, grasps) bool: which grasps each arm (0 right, 1 left) reaches at each hand-over."""
-    out = np.zeros((2, len(handovers.rotations), n_grasps), bool)
-    out[handovers.arm, handovers.rotation, handovers.grasp] = True
-    return out
-
-
 def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T: np.ndarray, goal_T: np.ndarray,
                        goal_yaw: float, goal: int, lying: int, held: int, stroke: float) -> dict:
     """The candidate keys of an observation (see the module docstring).
@@ -57,7 +50,7 @@ def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T
     ``T`` and ``goal_T`` are the object's world poses (4, 4) now and at the goal, ``goal_yaw``
     the goal's yaw (rad), ``goal`` its placement, ``lying`` the placement the object lies in
     on the table untouched (-1 when held or in the air), ``held`` the held grasp (-1 for
-    none), ``reach`` the hand-over reach (``hand_reach``; None for one arm), ``stroke`` the
+    none), ``reach`` the hand-over reach (``HandoverSet.reach_table``; None for one arm), ``stroke`` the
     gripper's (m).
     """
     grasps, placements = prepared.grasps, prepared.placements

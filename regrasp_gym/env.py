@@ -40,7 +40,7 @@ from planners.registry import make_planner
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
-from .candidates import candidate_features, candidate_spaces, hand_reach
+from .candidates import candidate_features, candidate_spaces
 from .playback import GRASPS, Player
 from .world import Camera, World, display_available
 
@@ -255,7 +255,7 @@ class RegraspEnv(gym.Env):
                                      params=self._params, handover_params=self._handover_params)
             o.handovers = getattr(o.planner, "handovers", None)
             if o.handovers is not None:
-                o.reach = hand_reach(o.handovers, len(o.prepared.grasps))
+                o.reach = o.handovers.reach_table(len(o.prepared.grasps))
             placements, max_placements = self._task_grid
             P = len(o.prepared.placements)
             o.task_placements = np.arange(P) if placements == "all" else np.arange(min(P, max_placements))

@@ -68,6 +68,10 @@ def main(argv=None) -> dict:
     if min(args.episodes, args.epochs, args.eval_episodes) < 1 or args.finetune < 0:
         ap.error("--episodes, --epochs and --eval-episodes must be at least 1, --finetune at least 0")
     out = Path(args.out)
+    try:
+        (out / "objects").mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        ap.exit(2, f"train_multi_object: cannot write into --out {out}: {e.strerror or e}\n")
     started = time.perf_counter()
     paths = [str(p) for p in write_family(family(args.family, args.seed), out / "objects")]
     train_objects, held_out = paths[:-args.held_out], paths[-args.held_out:]
