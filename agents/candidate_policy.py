@@ -14,8 +14,11 @@ primitive whose weights every candidate of that kind shares:
 - ``receive(g)``: the embedding and grasp g's features.
 
 The logits come out in the action space's order (``regrasp_gym.actions``); the mask then
-removes what is infeasible, padded slots included. The critic reads the state's embedding
-and a pooled summary of the candidates. No weight depends on the number of slots, so the
+removes what is infeasible, padded slots included. The critic has a state embedding of its
+own (as SB3's default networks keep the actor's and the critic's apart) and a pooled summary of
+the candidates: through a shared embedding the value loss, whose scale is the episode's
+returns, outweighed the policy's under the gradient clip and unlearned the clone's choices in
+a few PPO updates. No weight depends on the number of slots, so the
 policy acts on any object that fits the environment's slots.
 
 ``MaskablePPO(CandidatePolicy, env)`` trains it; behaviour cloning (``agents.bc``) clones
@@ -96,6 +99,7 @@ class CandidateScorer(nn.Module):
         self.arms, self.sizes = arms, (G, P, Y, H)
         state_dim = sum(int(np.prod(layout[k][1])) for k in STATE_KEYS)
         self.embed = _mlp(state_dim, hidden, hidden)
+        self.critic_embed = _mlp(state_dim, hidden, hidden)
         gf, pf = layout["grasps"][1][1], layout["placements"][1][1]
         self.pick = _Scorer(hidden, gf + 2, hidden)  # the grasp and the arm (one-hot)
         self.place = _Scorer(hidden, pf + yf, hidden)
@@ -113,12 +117,13 @@ class CandidateScorer(nn.Module):
             out[k] = features[:, start:start + n].reshape(-1, *shape)
         return out
 
-    def _state(self, x: dict) -> torch.Tensor:
-        return self.embed(torch.cat([x[k] for k in STATE_KEYS], dim=1))
+    @staticmethod
+    def _state(x: dict) -> torch.Tensor:
+        return torch.cat([x[k] for k in STATE_KEYS], dim=1)
 
     def forward_actor(self, features: torch.Tensor) -> torch.Tensor:
         x = self._parts(features)
-        h = self._state(x)
+        h = self.embed(self._state(x))
         B, (G, P, Y, H) = features.shape[0], self.sizes
         grasps = x["grasps"]
         logits = []
@@ -139,7 +144,7 @@ class CandidateScorer(nn.Module):
         grasps = x["grasps"]
         present = grasps[:, :, :1]  # the 'present' flag: padded slots leave the mean alone
         pooled = (torch.relu(self.summary(grasps)) * present).sum(1) / present.sum(1).clamp(min=1)
-        return self.value(torch.cat([self._state(x), pooled], dim=1))
+        return self.value(torch.cat([self.critic_embed(self._state(x)), pooled], dim=1))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return self.forward_actor(features), self.forward_critic(features)

@@ -171,6 +171,16 @@ def test_a_shared_weight_policy_acts_on_an_object_it_was_not_trained_on(handover
     # Logits are log-probabilities: compare the real grasps' picks up to the normalising constant.
     d1, d2 = l1[:G] - l1[0], l2[:G] - l2[0]
     np.testing.assert_allclose(d1.numpy(), d2.numpy(), atol=1e-5)
+    # The actor and the critic share no weight: the value loss, at the returns' scale, once
+    # unlearned the clone's choices through a shared state embedding within a few PPO updates.
+    policy = loaded.policy
+    features = policy.extract_features(policy.obs_to_tensor(o1)[0])
+    logits, latent_vf = policy.mlp_extractor(features)
+    actor = {n for n, p in policy.named_parameters() if torch.autograd.grad(
+        logits.sum(), p, retain_graph=True, allow_unused=True)[0] is not None}
+    critic = {n for n, p in policy.named_parameters() if torch.autograd.grad(
+        policy.value_net(latent_vf).sum(), p, retain_graph=True, allow_unused=True)[0] is not None}
+    assert actor and critic and not actor & critic, sorted(actor & critic)
     for e in (env, unseen, wider):
         e.close()
 
