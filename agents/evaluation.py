@@ -14,6 +14,7 @@ episodes. ``train/evaluate.py`` is the command line.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from pathlib import Path
 
 import numpy as np
@@ -24,13 +25,14 @@ from .experts import EXPERTS, RandomMaskedPolicy, rollout
 from .sb3 import ModelPolicy, make_env
 
 
-def make_policy(spec: str, env, seed: int = 0, algo: str | None = None):
+def make_policy(spec: str, env, seed: int = 0, algo: str | None = None, sample: bool = False):
     """A policy from its name: expert, single, dual, mixed, random, or a model file (of algorithm ``algo``, or
-    as load_model tells it), with the preprocessing saved beside it; run a model's in its ``rollout_env``."""
+    as load_model tells it), with the preprocessing saved beside it; run a model's in its ``rollout_env``. A
+    model takes its most probable action, or with ``sample`` draws one from its distribution (seeded)."""
     named = {**EXPERTS, "expert": EXPERTS["dual" if env.unwrapped.dual else "single"], "random": RandomMaskedPolicy}
     if spec in named:
         return named[spec](env, seed=seed)
-    return ModelPolicy.load(spec, env, algo)
+    return ModelPolicy.load(spec, env, algo, deterministic=not sample, seed=seed)
 
 
 def summarise(records: list[dict]) -> dict:
@@ -61,14 +63,15 @@ def parse_spec(spec: str) -> tuple[str, str]:
 
 
 def evaluate(env_id: str, policies: list[str], episodes: int, seed: int, env_kwargs: dict | None = None,
-             algo: str | None = None) -> dict:
+             algo: str | None = None, sampled: Collection[str] = ()) -> dict:
     """{label: summary} of every policy (LABEL=POLICY or POLICY) on the same seeded episodes; ``algo`` is the
-    saved models' algorithm when their file names do not tell it (default: read from the zips)."""
+    saved models' algorithm when their file names do not tell it (default: read from the zips). The models
+    labelled in ``sampled`` sample their actions (see make_policy), the others take their most probable."""
     env = make_env(env_id, env_kwargs)
     try:
         table = {}
         for label, spec in map(parse_spec, policies):
-            policy = make_policy(spec, env, seed, algo)
+            policy = make_policy(spec, env, seed, algo, sample=label in sampled)
             played = policy.rollout_env if isinstance(policy, ModelPolicy) else env  # inside the model's wrappers
             table[label] = {"policy": spec, **summarise(rollout(played, policy, episodes, seed))}
         return table

@@ -189,7 +189,7 @@ def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = 
         arms: set = set()
         done = False
         while not done:
-            action, _ = policy.predict(obs, episode_start=steps == 0, deterministic=True)
+            action, _ = policy.predict(obs, episode_start=steps == 0)  # each policy as it was made
             obs, reward, terminated, truncated, info = env.step(action)
             steps += 1
             failed += bool(info["failure"])

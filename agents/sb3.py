@@ -139,9 +139,11 @@ class ModelPolicy:
     """
 
     def __init__(self, model, env: gym.Env, deterministic: bool = True, normalizer=None,
-                 frame_stack: int | None = None, env_wrappers: tuple[Spec, ...] = ()):
+                 frame_stack: int | None = None, env_wrappers: tuple[Spec, ...] = (), seed: int = 0):
         self.rollout_env = wrap_env(env, tuple(env_wrappers))
         self.model, self.env, self.deterministic = model, env.unwrapped, deterministic
+        # Sampled actions come from this generator, not torch's global one: the same seed, the same episodes.
+        self.rng = np.random.default_rng(seed)
         # Masked PPO's policies (its own, or one built on them, such as the candidate policy) take the mask.
         self.masked = any("Maskable" in c.__name__ for c in type(model.policy).__mro__)
         self.normalizer = normalizer
@@ -155,7 +157,8 @@ class ModelPolicy:
         self.episode = None  # the environment's episode the stack holds
 
     @classmethod
-    def load(cls, path: str | Path, env: gym.Env, algo: str | None = None, deterministic: bool = True) -> ModelPolicy:
+    def load(cls, path: str | Path, env: gym.Env, algo: str | None = None, deterministic: bool = True,
+             seed: int = 0) -> ModelPolicy:
         """A saved model (see load_model) as a policy in ``env``, with the preprocessing it was trained with: the
         entry saved beside it (OUT/config.yml, or the zoo's <run>/<env_id>/config.yml) and its VecNormalize
         statistics (see agents.zoo.saved_stats)."""
@@ -172,7 +175,7 @@ class ModelPolicy:
                 normalizer = pickle.load(f)  # as VecNormalize.load does, without a VecEnv to attach
         elif entry.normalize is not None:
             raise FileNotFoundError(f"{path.name} was trained with normalize but no vecnormalize.pkl is beside it")
-        return cls(model, env, deterministic, normalizer, entry.frame_stack, entry.env_wrappers)
+        return cls(model, env, deterministic, normalizer, entry.frame_stack, entry.env_wrappers, seed)
 
     def preprocess(self, observation, episode_start: bool | None = None):
         """The observation as the model sees it: normalised, and stacked with the episode's earlier ones (a new
@@ -197,5 +200,21 @@ class ModelPolicy:
         det = self.deterministic if deterministic is None else deterministic
         kw = {"action_masks": self.env.action_masks()} if self.masked else {}
         start = None if episode_start is None else bool(np.asarray(episode_start).reshape(-1)[0])
-        action, _ = self.model.predict(self.preprocess(observation, start), deterministic=det, **kw)
+        observation = self.preprocess(observation, start)
+        if not det:
+            return self._sample(observation, kw.get("action_masks")), state
+        action, _ = self.model.predict(observation, deterministic=True, **kw)
         return int(np.asarray(action).reshape(-1)[0]), state
+
+    def _sample(self, observation, mask) -> int:
+        import torch
+
+        policy = self.model.policy
+        if not hasattr(policy, "get_distribution"):
+            raise ValueError(f"{type(self.model).__name__}'s policy has no action distribution to sample; "
+                             f"evaluate it deterministically")
+        with torch.no_grad():
+            obs, _ = policy.obs_to_tensor(observation)
+            dist = policy.get_distribution(obs, action_masks=mask) if mask is not None else policy.get_distribution(obs)
+            probs = dist.distribution.probs[0].double().cpu().numpy()
+        return int(self.rng.choice(len(probs), p=probs / probs.sum()))

@@ -196,7 +196,7 @@ def test_the_multi_object_training_script_clones_fine_tunes_and_evaluates_on_hel
     assert len(results["train_objects"]) == 2 and len(results["held_out"]) == 1
     assert set(results["held_out"]).isdisjoint(results["train_objects"])
     held = results["tables"]["held-out objects"]
-    assert set(held) == {"expert", "random", "BC", "BC + masked PPO"}
+    assert set(held) == {"expert", "random", "BC", "BC + masked PPO", "BC, sampled", "BC + masked PPO, sampled"}
     for row in held.values():
         assert row["episodes"] == 2 and 0 <= row["low"] <= row["high"] <= 1
     assert json.loads((out / "results.json").read_text())["tables"]["held-out objects"]["BC"]["episodes"] == 2

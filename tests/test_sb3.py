@@ -111,6 +111,44 @@ def test_model_policy_passes_the_mask_only_to_masked_models(tmp_path, cache):
         env.close()
 
 
+def test_a_sampling_model_policy_draws_from_its_masked_distribution_reproducibly(cache):
+    import gymnasium as gym
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import DQN
+
+    import regrasp_gym  # noqa: F401
+
+    env = gym.make("SingleArmRegrasp-v0", object="t_tube")
+    try:
+        obs, _ = env.reset(seed=3)
+        mask = env.unwrapped.action_masks()
+        model = MaskablePPO("MultiInputPolicy", env, seed=0, device="cpu")
+        with torch.no_grad():
+            probs = model.policy.get_distribution(model.policy.obs_to_tensor(obs)[0],
+                                                  action_masks=mask).distribution.probs[0].numpy()
+
+        def draws(seed, n=3000):
+            policy = ModelPolicy(model, env, deterministic=False, seed=seed)
+            return np.array([policy.predict(obs)[0] for _ in range(n)])
+
+        a = draws(7)
+        np.testing.assert_array_equal(a, draws(7))  # the same seed, the same actions
+        assert not np.array_equal(a, draws(8))
+        assert mask[a].all()
+        # Frequencies follow the masked distribution (binomial 4-sigma bounds per action).
+        freq = np.bincount(a, minlength=len(mask)) / len(a)
+        assert np.all(np.abs(freq - probs) <= 4 * np.sqrt(probs * (1 - probs) / len(a)) + 1e-9)
+        # The argmax policy is unchanged by a seed.
+        greedy = ModelPolicy(model, env)
+        assert greedy.predict(obs)[0] == int(np.argmax(np.where(mask, probs, -1)))
+        with pytest.raises(ValueError, match="no action distribution"):
+            ModelPolicy(DQN("MultiInputPolicy", env, seed=0, device="cpu", buffer_size=100), env,
+                        deterministic=False).predict(obs)
+    finally:
+        env.close()
+
+
 def test_a_cloned_policy_is_fine_tuned_by_masked_ppo(tmp_path, cache, train_script):
     train_bc = train_script("train_bc")
 

@@ -1,7 +1,8 @@
 """Evaluate trained policies and the experts on the same seeded episodes: a table and a plot.
 
     python train/evaluate.py --env SingleArmRegrasp-v0 [--object t_tube] [--episodes 50] [--seed 1000]
-                             [--policies expert random MODEL.zip ...] [--algo ALGO] [--plot FILE] [--json FILE]
+                             [--policies expert random MODEL.zip ...] [--algo ALGO] [--sample]
+                             [--plot FILE] [--json FILE]
 
 A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
 dual-arm environment; ``expert`` there means dual), ``random`` (uniform among the feasible
@@ -12,7 +13,8 @@ saved beside it by train_sb3.py or by the RL Zoo, apply); ``LABEL=POLICY`` names
 table. Every policy plays episodes of seeds seed .. seed + episodes - 1. Per policy: success
 rate with its Wilson 95% interval, mean steps, planning time (the environment's per-step
 planning plus the policy's own) and robot execution time per episode, and the steps and
-robot time of its successful episodes.
+robot time of its successful episodes. Models take their most probable action, or with
+``--sample`` draw it from their distribution under the mask (seeded by ``--seed``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import argparse
 import json
 from pathlib import Path
 
-from agents.evaluation import evaluate, format_table, plot
+from agents.evaluation import evaluate, format_table, parse_spec, plot
 from agents.sb3 import ALGOS, ENV_IDS
 
 
@@ -33,11 +35,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=1000, help="first episode seed (training uses 0 up)")
     ap.add_argument("--policies", nargs="+", default=["expert", "random"])
     ap.add_argument("--algo", choices=ALGOS, help="the saved models' algorithm (default: from the file name or zip)")
+    ap.add_argument("--sample", action="store_true", help="models sample their actions (default: most probable)")
     ap.add_argument("--plot")
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     try:
-        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object}, args.algo)
+        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object}, args.algo,
+                         sampled=[parse_spec(p)[0] for p in args.policies] if args.sample else ())
     except (FileNotFoundError, ValueError) as e:
         ap.exit(2, f"evaluate: {e}\n")
     print(f"{args.env}, {args.object}: {args.episodes} episodes from seed {args.seed}\n")

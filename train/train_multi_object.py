@@ -14,8 +14,9 @@ shared-weight candidate policy (``agents.candidate_policy``, hyperparameters in
 ``train/configs/candidate_ppo.yml``) is cloned from its feasible steps, then fine-tuned by
 ``--finetune`` steps of masked PPO. The expert, the random masked policy and both learned
 policies then play the same seeded episodes on the held-out objects (and on the training
-objects, for reference) in ``--eval-execution`` mode: success rates with Wilson 95%
-intervals, and each learned policy's success as a share of the expert's. OUT/results.json
+objects, for reference) in ``--eval-execution`` mode, each learned policy both taking its
+most probable action and sampling its action (seeded): success rates with Wilson 95%
+intervals, and each policy's success as a share of the expert's. OUT/results.json
 holds the tables.
 """
 
@@ -92,13 +93,18 @@ def main(argv=None) -> dict:
         train(args.env, "maskable_ppo", config, out / "finetune", args.seed + 1, progress=not args.no_progress,
               init=out / f"maskable_ppo_bc_{args.env}.zip", verbose=0)
         policies.append(f"BC + masked PPO={out / 'finetune' / f'maskable_ppo_{args.env}.zip'}")
+    # Each learned policy twice: its most probable action, and sampled. A failed action leaves the state
+    # as it was, so the argmax policy takes it again until the episode ends, where a sampled one moves on.
+    learned = [p.partition("=") for p in policies[2:]]
+    policies += [f"{label}, sampled={path}" for label, _, path in learned]
+    sampled = [f"{label}, sampled" for label, _, _ in learned]
     results = {"env": args.env, "train_objects": train_objects, "held_out": held_out, **room,
                "demonstrations": len(demos), "expert_successes": int(demos.success.sum()),
                "bc_loss": [losses[0], losses[-1]], "tables": {}}
     for name, objects in (("held-out objects", held_out), ("training objects", train_objects)):
         print(f"evaluating on the {name} ({args.eval_execution})", file=sys.stderr, flush=True)
         kwargs = {"objects": objects, "execution": args.eval_execution, **room}
-        table = evaluate(args.env, policies, args.eval_episodes, 1000 + args.seed, kwargs)
+        table = evaluate(args.env, policies, args.eval_episodes, 1000 + args.seed, kwargs, sampled=sampled)
         for row in table.values():
             row["of_expert"] = row["success"] / table["expert"]["success"] if table["expert"]["success"] else None
         results["tables"][name] = table
