@@ -1,7 +1,7 @@
 """The arm-count predictor's dataset: per task, what the predictor sees and how each planner did.
 
 Built from a comparison run's results table (``regrasp_gym.experiment``): one row per task
-(object, initial placement, goal placement, trial), with the task's features
+(object, initial placement, goal placement, trial) and its yaws (rad), with the task's features
 (``agents.features``), an index into per-(object, placement) point clouds, and for each
 planner its success, planning time, robot time, failure reason and number of steps. Stored as one NPZ
 beside a JSON of its configuration and the feature version.
@@ -60,6 +60,8 @@ def build_dataset(results_dir, out, cloud_points: int = 256) -> dict:
         "init": np.array([k[1] for k in keys], dtype=np.int64),
         "goal": np.array([k[2] for k in keys], dtype=np.int64),
         "trial": np.array([k[3] for k in keys], dtype=np.int64),
+        "init_yaw": np.array([tasks[k][planners[0]]["init_yaw"] for k in keys], dtype=np.float64),
+        "goal_yaw": np.array([tasks[k][planners[0]]["goal_yaw"] for k in keys], dtype=np.float64),
         "features": np.array(features, dtype=np.float64).reshape(len(keys), len(FEATURES)),
         "init_cloud": np.array([cloud_index[(k[0], k[1])] for k in keys], dtype=np.int64),
         "goal_cloud": np.array([cloud_index[(k[0], k[2])] for k in keys], dtype=np.int64),

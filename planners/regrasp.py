@@ -45,11 +45,18 @@ class RegraspParams:
     # wall-clock limit would make results depend on the machine's load (a query near the cap, under load).
     motion: MotionParams = field(default_factory=lambda: MotionParams(time_limit=math.inf, max_iterations=400))
     time_limit: float = 30.0
+    # 'rrt' plans every free motion; 'jump' takes the straight joint-space line between its checked ends
+    # (abstract plans: no RRT, the motions' robot time a little short of the planned one's).
+    transit: str = "rrt"
+
+    def __post_init__(self):
+        if self.transit not in primitives.TRANSITS:
+            raise ValueError(f"transit must be one of {primitives.TRANSITS}, got {self.transit!r}")
 
     @property
     def primitives(self) -> PrimitiveParams:
         """What the motion primitives take of these."""
-        return PrimitiveParams(self.free_margin, self.motion)
+        return PrimitiveParams(self.free_margin, self.motion, self.transit)
 
 
 class RegraspPlanner:

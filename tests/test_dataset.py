@@ -51,6 +51,7 @@ def test_collection_stores_every_task_with_its_features_and_outcomes(collected):
                     int(arrays["trial"][t]))
             r = rows[(*task, 0, p)]  # the plain arrays are the first seed's
             assert arrays[f"{p}_success"][t] == r["success"] and arrays[f"{p}_failure"][t] == r["failure"]
+            assert (arrays["init_yaw"][t], arrays["goal_yaw"][t]) == (r["init_yaw"], r["goal_yaw"])
             for k in range(2):
                 r = rows[(*task, k, p)]
                 assert arrays[f"{p}_success_seeds"][t, k] == r["success"]
@@ -122,10 +123,13 @@ def test_training_on_planner_seeds_reports_the_tie_aware_and_the_object_tables(c
     _, path = collected
     train = train_script("train_arm_count")
     train.main(["--data", str(path), "--test-fraction", "0.5", "--epochs", "5", "--out", str(tmp_path / "m.pt"),
-                "--json"])
+                "--json", "--abstract-plans"])
     report = json.loads(capsys.readouterr().out)
     tie, objects = report["tie_aware"], report["objects"]
     assert tie["tie-aware oracle"]["tie_accuracy"] == 1.0 and tie["tie-aware oracle"]["success_regret"] == 0.0
+    rule = tie[train.ABSTRACT]
+    assert rule["tasks"] == tie["predictor"]["tasks"] and rule["seconds_per_task"] > 0
+    assert 0 <= rule["tie_accuracy"] <= 1 and rule["success_regret"] >= 0
     assert set(tie) >= {"predictor", "always single", "always dual", "single if same placement",
                         "one-plan oracle (first seed)"}
     assert objects["predictor"]["objects"] == 1

@@ -2,7 +2,7 @@
 
     python train/train_arm_count.py --data rollouts/dataset.npz [--test-fraction 0.25] [--seed 0]
                                     [--epochs 100] [--out model.pt] [--plot results.png]
-                                    [--test-data other/dataset.npz ...]
+                                    [--test-data other/dataset.npz ...] [--abstract-plans]
 
 The objects are split (seeded) into training and held-out test objects. The table
 compares, on the test objects, the predictor with always-single, always-dual, the rule
@@ -15,7 +15,9 @@ balanced accuracy is about what features that foresee the plans' shapes can reac
 A dataset with several planner seeds per task (``collect_rollouts.py --planner-seeds 4``)
 adds the tie-aware table (``agents.tie_oracle``) and the per-object one
 (``agents.object_choice``): predicted against measured success rates of each held-out
-object, and the recommendation they give.
+object, and the recommendation they give. ``--abstract-plans`` adds to the tie-aware table
+the rule that plans each test task with both modes without RRT (``agents.abstract_choice``)
+and the seconds it takes per task.
 """
 
 from __future__ import annotations
@@ -25,11 +27,15 @@ import json
 
 import numpy as np
 
+from agents.abstract_choice import dataset_choices
 from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
                                    format_tie_table, mean_object_rates, plot, seeded, split_objects,
                                    tie_diagnostics, train_and_evaluate)
 from agents.dataset import load_dataset
 from agents.object_choice import format_objects
+from agents.tie_oracle import SeededOutcomes, evaluate_tie_aware
+
+ABSTRACT = "abstract plans (both modes, no RRT)"
 
 
 def main(argv=None) -> dict:
@@ -42,6 +48,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--out", default="arm_count.pt")
     ap.add_argument("--plot", help="draw the comparison into this image")
     ap.add_argument("--test-data", nargs="+", help="more datasets to evaluate on, whole (other objects)")
+    ap.add_argument("--abstract-plans", action="store_true",
+                    help="also decide the test tasks by abstract plans of both modes (plans them: minutes)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     model, losses, table, (n_train, n_test) = train_and_evaluate(args.data, args.test_fraction, args.seed,
@@ -55,6 +63,14 @@ def main(argv=None) -> dict:
     prior = mean_object_rates(arrays, train)
     if seeded(arrays):
         tie = compare_tie_aware(model, arrays, test)
+        if args.abstract_plans:
+            try:
+                choices, seconds = dataset_choices(arrays, test, args.seed)
+            except ValueError as e:
+                ap.exit(2, f"train_arm_count: {e}\n")
+            rule = evaluate_tie_aware(choices, SeededOutcomes.of(arrays, test))
+            rule["seconds_per_task"] = float(seconds.mean())
+            tie = {"predictor": tie.pop("predictor"), ABSTRACT: rule, **tie}
         rates, objects = compare_objects(model, arrays, test, prior)
     if args.json:
         print(json.dumps({"train_tasks": n_train, "test_tasks": n_test, "loss": [losses[0], losses[-1]],
@@ -67,6 +83,8 @@ def main(argv=None) -> dict:
         print(f"\nAgainst the tie-aware oracle ({arrays['single_success_seeds'].shape[1]} planner seeds per task "
               "and mode):\n")
         print(format_tie_table(tie))
+        if ABSTRACT in tie:
+            print(f"\nThe abstract plans took {tie[ABSTRACT]['seconds_per_task']:.3f} s per task (both modes).")
         fit = compare_tie_aware(model, arrays, train)["predictor"]["tie_accuracy"]
         why = tie_diagnostics(model, arrays, test)
         print(f"\nOn its own training tasks the predictor's tie-aware accuracy is {100 * fit:.1f}%. Of the "
