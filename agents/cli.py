@@ -338,7 +338,11 @@ def _choose(args: argparse.Namespace) -> int:
         model = ArmCountPredictor.load(args.model or SHIPPED)
         obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
         if args.init is None:
+            if args.abstract_plans:
+                raise ValueError("--abstract-plans decides one task: give --init and --goal")
             return _choose_object(args, model, obj)
+        if args.abstract_plans:
+            return _choose_by_abstract_plans(args, model.context(obj))
         r = model.predict(obj, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
     except (ValueError, RuntimeError, FileNotFoundError) as e:
         print(f"regrasp choose: {e}", file=sys.stderr)
@@ -350,6 +354,27 @@ def _choose(args: argparse.Namespace) -> int:
           f"{'s' if r['choice'] == 'dual' else ''} (success: single {100 * r['p_single']:.0f}%, dual "
           f"{100 * r['p_dual']:.0f}%; robot time: single {r['time_single']:.1f} s, dual {r['time_dual']:.1f} s; "
           f"dual the faster: {100 * r['p_dual_faster']:.0f}%)")
+    return 0
+
+
+def _choose_by_abstract_plans(args: argparse.Namespace, context) -> int:
+    """``regrasp choose --abstract-plans``: both modes' abstract plans of the task (agents/abstract_choice.py)."""
+    from planners.tasks import Task
+
+    from .abstract_choice import MODES, abstract_choice, abstract_planners
+
+    task = Task(args.init, args.goal, float(np.radians(args.init_yaw)), float(np.radians(args.goal_yaw)))
+    choice, ok, t = abstract_choice(abstract_planners(context.prepared, context.handovers), task,
+                                    np.random.default_rng(args.seed))
+    r = {"object": args.object, "init": args.init, "goal": args.goal, "method": "abstract plans",
+         "choice": MODES[choice],
+         **{m: {"success": bool(ok[k]), "robot_time": float(t[k]) if ok[k] else None} for k, m in enumerate(MODES)}}
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    said = ", ".join(f"{m} {f'{t[k]:.1f} s' if ok[k] else 'no plan'}" for k, m in enumerate(MODES))
+    print(f"{args.object}, placement {args.init} -> {args.goal}: use {r['choice']} arm"
+          f"{'s' if r['choice'] == 'dual' else ''} (abstract plans' robot time: {said})")
     return 0
 
 
@@ -569,7 +594,11 @@ def build_parser() -> argparse.ArgumentParser:
     choose.add_argument("--model", help="a model file (default: the shipped one)")
     choose.add_argument("--trials", type=_count, default=10,
                         help="for a whole object: random yaws per (initial, goal) cell (default 10)")
-    choose.add_argument("--seed", type=_seed, default=0, help="for a whole object: the yaws' seed")
+    choose.add_argument("--seed", type=_seed, default=0,
+                        help="for a whole object: the yaws' seed; with --abstract-plans: the planners'")
+    choose.add_argument("--abstract-plans", action="store_true",
+                        help="decide the task by planning it with both modes without RRT (it plans: slower) instead of "
+                             "the predictor")
     choose.add_argument("--plot", type=_path, help="for a whole object: draw the per-cell predictions into this "
                                                    "image file (PNG, SVG, PDF)")
     _mesh_arguments(choose)

@@ -106,6 +106,16 @@ def test_the_shipped_model_answers_regrasp_choose(handovers, capsys):
     assert r["time_single"] > 0 and r["time_dual"] > 0
     assert main(["choose", "box_part", "--init", "0", "--goal", "99"]) == 2
     assert "placement 99 does not exist" in capsys.readouterr().err
+    # By abstract plans: into the same placement one arm places once where two hand over.
+    assert main(["choose", "box_part", "--init", "0", "--goal", "0", "--goal-yaw", "30", "--abstract-plans",
+                 "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["choice"] == "single" and r["single"]["success"] and r["dual"]["success"]
+    assert 0 < r["single"]["robot_time"] < r["dual"]["robot_time"]
+    assert main(["choose", "box_part", "--init", "0", "--goal", "99", "--abstract-plans"]) == 2
+    assert "placement 99 does not exist" in capsys.readouterr().err
+    assert main(["choose", "box_part", "--abstract-plans"]) == 2
+    assert "give --init and --goal" in capsys.readouterr().err
 
 
 def test_the_predictor_leaves_the_torch_rng_alone_and_is_seeded():
