@@ -8,7 +8,7 @@ plan's shape and nearly its robot time, so comparing the two modes' abstract pla
 most races. The rule: the mode whose abstract plan succeeds, the faster where both do (by
 robot time at the joint speed limits), single where neither does. It costs two abstract
 plans per task, the inverse kinematics of the task's poses included, where the predictor
-costs milliseconds; ``benchmarks/bench_arm_choice.py`` measures both against planning the
+costs milliseconds; ``benchmarks/bench_arm_count.py`` measures both against planning the
 task with both modes.
 """
 
@@ -22,7 +22,7 @@ import numpy as np
 from planners.regrasp import RegraspParams
 from planners.tasks import Task
 
-MODES = ("single", "dual")
+from .arm_count import MODES
 
 
 def abstract_planners(prepared, handovers=None, params: RegraspParams | None = None) -> dict:
@@ -63,13 +63,13 @@ def dataset_choices(arrays: dict, rows, seed: int = 0, progress: bool = True) ->
     index = np.arange(len(arrays["object"]))[rows]
     choices, seconds = np.zeros(len(index), int), np.zeros(len(index))
     rng = np.random.default_rng(seed)
-    names = arrays["object_names"]
-    for n, o in enumerate(np.unique(arrays["object"][index])):
+    names, objects = arrays["object_names"], np.unique(arrays["object"][index])
+    for n, o in enumerate(objects):
         prepared = prepare_object(load_object(str(names[o])))
         planners = abstract_planners(prepared, handover_set(prepared)) if len(prepared.grasps) else None
         mine = np.flatnonzero(arrays["object"][index] == o)
         if progress:
-            print(f"abstract plans: object {n + 1}/{len(np.unique(arrays['object'][index]))}, {len(mine)} tasks",
+            print(f"abstract plans: object {n + 1}/{len(objects)}, {len(mine)} tasks",
                   file=sys.stderr, flush=True)
         for k in mine:
             i = index[k]
