@@ -80,3 +80,21 @@ def dataset_choices(arrays: dict, rows, seed: int = 0, progress: bool = True) ->
             choices[k] = abstract_choice(planners, task, rng)[0] if planners is not None else 0
             seconds[k] = time.perf_counter() - t0
     return choices, seconds
+
+
+def certainty(predicted: dict) -> np.ndarray:
+    """How sure the predictor is of each choice (N,), 0 to 1, from ``ArmCountPredictor.predict_features``: where
+    it expects both modes to succeed the choice is the race, |2 p(dual faster) - 1|; elsewhere it is success,
+    |p(dual) - p(single)|."""
+    both = (predicted["p_single"] >= 0.5) & (predicted["p_dual"] >= 0.5)
+    return np.where(both, np.abs(2 * predicted["p_dual_faster"] - 1), np.abs(predicted["p_dual"] - predicted["p_single"]))
+
+
+def gated_choices(predicted: dict, abstract: np.ndarray, share: float) -> np.ndarray:
+    """The predictor's choices, with the ``share`` (0 to 1) of tasks it is least sure of decided by their abstract
+    plans ``abstract`` (N,) instead; ties in certainty go by task order."""
+    choice = np.asarray(predicted["choice"], dtype=int).copy()
+    n = int(round(share * len(choice)))
+    doubtful = np.argsort(certainty(predicted), kind="stable")[:n]
+    choice[doubtful] = np.asarray(abstract, dtype=int)[doubtful]
+    return choice

@@ -40,3 +40,16 @@ def test_abstract_plans_keep_the_plans_shape_and_are_no_slower_than_the_planned_
                 assert a.execution_time <= f.execution_time + 1e-9
                 compared += 1
     assert compared >= 2
+
+
+def test_the_predictor_hands_its_least_sure_tasks_to_the_abstract_plans():
+    from agents.abstract_choice import certainty, gated_choices
+
+    predicted = {"p_single": np.array([0.9, 0.9, 0.2, 0.6]), "p_dual": np.array([0.9, 0.8, 0.9, 0.3]),
+                 "p_dual_faster": np.array([0.55, 0.95, 0.5, 0.5]), "choice": np.array([1, 1, 1, 0])}
+    # Both likely: the race decides (|2 p - 1|); else success (|p_dual - p_single|).
+    np.testing.assert_allclose(certainty(predicted), [0.1, 0.9, 0.7, 0.3])
+    abstract = np.array([0, 0, 0, 1])
+    np.testing.assert_array_equal(gated_choices(predicted, abstract, 0.0), [1, 1, 1, 0])
+    np.testing.assert_array_equal(gated_choices(predicted, abstract, 0.5), [0, 1, 1, 1])  # tasks 0 and 3
+    np.testing.assert_array_equal(gated_choices(predicted, abstract, 1.0), abstract)

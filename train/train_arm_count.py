@@ -17,7 +17,8 @@ adds the tie-aware table (``agents.tie_oracle``) and the per-object one
 (``agents.object_choice``): predicted against measured success rates of each held-out
 object, and the recommendation they give. ``--abstract-plans`` adds to the tie-aware table
 the rule that plans each test task with both modes without RRT (``agents.abstract_choice``)
-and the seconds it takes per task.
+and the seconds it takes per task, and the predictor handing its 10, 25 and 50% least sure
+tasks to that rule.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import json
 
 import numpy as np
 
-from agents.abstract_choice import dataset_choices
+from agents.abstract_choice import dataset_choices, gated_choices
 from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
                                    format_tie_table, mean_object_rates, plot, seeded, split_objects,
                                    tie_diagnostics, train_and_evaluate)
@@ -36,6 +37,7 @@ from agents.object_choice import format_objects
 from agents.tie_oracle import SeededOutcomes, evaluate_tie_aware
 
 ABSTRACT = "abstract plans (both modes, no RRT)"
+GATED = (0.1, 0.25, 0.5)  # shares of the test tasks given to abstract plans: points of a trade-off, not a tuned cut
 
 
 def main(argv=None) -> dict:
@@ -68,9 +70,13 @@ def main(argv=None) -> dict:
                 choices, seconds = dataset_choices(arrays, test, args.seed)
             except ValueError as e:
                 ap.exit(2, f"train_arm_count: {e}\n")
-            rule = evaluate_tie_aware(choices, SeededOutcomes.of(arrays, test))
+            out = SeededOutcomes.of(arrays, test)
+            rule = evaluate_tie_aware(choices, out)
             rule["seconds_per_task"] = float(seconds.mean())
-            tie = {"predictor": tie.pop("predictor"), ABSTRACT: rule, **tie}
+            predicted = model.predict_features(arrays["features"][test])
+            gated = {f"predictor, abstract plans for its {100 * q:.0f}% least sure": evaluate_tie_aware(
+                gated_choices(predicted, choices, q), out) for q in GATED}
+            tie = {"predictor": tie.pop("predictor"), **gated, ABSTRACT: rule, **tie}
         rates, objects = compare_objects(model, arrays, test, prior)
     if args.json:
         print(json.dumps({"train_tasks": n_train, "test_tasks": n_test, "loss": [losses[0], losses[-1]],
