@@ -177,7 +177,10 @@ def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = 
 
     Records hold success, steps, failed actions, planning time (the environment's per-step
     planning plus the policy's own, s), execution time (the robot's, at the joint speed
-    limits, s), wall time and the arms used.
+    limits, s), wall time and the arms used. ``policy.predict`` is called without ``deterministic``, so
+    each policy acts as it was made: the experts and ``ModelPolicy`` (unless made to sample) take their
+    most probable action; a bare SB3 model would sample with torch's global RNG, so wrap it in
+    ``agents.sb3.ModelPolicy``.
     """
     records = []
     for k in range(n_episodes):
@@ -189,7 +192,7 @@ def rollout(env, policy, n_episodes: int, seed: int = 0, options: dict | None = 
         arms: set = set()
         done = False
         while not done:
-            action, _ = policy.predict(obs, episode_start=steps == 0)  # each policy as it was made
+            action, _ = policy.predict(obs, episode_start=steps == 0)
             obs, reward, terminated, truncated, info = env.step(action)
             steps += 1
             failed += bool(info["failure"])
