@@ -89,6 +89,25 @@ def compare_tie_aware(model: ArmCountPredictor, arrays: dict, rows) -> dict:
     return table
 
 
+ABSTRACT = "abstract plans (both modes, no RRT)"
+GATED = (0.1, 0.25, 0.5)  # shares of the tasks given to abstract plans: points of a trade-off, not a tuned cut
+
+
+def compare_abstract_plans(model: ArmCountPredictor, arrays: dict, rows, seed: int = 0) -> dict:
+    """{method: tie-aware metrics} of the abstract-plan rule (``agents.abstract_choice``; with its
+    ``seconds_per_task``) and of the predictor handing its least sure GATED shares of the tasks to it. Plans
+    every given task with both modes; ValueError for a dataset without the tasks' yaws."""
+    from .abstract_choice import dataset_choices, gated_choices
+
+    choices, seconds = dataset_choices(arrays, rows, seed)
+    out = SeededOutcomes.of(arrays, rows)
+    predicted = model.predict_features(arrays["features"][rows])
+    table = {f"predictor, abstract plans for its {100 * q:.0f}% least sure":
+             evaluate_tie_aware(gated_choices(predicted, choices, q), out) for q in GATED}
+    table[ABSTRACT] = {**evaluate_tie_aware(choices, out), "seconds_per_task": float(seconds.mean())}
+    return table
+
+
 def tie_diagnostics(model: ArmCountPredictor, arrays: dict, rows) -> dict:
     """Where the predictor's choices go wrong against the tie-aware oracle on the given tasks: decidable tasks,
     ties, wrong choices, and the wrong ones by the shape of the first seed's plans ("S vs D" steps)."""

@@ -131,3 +131,13 @@ def test_a_step_after_the_end_changes_nothing_and_says_so(env):
     np.testing.assert_array_equal(env.unwrapped.world.pose("object"), pose)
     env.reset(seed=4)  # and reset() starts afresh
     assert env.unwrapped.step(0)[4]["failure"] != "episode_ended"
+
+
+def test_train_arm_count_refuses_a_missing_dataset_in_one_line(tmp_path, train_script, capsys):
+    script = train_script("train_arm_count")
+    with pytest.raises(SystemExit) as e:
+        script.main(["--data", str(tmp_path / "none.npz"), "--out", str(tmp_path / "m.pt")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot read --data" in err[0]
+    assert not (tmp_path / "m.pt").exists()  # nothing written

@@ -28,16 +28,11 @@ import json
 
 import numpy as np
 
-from agents.abstract_choice import dataset_choices, gated_choices
-from agents.arm_count_eval import (compare, compare_objects, compare_tie_aware, format_object_metrics, format_table,
-                                   format_tie_table, mean_object_rates, plot, seeded, split_objects,
-                                   tie_diagnostics, train_and_evaluate)
+from agents.arm_count_eval import (ABSTRACT, compare, compare_abstract_plans, compare_objects, compare_tie_aware,
+                                   format_object_metrics, format_table, format_tie_table, mean_object_rates, plot,
+                                   seeded, split_objects, tie_diagnostics, train_and_evaluate)
 from agents.dataset import load_dataset
 from agents.object_choice import format_objects
-from agents.tie_oracle import SeededOutcomes, evaluate_tie_aware
-
-ABSTRACT = "abstract plans (both modes, no RRT)"
-GATED = (0.1, 0.25, 0.5)  # shares of the test tasks given to abstract plans: points of a trade-off, not a tuned cut
 
 
 def main(argv=None) -> dict:
@@ -54,29 +49,25 @@ def main(argv=None) -> dict:
                     help="also decide the test tasks by abstract plans of both modes (plans them: minutes)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    try:
+        arrays, _ = load_dataset(args.data)
+    except (OSError, ValueError) as e:
+        ap.exit(2, f"train_arm_count: cannot read --data {args.data}: {e}\n")
+    if args.abstract_plans and not (seeded(arrays) and "init_yaw" in arrays):
+        ap.exit(2, "train_arm_count: --abstract-plans needs a dataset of several planner seeds per task that holds "
+                   "the tasks' yaws (collect_rollouts.py --planner-seeds 4; an older one: --from-results again)\n")
     model, losses, table, (n_train, n_test) = train_and_evaluate(args.data, args.test_fraction, args.seed,
                                                                  args.epochs, args.hidden)
     model.save(args.out)
     if args.plot:
         plot(table, args.plot)
-    arrays, _ = load_dataset(args.data)
     train, test = split_objects(arrays, args.test_fraction, args.seed)
     tie, objects = None, None
     prior = mean_object_rates(arrays, train)
     if seeded(arrays):
         tie = compare_tie_aware(model, arrays, test)
         if args.abstract_plans:
-            try:
-                choices, seconds = dataset_choices(arrays, test, args.seed)
-            except ValueError as e:
-                ap.exit(2, f"train_arm_count: {e}\n")
-            out = SeededOutcomes.of(arrays, test)
-            rule = evaluate_tie_aware(choices, out)
-            rule["seconds_per_task"] = float(seconds.mean())
-            predicted = model.predict_features(arrays["features"][test])
-            gated = {f"predictor, abstract plans for its {100 * q:.0f}% least sure": evaluate_tie_aware(
-                gated_choices(predicted, choices, q), out) for q in GATED}
-            tie = {"predictor": tie.pop("predictor"), **gated, ABSTRACT: rule, **tie}
+            tie = {"predictor": tie.pop("predictor"), **compare_abstract_plans(model, arrays, test, args.seed), **tie}
         rates, objects = compare_objects(model, arrays, test, prior)
     if args.json:
         print(json.dumps({"train_tasks": n_train, "test_tasks": n_test, "loss": [losses[0], losses[-1]],

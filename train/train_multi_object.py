@@ -28,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-from agents.evaluation import evaluate, format_table
+from agents.evaluation import evaluate, format_table, parse_spec
 from agents.sb3 import ENV_IDS
 from agents.training import check_clone_config, clone, load_config, train
 from planners.family import family, write_family
@@ -95,9 +95,9 @@ def main(argv=None) -> dict:
         policies.append(f"BC + masked PPO={out / 'finetune' / f'maskable_ppo_{args.env}.zip'}")
     # Each learned policy twice: its most probable action, and sampled. A failed action leaves the state
     # as it was, so the argmax policy takes it again until the episode ends, where a sampled one moves on.
-    learned = [p.partition("=") for p in policies[2:]]
-    policies += [f"{label}, sampled={path}" for label, _, path in learned]
-    sampled = [f"{label}, sampled" for label, _, _ in learned]
+    learned = [parse_spec(p) for p in policies[2:]]
+    policies += [f"{label}, sampled={path}" for label, path in learned]
+    sampled = [f"{label}, sampled" for label, _ in learned]
     results = {"env": args.env, "train_objects": train_objects, "held_out": held_out, **room,
                "demonstrations": len(demos), "expert_successes": int(demos.success.sum()),
                "bc_loss": [losses[0], losses[-1]], "tables": {}}
