@@ -335,14 +335,14 @@ def _choose(args: argparse.Namespace) -> int:
             raise ValueError("give both --init and --goal for a task, or neither for the whole object")
         if args.init is not None and args.plot:
             raise ValueError("--plot draws a whole object's grid: leave out --init and --goal")
-        model = ArmCountPredictor.load(args.model or SHIPPED)
+        if args.abstract_plans and args.init is None:
+            raise ValueError("--abstract-plans decides one task: give --init and --goal")
         obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
+        if args.abstract_plans:  # no predictor: the planners alone
+            return _choose_by_abstract_plans(args, obj)
+        model = ArmCountPredictor.load(args.model or SHIPPED)
         if args.init is None:
-            if args.abstract_plans:
-                raise ValueError("--abstract-plans decides one task: give --init and --goal")
             return _choose_object(args, model, obj)
-        if args.abstract_plans:
-            return _choose_by_abstract_plans(args, model.context(obj))
         r = model.predict(obj, args.init, args.goal, np.radians(args.init_yaw), np.radians(args.goal_yaw))
     except (ValueError, RuntimeError, FileNotFoundError) as e:
         print(f"regrasp choose: {e}", file=sys.stderr)
@@ -357,15 +357,15 @@ def _choose(args: argparse.Namespace) -> int:
     return 0
 
 
-def _choose_by_abstract_plans(args: argparse.Namespace, context) -> int:
+def _choose_by_abstract_plans(args: argparse.Namespace, obj) -> int:
     """``regrasp choose --abstract-plans``: both modes' abstract plans of the task (agents/abstract_choice.py)."""
+    from planners.prepare import prepare_object
     from planners.tasks import Task
 
     from .abstract_choice import MODES, abstract_choice, abstract_planners
 
     task = Task(args.init, args.goal, float(np.radians(args.init_yaw)), float(np.radians(args.goal_yaw)))
-    choice, ok, t = abstract_choice(abstract_planners(context.prepared, context.handovers), task,
-                                    np.random.default_rng(args.seed))
+    choice, ok, t = abstract_choice(abstract_planners(prepare_object(obj)), task, np.random.default_rng(args.seed))
     r = {"object": args.object, "init": args.init, "goal": args.goal, "method": "abstract plans",
          "choice": MODES[choice],
          **{m: {"success": bool(ok[k]), "robot_time": float(t[k]) if ok[k] else None} for k, m in enumerate(MODES)}}
