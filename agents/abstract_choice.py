@@ -53,7 +53,6 @@ def abstract_choice(planners: dict, task: Task, rng: np.random.Generator) -> tup
 def dataset_choices(arrays: dict, rows, seed: int = 0, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Abstract-plan choices (n,) for a dataset's tasks ``rows`` (a mask or indices), and each task's seconds to
     decide (n,). The dataset must hold the tasks' yaws (datasets built since they were added do)."""
-    from planners.handover import handover_set
     from planners.objects import load_object
     from planners.prepare import prepare_object
 
@@ -66,7 +65,7 @@ def dataset_choices(arrays: dict, rows, seed: int = 0, progress: bool = True) ->
     names, objects = arrays["object_names"], np.unique(arrays["object"][index])
     for n, o in enumerate(objects):
         prepared = prepare_object(load_object(str(names[o])))
-        planners = abstract_planners(prepared, handover_set(prepared)) if len(prepared.grasps) else None
+        planners = abstract_planners(prepared) if len(prepared.grasps) else None
         mine = np.flatnonzero(arrays["object"][index] == o)
         if progress:
             print(f"abstract plans: object {n + 1}/{len(objects)}, {len(mine)} tasks",
