@@ -18,7 +18,7 @@ import numpy as np
 
 from .description import ARMS
 from .graph import Site
-from .motion import ArmChecker, MotionParams, rrt_connect, time_path
+from .motion import ARM_MARGIN, ArmChecker, MotionParams, rrt_connect, time_path
 from .scene import PlanningScene
 from .tasks import Step
 
@@ -179,6 +179,63 @@ def receive(scene: PlanningScene, state: RobotState, arm: str, given: int, site:
     step = Step(**{**step.__dict__, "retreat": retreat,
                    "retreat_times": time_path(retreat, scene.kin[giver].velocity_limit)})
     return Motion(step, after)
+
+
+# -- checks at the fixed ends, in batches ------------------------------------------------------
+def pick_clear(scene: PlanningScene, state: RobotState, arm: str, site: Site, grasps,
+               params: PrimitiveParams) -> np.ndarray:
+    """(n,) whether picks of ``grasps`` (of the arm's at a tabletop site) pass the collision checks of their
+    fixed configurations, in one batch: the pre-grasp where the free motion ends (``ARM_MARGIN``, as ``ArmChecker`` keeps)
+    and the grasp where the straight approach ends (``free_margin``), with the hand open, the object resting
+    at the site and the rest of the robot as in ``state``.
+
+    These are checks ``pick`` itself makes, so a grasp that fails one fails the pick whatever
+    the motion planner does; one that passes can still fail between them. (The site's reach
+    keeps other clearances and leaves the object out, so that the same site serves the place.)
+    """
+    rows = _rows(site, arm, grasps)
+    jaw = np.tile(state.jaw, (len(rows), 1))
+    jaw[:, ARMS.index(arm)] = scene.prepared.grasps.opening[np.asarray(grasps, dtype=int)]
+    scene.put_object(site.T)
+    clear = np.ones(len(rows), bool)
+    for q, margin in ((site.q_pre[arm], ARM_MARGIN), (site.q_grasp[arm], params.free_margin)):
+        clear &= ~scene.collides(scene.robot.full(arm, q[rows], state.q), jaw, margin=margin, moving=arm)
+    return clear
+
+
+def place_clear(scene: PlanningScene, state: RobotState, arm: str, sites: list[Site], grasp: int,
+                params: PrimitiveParams) -> np.ndarray:
+    """(n,) whether places of the held ``grasp`` at tabletop ``sites`` (each of which the arm reaches with it)
+    pass collision checks of their fixed configurations, in one batch: the lift where the carry ends
+    (``ARM_MARGIN``, the object in the hand) and the grasp where the retreat starts
+    (``free_margin``, the hand open; checked against the table and the robot only, since the object's
+    pose differs per site), the rest of the robot as in ``state``.
+
+    As with ``pick_clear``, a site that fails fails the place whatever the motion planner does.
+    """
+    if not sites:
+        return np.zeros(0, bool)
+    rows = [_rows(s, arm, [grasp])[0] for s in sites]
+    lift = np.stack([s.q_lift[arm][r] for s, r in zip(sites, rows)])
+    down = np.stack([s.q_grasp[arm][r] for s, r in zip(sites, rows)])
+    with scene.holding(arm, grasp):
+        clear = ~scene.collides(scene.robot.full(arm, lift, state.q), state.with_jaw(arm, scene.jaw(grasp)),
+                                margin=ARM_MARGIN, moving=arm)
+    clear &= ~scene.collides(scene.robot.full(arm, down, state.q), state.with_jaw(arm, scene.opening(grasp)),
+                             obstacles=False, margin=params.free_margin, moving=arm)
+    return clear
+
+
+def _rows(site: Site, arm: str, grasps) -> np.ndarray:
+    """The rows of an arm's grasps in a site's arrays (each must be one the arm reaches there)."""
+    have = site.grasps[arm]
+    order = np.argsort(have, kind="stable")
+    grasps = np.asarray(grasps, dtype=int)
+    pos = np.searchsorted(have[order], grasps)
+    rows = order[np.minimum(pos, len(have) - 1)] if len(have) else np.zeros(len(grasps), int)
+    if len(grasps) and (not len(have) or (have[rows] != grasps).any()):
+        raise ValueError(f"the {arm} arm does not reach every one of grasps {grasps.tolist()} at this site")
+    return rows
 
 
 # -- motions -----------------------------------------------------------------------------------

@@ -4,8 +4,9 @@ Each action is one primitive (see ``regrasp_gym.actions``). A feasible one is pl
 planners' motion primitives (IK, straight approach and retreat, RRT-connect) from the
 robot's current joints and executed in pybullet; an infeasible or masked-out one leaves the
 state as it was, costs ``failure_penalty`` and says why in ``info["failure"]``. The mask
-(``action_masks()`` as booleans, ``info["action_mask"]`` as int8) holds the actions whose preconditions hold
-and whose IK is solved; motion planning can still fail on them.
+(``action_masks()`` as booleans, ``info["action_mask"]`` as int8) holds the actions whose preconditions hold,
+whose IK is solved and whose fixed configurations pass the primitive's own collision checks
+(``planners.primitives.pick_clear`` and ``place_clear``); the motions between them can still fail.
 
 Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
 whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
@@ -238,6 +239,7 @@ class RegraspEnv(gym.Env):
         self._held = -1
         self._goal = (0, 0.0, np.eye(4))
         self._mask = np.zeros(self.actions.n, bool)
+        self._clash = np.zeros(self.actions.n, bool)
         self._task: dict | None = None  # set by reset()
         self._ended = False  # the episode has terminated: step() changes nothing until reset()
         self._sites: dict = {}
@@ -356,7 +358,7 @@ class RegraspEnv(gym.Env):
         if p is None:
             failure = "invalid"
         elif not self._mask[index]:
-            failure = "ik" if self._precondition(p) else "invalid"
+            failure = "invalid" if not self._precondition(p) else "collision" if self._clash[index] else "ik"
         if not failure:
             step, failure = self._plan(p)
             planning = time.perf_counter() - t0
@@ -416,7 +418,8 @@ class RegraspEnv(gym.Env):
         return np.array([i.get(key, default) for i in infos], dtype=object).reshape(shape)
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions (n,) booleans: preconditions hold and IK is solved (sb3-contrib's convention)."""
+        """Feasible actions (n,) booleans: preconditions hold, IK is solved and the fixed configurations are
+        clear (see the module docstring; sb3-contrib's convention)."""
         return self._mask.copy()
 
     def describe_action(self, a: int) -> str:
@@ -560,9 +563,11 @@ class RegraspEnv(gym.Env):
         return holder is not None and not o.on_table and o.handover >= 0  # receive
 
     def _update_mask(self) -> None:
-        """Recompute the feasible actions of the current state (IK in batches, no motion planning)."""
-        A, m = self.actions, np.zeros(self.actions.n, bool)
+        """Recompute the feasible actions of the current state: IK and the collision checks of the pick's and the
+        place's fixed configurations, in batches (no motion planning)."""
+        A, m, clash = self.actions, np.zeros(self.actions.n, bool), np.zeros(self.actions.n, bool)
         o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
+        scene, params = self.planner.scene, self._primitive_params
         self._sites = {}
         if holder is None and o.on_table:
             # IK of every grasp where the object lies. An object put down by a jump lies exactly at its
@@ -570,11 +575,20 @@ class RegraspEnv(gym.Env):
             self._sites["pick"] = site = self._cached(("pick", o.T.tobytes()), lambda: self.planner.table_sites(
                 self.arms, [(o.placement, o.yaw)], rng, WORK_SPOT, poses=[o.T])[0])
             for k, arm in enumerate(self.arms):
-                m[A.start("pick") + k * A.n_grasps + site.grasps[arm]] = True
+                g, first = site.grasps[arm], A.start("pick") + k * A.n_grasps
+                clear = self._cached(("pick_clear", o.T.tobytes()) + self._rest_of_robot(arm),
+                                     lambda: primitives.pick_clear(scene, self._robot, arm, site, g, params))
+                m[first + g[clear]] = True
+                clash[first + g[~clear]] = True
         elif holder is not None:
             sites = self._place_sites(holder)
             self._sites["place"] = sites
-            m[A.start("place"):A.start("place") + len(sites)] = [self._held in s.grasps[holder] for s in sites]
+            reached = np.flatnonzero([self._held in s.grasps[holder] for s in sites])
+            rows = A.start("place") + reached
+            m[rows] = self._cached(("place_clear", self._held, self._goal[1]) + self._rest_of_robot(holder),
+                                   lambda: primitives.place_clear(scene, self._robot, holder,
+                                                                  [sites[i] for i in reached], self._held, params))
+            clash[rows] = ~m[rows]
             if self.dual:
                 hs = self.handovers
                 ks = hs.rotation[(hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)]
@@ -586,7 +600,15 @@ class RegraspEnv(gym.Env):
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
                     m[A.start("receive") + site.grasps[other][free]] = True
-        self._mask = m
+        self._mask, self._clash = m, clash  # clash: IK solved, but a fixed configuration collides
+
+    def _rest_of_robot(self, arm: str) -> tuple:
+        """What of the robot's state a check of the arm's candidate configurations depends on (the other joints
+        and the other jaw), as a key: the arm's own joints and jaw are the candidates'."""
+        q, jaw = self._robot.q.copy(), self._robot.jaw.copy()
+        q[self.planner.robot.columns(arm)] = 0.0
+        jaw[ARMS.index(arm)] = 0.0
+        return arm, q.tobytes(), jaw.tobytes()
 
     def _receive_site(self, k: int, holder: str, other: str):
         """Hand-over k as a site where ``other`` takes the held grasp from ``holder``, its blocked pairs marked."""

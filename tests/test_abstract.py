@@ -104,3 +104,32 @@ def test_async_vector_envs_step_with_their_masks(prepared):
             assert np.isfinite(obs["observation"]).all() and (infos["failure"] == "").all()
     finally:
         envs.close()
+
+
+def test_the_mask_leaves_out_picks_whose_fixed_configurations_collide(prepared):
+    from planners import primitives
+    from planners.tasks import WORK_SPOT
+    from regrasp_gym.actions import Primitive
+
+    env = gym.make("SingleArmRegrasp-v0", object="l_block", execution="abstract")
+    try:
+        u = env.unwrapped
+        # Lying on placement 2 at yaw 0 (an intermediate site, so the abstract object lies exactly there),
+        # three of the grasps the arm reaches bring its wrist within the approach's clearance of the table.
+        env.reset(seed=0, options={"init_placement": 2, "init_yaw": 0.0})
+        site = u.planner.table_sites("right", [(2, 0.0)], np.random.default_rng(0), WORK_SPOT,
+                                     poses=[u.object_state.T])[0]
+        g = site.grasps["right"]
+        clear = primitives.pick_clear(u.planner.scene, u.planner.start_state(), "right", site, g,
+                                      u.planner.params.primitives)
+        assert 0 < (~clear).sum() < len(g)
+        picks = np.array([u.actions.encode(Primitive("pick", arm="right", grasp=int(x))) for x in g])
+        mask = u.action_masks()
+        assert mask[picks[clear]].all() and not mask[picks[~clear]].any()
+        before = env.unwrapped.get_state()
+        obs, reward, terminated, truncated, info = env.step(int(picks[~clear][0]))
+        assert info["failure"] == "collision" and reward < -1.0 and not terminated
+        assert env.unwrapped.get_state()["robot"][0].tolist() == before["robot"][0].tolist()
+        np.testing.assert_array_equal(u.action_masks(), mask)  # nothing changed
+    finally:
+        env.close()

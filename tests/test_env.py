@@ -154,7 +154,7 @@ def test_random_actions_never_crash_or_give_nan(envs):
             assert all(np.all(np.isfinite(v)) for v in obs.values())
             assert info["failure"] in ("", "invalid", "ik", "collision", "motion", "dropped", "stuck")
             if not mask[a]:
-                assert info["failure"] in ("invalid", "ik") and reward < -1.0
+                assert info["failure"] in ("invalid", "ik", "collision") and reward < -1.0
             executed += bool(mask[a]) and not info["failure"]
             if terminated or truncated:
                 env.reset()

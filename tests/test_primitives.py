@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 
 from planners import primitives
 from planners.graph import Site
 from planners.primitives import Failure, Motion
 from planners.regrasp import SingleArmPlanner
-from planners.tasks import Task
+from planners.tasks import WORK_SPOT, Task
 
 
 def test_pick_then_place_return_new_states_and_leave_the_given_ones(prepared):
@@ -45,3 +48,61 @@ def test_a_primitive_that_cannot_be_done_says_why_and_leaves_the_scene_clean(pre
     out = primitives.pick(planner.scene, state, "right", bad, grasp, np.random.default_rng(0), planner.params.primitives)
     assert isinstance(out, Failure) and out.reason in ("ik", "collision")
     assert planner.scene.model.attached == []
+
+
+def _rejected_picks(planner, state, params):
+    """(site index, grasp) pairs whose picks pick_clear rejects, over the planner's intermediate sites."""
+    sites = planner.intermediate_sites(WORK_SPOT)
+    bad = []
+    for n, site in enumerate(sites):
+        g = site.grasps["right"]
+        if len(g):
+            clear = primitives.pick_clear(planner.scene, state, "right", site, g, params)
+            bad += [(n, int(x)) for x in g[~clear]]
+    return sites, bad
+
+
+def test_the_fixed_end_checks_reject_only_primitives_that_fail(prepared):
+    # The L block lying on its side at some yaws offers grasps whose wrist passes within the
+    # approach's clearance of the table: IK and the site's own checks pass, the pick cannot.
+    planner = SingleArmPlanner(prepared["l_block"])
+    state, params = planner.start_state(), planner.params.primitives
+    jump = replace(params, transit="jump")
+    sites, bad = _rejected_picks(planner, state, params)
+    assert len(bad) >= 20  # 114 of the 2,965 grasps the sites offer
+    for n, g in bad[::max(1, len(bad) // 12)]:
+        for p in (params, jump):
+            out = primitives.pick(planner.scene, state, "right", sites[n], g, np.random.default_rng(0), p)
+            assert isinstance(out, Failure) and out.reason == "collision", (n, g, p.transit)
+    # A place of the same grasp at a rejected site fails too, from a hand that picked it elsewhere.
+    checked = 0
+    for n, g in bad:
+        elsewhere = [m for m, s in enumerate(sites) if m != n and g in s.grasps["right"]
+                     and primitives.pick_clear(planner.scene, state, "right", s, [g], params)[0]]
+        picked = next((out for m in elsewhere for out in
+                       [primitives.pick(planner.scene, state, "right", sites[m], g, np.random.default_rng(0), jump)]
+                       if isinstance(out, Motion)), None)
+        if picked is None:
+            continue
+        assert not primitives.place_clear(planner.scene, picked.state, "right", [sites[n]], g, params)[0]
+        out = primitives.place(planner.scene, picked.state, "right", sites[n], g, np.random.default_rng(0), jump)
+        assert isinstance(out, Failure) and out.reason == "collision"
+        checked += 1
+        if checked == 2:
+            break
+    assert checked == 2
+    assert planner.scene.model.attached == []
+
+
+def test_the_fixed_end_checks_pass_a_pick_that_works_and_refuse_grasps_the_site_lacks(prepared):
+    planner = SingleArmPlanner(prepared["box_part"])
+    start, goal = planner.end_sites(Task(1, 1, 0.0, 0.5), np.random.default_rng(0))
+    grasp = int(np.intersect1d(start.grasps["right"], goal.grasps["right"])[0])
+    state, params = planner.start_state(), planner.params.primitives
+    assert primitives.pick_clear(planner.scene, state, "right", start, [grasp], params).tolist() == [True]
+    picked = primitives.pick(planner.scene, state, "right", start, grasp, np.random.default_rng(1), params)
+    assert primitives.place_clear(planner.scene, picked.state, "right", [goal], grasp, params).tolist() == [True]
+    assert primitives.place_clear(planner.scene, picked.state, "right", [], grasp, params).shape == (0,)
+    missing = int(np.setdiff1d(np.arange(len(prepared["box_part"].grasps)), start.grasps["right"])[0])
+    with pytest.raises(ValueError, match="does not reach"):
+        primitives.pick_clear(planner.scene, state, "right", start, [grasp, missing], params)
