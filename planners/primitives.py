@@ -185,22 +185,45 @@ def receive(scene: PlanningScene, state: RobotState, arm: str, given: int, site:
 def pick_clear(scene: PlanningScene, state: RobotState, arm: str, site: Site, grasps,
                params: PrimitiveParams) -> np.ndarray:
     """(n,) whether picks of ``grasps`` (of the arm's at a tabletop site) pass the collision checks of their
-    fixed configurations, in one batch: the pre-grasp where the free motion ends (``ARM_MARGIN``, as ``ArmChecker`` keeps)
-    and the grasp where the straight approach ends (``free_margin``), with the hand open, the object resting
-    at the site and the rest of the robot as in ``state``.
+    fixed configurations, in one batch: the pre-grasp where the free motion ends (``ARM_MARGIN``, as
+    ``ArmChecker`` keeps) and the grasp where the straight approach ends (``free_margin``), with the hand
+    open, the object resting at the site and the rest of the robot as in ``state``.
 
     These are checks ``pick`` itself makes, so a grasp that fails one fails the pick whatever
     the motion planner does; one that passes can still fail between them. (The site's reach
     keeps other clearances and leaves the object out, so that the same site serves the place.)
     """
-    rows = _rows(site, arm, grasps)
-    jaw = np.tile(state.jaw, (len(rows), 1))
-    jaw[:, ARMS.index(arm)] = scene.prepared.grasps.opening[np.asarray(grasps, dtype=int)]
     scene.put_object(site.T)
-    clear = np.ones(len(rows), bool)
-    for q, margin in ((site.q_pre[arm], ARM_MARGIN), (site.q_grasp[arm], params.free_margin)):
-        clear &= ~scene.collides(scene.robot.full(arm, q[rows], state.q), jaw, margin=margin, moving=arm)
-    return clear
+    return _approach_clear(scene, state, arm, site, grasps, params)
+
+
+def receive_clear(scene: PlanningScene, state: RobotState, arm: str, site: Site, grasps, given: int,
+                  params: PrimitiveParams) -> np.ndarray:
+    """(n,) whether the free ``arm`` taking the object with ``grasps`` at a hand-over site, from the other hand
+    holding it with ``given``, passes the checks ``receive`` makes at its pre-grasp (``ARM_MARGIN``) and at
+    the end of its approach (``free_margin``), the object in the other hand; as ``pick_clear`` does."""
+    with scene.holding(state.holder, given):
+        return _approach_clear(scene, state, arm, site, grasps, params)
+
+
+def backoff_reachable(scene: PlanningScene, arm: str, site: Site, grasp: int) -> bool:
+    """Whether the hand holding ``grasp`` at a hand-over site can back off along its approach axis once the
+    other hand has the object (``receive``'s straight line from its grasp to its pre-grasp stays in the
+    arm's reach): if not, no receive there can be done, whichever grasp the other hand takes."""
+    i = _rows(site, arm, [grasp])[0]
+    return not isinstance(_line(scene, arm, site.q_grasp[arm][i], site.q_pre[arm][i]), Failure)
+
+
+def present_clear(scene: PlanningScene, state: RobotState, arm: str, q, grasp: int) -> np.ndarray:
+    """(n,) whether the arm holding ``grasp`` can end a carry at hand-over configurations ``q`` (n, 6), rad:
+    the check ``present`` makes where its free motion ends (``ARM_MARGIN``, the object in the hand, the rest
+    of the robot as in ``state``)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 6)
+    if not len(q):
+        return np.zeros(0, bool)
+    with scene.holding(arm, grasp):
+        return ~scene.collides(scene.robot.full(arm, q, state.q), state.with_jaw(arm, scene.jaw(grasp)),
+                               margin=ARM_MARGIN, moving=arm)
 
 
 def place_clear(scene: PlanningScene, state: RobotState, arm: str, sites: list[Site], grasp: int,
@@ -216,13 +239,24 @@ def place_clear(scene: PlanningScene, state: RobotState, arm: str, sites: list[S
     if not sites:
         return np.zeros(0, bool)
     rows = [_rows(s, arm, [grasp])[0] for s in sites]
-    lift = np.stack([s.q_lift[arm][r] for s, r in zip(sites, rows)])
     down = np.stack([s.q_grasp[arm][r] for s, r in zip(sites, rows)])
-    with scene.holding(arm, grasp):
-        clear = ~scene.collides(scene.robot.full(arm, lift, state.q), state.with_jaw(arm, scene.jaw(grasp)),
-                                margin=ARM_MARGIN, moving=arm)
+    clear = present_clear(scene, state, arm, np.stack([s.q_lift[arm][r] for s, r in zip(sites, rows)]), grasp)
     clear &= ~scene.collides(scene.robot.full(arm, down, state.q), state.with_jaw(arm, scene.opening(grasp)),
                              obstacles=False, margin=params.free_margin, moving=arm)
+    return clear
+
+
+def _approach_clear(scene: PlanningScene, state: RobotState, arm: str, site: Site, grasps,
+                    params: PrimitiveParams) -> np.ndarray:
+    """The free hand, open, at the pre-grasps (``ARM_MARGIN``) and the grasps (``free_margin``) of ``grasps``
+    at a site, against the scene as it is: (n,) clear of both."""
+    rows = _rows(site, arm, grasps)
+    jaw = np.tile(state.jaw, (len(rows), 1))
+    jaw[:, ARMS.index(arm)] = scene.prepared.grasps.opening[np.asarray(grasps, dtype=int)]
+    clear = np.ones(len(rows), bool)
+    for q, margin in ((site.q_pre[arm], ARM_MARGIN), (site.q_grasp[arm], params.free_margin)):
+        if len(rows):
+            clear &= ~scene.collides(scene.robot.full(arm, q[rows], state.q), jaw, margin=margin, moving=arm)
     return clear
 
 
@@ -271,6 +305,19 @@ def _straight(scene: PlanningScene, state: RobotState, arm: str, q_from, q_to, j
     where the held object still rests on the table. Free-hand segments keep
     ``free_margin`` from everything.
     """
+    path = _line(scene, arm, q_from, q_to)
+    if isinstance(path, Failure):
+        return path
+    check = path[int(skip_start): len(path) - int(skip_end)]
+    margin = 0.0 if (skip_start or skip_end) else params.free_margin
+    if scene.collides(scene.robot.full(arm, check, state.q), jaw, margin=margin, moving=arm).any():
+        return Failure("collision")
+    return path
+
+
+def _line(scene: PlanningScene, arm: str, q_from, q_to):
+    """The joint path (K, 6) of ``_straight`` before any collision check, or Failure('ik'): IK at points a
+    centimetre apart on the TCP's line (seeded alike every time, so the answer is a function of the ends)."""
     kin = scene.kin[arm]
     a, b = kin.fk(q_from), kin.fk(q_to)
     n = max(2, int(np.ceil(np.linalg.norm(b[:3, 3] - a[:3, 3]) / 0.01)) + 1)
@@ -281,12 +328,7 @@ def _straight(scene: PlanningScene, state: RobotState, arm: str, q_from, q_to, j
     ik = kin.ik(targets, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))
     if not ik.success[1:-1].all() or np.abs(np.diff(ik.q, axis=0)).max() > 0.2:
         return Failure("ik")
-    path = np.concatenate([[q_from], ik.q[1:-1], [q_to]])
-    check = path[int(skip_start): len(path) - int(skip_end)]
-    margin = 0.0 if (skip_start or skip_end) else params.free_margin
-    if scene.collides(scene.robot.full(arm, check, state.q), jaw, margin=margin, moving=arm).any():
-        return Failure("collision")
-    return path
+    return np.concatenate([[q_from], ik.q[1:-1], [q_to]])
 
 
 def _step(scene: PlanningScene, kind: str, arm: str, grasp: int, traj: np.ndarray, site: Site, event: int) -> Step:

@@ -6,7 +6,8 @@ robot's current joints and executed in pybullet; an infeasible or masked-out one
 state as it was, costs ``failure_penalty`` and says why in ``info["failure"]``. The mask
 (``action_masks()`` as booleans, ``info["action_mask"]`` as int8) holds the actions whose preconditions hold,
 whose IK is solved and whose fixed configurations pass the primitive's own collision checks
-(``planners.primitives.pick_clear`` and ``place_clear``); the motions between them can still fail.
+(``planners.primitives.pick_clear``, ``place_clear``, ``present_clear`` and ``receive_clear``); the
+motions between them can still fail.
 
 Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
 whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
@@ -563,8 +564,8 @@ class RegraspEnv(gym.Env):
         return holder is not None and not o.on_table and o.handover >= 0  # receive
 
     def _update_mask(self) -> None:
-        """Recompute the feasible actions of the current state: IK and the collision checks of the pick's and the
-        place's fixed configurations, in batches (no motion planning)."""
+        """Recompute the feasible actions of the current state: IK and the collision checks of each primitive's
+        fixed configurations, in batches (no motion planning)."""
         A, m, clash = self.actions, np.zeros(self.actions.n, bool), np.zeros(self.actions.n, bool)
         o, holder, rng = self._object, self._robot.holder, np.random.default_rng(0)
         scene, params = self.planner.scene, self._primitive_params
@@ -591,15 +592,27 @@ class RegraspEnv(gym.Env):
             clash[rows] = ~m[rows]
             if self.dual:
                 hs = self.handovers
-                ks = hs.rotation[(hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)]
-                m[A.start("present") + ks] = True
+                rows = np.flatnonzero((hs.arm == ARMS.index(holder)) & (hs.grasp == self._held))
+                clear = self._cached(("present_clear", self._held) + self._rest_of_robot(holder),
+                                     lambda: primitives.present_clear(scene, self._robot, holder, hs.q[rows],
+                                                                      self._held))
+                m[A.start("present") + hs.rotation[rows[clear]]] = True
+                clash[A.start("present") + hs.rotation[rows[~clear]]] = True
                 if not o.on_table and o.handover >= 0:
                     other = ARMS[1 - ARMS.index(holder)]
                     site = self._cached(("receive", o.handover, holder, self._held),
                                         lambda: self._receive_site(o.handover, holder, other))
                     self._sites["receive"] = site
                     free = ~site.blocked[0] if holder == "right" else ~site.blocked[:, 0]
-                    m[A.start("receive") + site.grasps[other][free]] = True
+                    g = site.grasps[other][free]
+                    if not self._cached(("backoff", o.handover, holder, self._held),
+                                        lambda: primitives.backoff_reachable(scene, holder, site, self._held)):
+                        g = g[:0]  # the giving hand cannot leave: every receive here fails on IK
+                    clear = self._cached(("receive_clear", o.handover, self._held) + self._rest_of_robot(other),
+                                         lambda: primitives.receive_clear(scene, self._robot, other, site, g,
+                                                                          self._held, params))
+                    m[A.start("receive") + g[clear]] = True
+                    clash[A.start("receive") + g[~clear]] = True
         self._mask, self._clash = m, clash  # clash: IK solved, but a fixed configuration collides
 
     def _rest_of_robot(self, arm: str) -> tuple:

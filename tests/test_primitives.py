@@ -106,3 +106,42 @@ def test_the_fixed_end_checks_pass_a_pick_that_works_and_refuse_grasps_the_site_
     missing = int(np.setdiff1d(np.arange(len(prepared["box_part"].grasps)), start.grasps["right"])[0])
     with pytest.raises(ValueError, match="does not reach"):
         primitives.pick_clear(planner.scene, state, "right", start, [grasp, missing], params)
+
+
+def test_the_hand_over_checks_reject_only_presents_and_receives_that_fail(prepared, handovers):
+    from planners.registry import make_planner
+
+    planner = make_planner("dual", prepared["box_part"])
+    scene, params, hs = planner.scene, planner.params.primitives, planner.handovers
+    jump = replace(params, transit="jump")
+    state = planner.start_state()
+    table = planner.table_sites(("right",), [(0, 0.0)], np.random.default_rng(0), WORK_SPOT)[0]
+    seen = {"present": 0, "backoff": 0, "receive": 0, "accepted": 0}
+    for g in map(int, table.grasps["right"]):
+        if min(seen.values()) >= 2:
+            break
+        picked = primitives.pick(scene, state, "right", table, g, np.random.default_rng(0), jump)
+        if not isinstance(picked, Motion):
+            continue
+        rows = np.flatnonzero((hs.arm == 0) & (hs.grasp == g))
+        for r, clear in zip(rows, primitives.present_clear(scene, picked.state, "right", hs.q[rows], g)):
+            air = planner.handover_site(int(hs.rotation[r]))
+            shown = primitives.present(scene, picked.state, "right", air, g, np.random.default_rng(0), jump)
+            if not clear:
+                assert isinstance(shown, Failure) and shown.reason == "collision"
+                seen["present"] += 1
+            if not isinstance(shown, Motion):
+                continue
+            site = planner.with_pairs(air.restrict({"right": [g], "left": air.grasps["left"]}))
+            free = site.grasps["left"][~site.blocked[0]]
+            back = primitives.backoff_reachable(scene, "right", site, g)
+            ok = primitives.receive_clear(scene, shown.state, "left", site, free, g, params)
+            picks = np.flatnonzero(~ok)[:2] if back else np.arange(min(2, len(free)))
+            for i in picks:
+                out = primitives.receive(scene, shown.state, "left", g, site, int(free[i]), np.random.default_rng(0),
+                                         jump)
+                assert isinstance(out, Failure) and out.reason == ("collision" if back else "ik")
+                seen["receive" if back else "backoff"] += 1
+            seen["accepted"] += int(back and ok.any())
+    assert min(seen.values()) >= 2, seen
+    assert scene.model.attached == []
