@@ -6,20 +6,25 @@ slot, in terms that mean the same on any object, and a policy scores each candid
 its description with shared weights (``agents.candidate_policy``). Slots past the object's
 own candidates are all zeros (their ``present`` flag is 0) and masked out.
 
-- ``grasps`` (grasp slots, 12): present; usable at the goal placement (the hand clears the
+- ``grasps`` (grasp slots, 14): present; usable at the goal placement (the hand clears the
   table there); usable where the object lies now; held now; the hand's approach direction
   in the world at the goal pose and at the object's pose now (unit vectors); the jaw opening
-  over the stroke; the grasp's epsilon quality.
-- ``placements`` (placement slots, 7): present; the goal placement; the placement the
+  over the stroke; the grasp's epsilon quality; whether the right and the left arm reach it
+  at the goal pose (IK and the site's checks, as the planners' goal site has it; 0 for an
+  arm the environment does not have).
+- ``placements`` (placement slots, 8): present; the goal placement; the placement the
   object lies in now; its stability (distance to the support polygon's edge over the
   centre of mass's height); the share of the object's grasps usable in it; the share of
   those also usable at the goal placement (what a single arm can carry on from it); whether
-  the held grasp is usable in it.
+  the held grasp is usable in it; the share of its usable grasps that an arm reaches at the
+  goal pose.
 - ``place_yaws`` (yaw bins + 1, 3): each place bin's yaw against the goal's (cos, sin) and
   whether it is the goal's yaw (the last bin).
-- ``handovers`` (hand-over configurations, 4), dual arm only: for the right and then the
+- ``handovers`` (hand-over configurations, 6), dual arm only: for the right and then the
   left arm taking the object at each configuration, the share of the object's grasps it
-  reaches there, and the share it reaches that are usable at the goal placement.
+  reaches there, and the share it reaches that are usable at the goal placement; then, for
+  the right and the left arm, the share of those it reaches there that it also reaches at
+  the goal pose.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from gymnasium import spaces
 
 from .actions import ActionSet
 
-GRASP_FEATURES, PLACEMENT_FEATURES, YAW_FEATURES, HANDOVER_FEATURES = 12, 7, 3, 4
+GRASP_FEATURES, PLACEMENT_FEATURES, YAW_FEATURES, HANDOVER_FEATURES = 14, 8, 3, 6
 
 
 def candidate_spaces(actions: ActionSet) -> dict:
@@ -44,14 +49,16 @@ def candidate_spaces(actions: ActionSet) -> dict:
 
 
 def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T: np.ndarray, goal_T: np.ndarray,
-                       goal_yaw: float, goal: int, lying: int, held: int, stroke: float) -> dict:
+                       goal_yaw: float, goal: int, lying: int, held: int, stroke: float,
+                       goal_reach: np.ndarray | None = None) -> dict:
     """The candidate keys of an observation (see the module docstring).
 
     ``T`` and ``goal_T`` are the object's world poses (4, 4) now and at the goal, ``goal_yaw``
     the goal's yaw (rad), ``goal`` its placement, ``lying`` the placement the object lies in
     on the table untouched (-1 when held or in the air), ``held`` the held grasp (-1 for
     none), ``reach`` the hand-over reach (``HandoverSet.reach_table``; None for one arm), ``stroke`` the
-    gripper's (m).
+    gripper's (m), ``goal_reach`` (2, grasps) which grasps the right and the left arm reach at the goal
+    pose (None: none known).
     """
     grasps, placements = prepared.grasps, prepared.placements
     G, P = len(grasps), len(placements)
@@ -69,6 +76,9 @@ def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T
     g[:G, 7:10] = approach @ T[:3, :3].T
     g[:G, 10] = grasps.opening / stroke
     g[:G, 11] = grasps.quality
+    reached = np.zeros((2, G), bool) if goal_reach is None else np.asarray(goal_reach, bool)[:, :G]
+    g[:G, 12:14] = reached.T
+    either = reached.any(axis=0)
 
     p = np.zeros((actions.n_placements, PLACEMENT_FEATURES), np.float32)
     p[:P, 0] = 1.0
@@ -81,6 +91,7 @@ def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T
         p[k, 4] = len(usable) / max(G, 1)
         p[k, 5] = at_goal[usable].mean() if len(usable) else 0.0
         p[k, 6] = float(held >= 0 and held in usable)
+        p[k, 7] = either[usable].mean() if len(usable) else 0.0
 
     B = actions.yaw_bins
     turn = 2 * np.pi * np.arange(B) / B - goal_yaw
@@ -95,5 +106,7 @@ def candidate_features(actions: ActionSet, prepared, reach: np.ndarray | None, T
             h[:, 0], h[:, 2] = n / max(G, 1)
             useful = (reach & at_goal).sum(axis=2)
             h[:, 1], h[:, 3] = useful[0] / np.maximum(n[0], 1), useful[1] / np.maximum(n[1], 1)
+            onward = (reach & reached[:, None, :]).sum(axis=2)  # each arm: reached there and at the goal
+            h[:, 4], h[:, 5] = onward[0] / np.maximum(n[0], 1), onward[1] / np.maximum(n[1], 1)
         out["handovers"] = h
     return out

@@ -726,8 +726,22 @@ class RegraspEnv(gym.Env):
             lying = o.placement if o.on_table and self._robot.holder is None else -1
             out.update(candidate_features(self.actions, self.prepared, self._setups[self._current].reach, T,
                                           self._goal[2], self._goal[1], self._goal[0], lying, self._held,
-                                          self.planner.robot.gripper(self.arms[0]).stroke))
+                                          self.planner.robot.gripper(self.arms[0]).stroke, self._goal_reach()))
         return out
+
+    def _goal_reach(self) -> np.ndarray:
+        """(2, grasps) which grasps the right and the left arm reach at the goal pose (IK and the site's checks,
+        seeded alike every time), worked out once per goal."""
+        goal, yaw, _ = self._goal
+
+        def solve() -> np.ndarray:
+            site = self.planner.table_sites(self.arms, [(goal, yaw)], np.random.default_rng(0), WORK_SPOT)[0]
+            out = np.zeros((2, len(self.prepared.grasps)), bool)
+            for arm in self.arms:
+                out[ARMS.index(arm), site.grasps[arm]] = True
+            return out
+
+        return self._cached(("goal_reach", goal, yaw), solve)
 
     def _info(self, **kw) -> dict:
         # int8, as Gymnasium's Discrete.sample(mask=...) takes it (Taxi-v3's convention); action_masks() stays bool.

@@ -33,7 +33,7 @@ def test_multi_object_envs_pass_both_checkers(env_id, handovers):
         gym_check(env.unwrapped, skip_render_check=True)
         sb3_check(env.unwrapped, warn=False)
     spaces = env.observation_space.spaces
-    assert spaces["grasps"].shape == (700, 12) and spaces["placements"].shape == (8, 7)
+    assert spaces["grasps"].shape == (700, 14) and spaces["placements"].shape == (8, 8)
     assert ("handovers" in spaces) == (env_id == "DualArmRegrasp-v0")
     env.close()
 
@@ -77,6 +77,45 @@ def test_each_object_fills_its_own_slots_and_the_rest_are_masked_out(handovers):
     with pytest.raises(ValueError, match="raise grasp_slots"):
         gym.make("SingleArmRegrasp-v0", objects=TRAIN, execution="abstract", grasp_slots=10)
     env.close()
+
+
+@pytest.mark.parametrize("env_id", ["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
+def test_the_goal_reach_features_say_which_grasps_each_arm_reaches_at_the_goal(env_id, handovers):
+    from planners.description import ARMS
+    from planners.tasks import WORK_SPOT, table_pose
+
+    env = _make(env_id)
+    u = env.unwrapped
+    try:
+        for seed in (0, 1):
+            obs, _ = env.reset(seed=seed)
+            goal, G, P = u.task["goal_placement"], len(u.prepared.grasps), len(u.prepared.placements)
+            g = obs["grasps"]
+            reached = g[:G, 12:14] > 0.5
+            assert not g[G:, 12:14].any()
+            for k, arm in enumerate(ARMS):
+                if arm not in u.arms:
+                    assert not reached[:, k].any()
+                    continue
+                mine = np.flatnonzero(reached[:, k])
+                assert len(mine) and g[mine, 1].all()  # reached only where the hand clears the table there
+                # Each one is a grasp the arm's IK puts its TCP on at the goal pose.
+                goal_pose = table_pose(u.prepared.placements.poses[goal], u.task["goal_yaw"], WORK_SPOT)
+                tcp = goal_pose @ u.prepared.grasps.poses[mine]
+                kin = u.planner.robot.arm(arm)
+                assert kin.ik(tcp, np.random.default_rng(0)).success.mean() >= 0.95
+            either = reached.any(axis=1)
+            for p in range(P):
+                usable = np.asarray(u.prepared.placements.grasps[p], int)
+                assert obs["placements"][p, 7] == pytest.approx(either[usable].mean() if len(usable) else 0.0)
+            if "handovers" in obs:
+                reach = u.handovers.reach_table(G)
+                n = reach.sum(axis=2)
+                onward = (reach & reached.T[:, None, :]).sum(axis=2)
+                np.testing.assert_allclose(obs["handovers"][:, 4], onward[0] / np.maximum(n[0], 1), atol=1e-6)
+                np.testing.assert_allclose(obs["handovers"][:, 5], onward[1] / np.maximum(n[1], 1), atol=1e-6)
+    finally:
+        env.close()
 
 
 def test_the_same_seed_gives_the_same_episodes(handovers):
