@@ -9,7 +9,7 @@ primitive whose weights every candidate of that kind shares:
 
 - the state (object pose, holder, held grasp, joints, goals) is embedded once;
 - ``pick(arm, g)``: the embedding, grasp g's features and the arm;
-- ``place(p, b)``: the embedding, placement p's features and yaw bin b's;
+- ``place(p, b)``: the embedding, placement p's features, yaw bin b's and the site's (p, b);
 - ``present(k)``: the embedding and hand-over k's features;
 - ``receive(g)``: the embedding and grasp g's features.
 
@@ -36,7 +36,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 STATE_KEYS = ("observation", "achieved_goal", "desired_goal")
-CANDIDATE_KEYS = ("grasps", "placements", "place_yaws", "handovers")
+CANDIDATE_KEYS = ("grasps", "placements", "place_yaws", "place_sites", "handovers")
 
 
 class CandidateExtractor(BaseFeaturesExtractor):
@@ -102,7 +102,8 @@ class CandidateScorer(nn.Module):
         self.critic_embed = _mlp(state_dim, hidden, hidden)
         gf, pf = layout["grasps"][1][1], layout["placements"][1][1]
         self.pick = _Scorer(hidden, gf + 2, hidden)  # the grasp and the arm (one-hot)
-        self.place = _Scorer(hidden, pf + yf, hidden)
+        self.site_features = layout["place_sites"][1][-1] if "place_sites" in layout else 0
+        self.place = _Scorer(hidden, pf + yf + self.site_features, hidden)
         if H:
             self.present = _Scorer(hidden, layout["handovers"][1][1], hidden)
             self.receive = _Scorer(hidden, gf, hidden)
@@ -132,7 +133,8 @@ class CandidateScorer(nn.Module):
             arm[:, :, a] = 1.0
             logits.append(self.pick(h, torch.cat([grasps, arm], dim=2)))
         places = torch.cat([x["placements"][:, :, None, :].expand(B, P, Y, -1),
-                            x["place_yaws"][:, None, :, :].expand(B, P, Y, -1)], dim=3)
+                            x["place_yaws"][:, None, :, :].expand(B, P, Y, -1)]
+                           + ([x["place_sites"]] if self.site_features else []), dim=3)
         logits.append(self.place(h, places).reshape(B, P * Y))
         if H:
             logits.append(self.present(h, x["handovers"]))

@@ -42,7 +42,7 @@ from planners.registry import make_planner
 from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
-from .candidates import candidate_features, candidate_spaces
+from .candidates import GoalReach, candidate_features, candidate_spaces
 from .playback import GRASPS, Player
 from .world import Camera, World, display_available
 
@@ -729,17 +729,23 @@ class RegraspEnv(gym.Env):
                                           self.planner.robot.gripper(self.arms[0]).stroke, self._goal_reach()))
         return out
 
-    def _goal_reach(self) -> np.ndarray:
-        """(2, grasps) which grasps the right and the left arm reach at the goal pose (IK and the site's checks,
-        seeded alike every time), worked out once per goal."""
+    def _goal_reach(self) -> GoalReach:
+        """What the arms reach on the way to the goal (``candidates.GoalReach``): IK and the site's checks at the
+        goal pose (seeded alike every time), and the intermediate sites' grasps, worked out once per goal."""
         goal, yaw, _ = self._goal
 
-        def solve() -> np.ndarray:
+        def solve() -> GoalReach:
+            G, P, B = len(self.prepared.grasps), len(self.prepared.placements), self.actions.yaw_bins
             site = self.planner.table_sites(self.arms, [(goal, yaw)], np.random.default_rng(0), WORK_SPOT)[0]
-            out = np.zeros((2, len(self.prepared.grasps)), bool)
+            at_goal, onward = np.zeros((2, G), bool), np.zeros((2, G), bool)
             for arm in self.arms:
-                out[ARMS.index(arm), site.grasps[arm]] = True
-            return out
+                at_goal[ARMS.index(arm), site.grasps[arm]] = True
+            between = self.planner.intermediate_sites(WORK_SPOT, arms=self.arms)  # placement-major, as the bins
+            on = np.array([any(at_goal[ARMS.index(a), s.grasps[a]].any() for a in self.arms) for s in between])
+            for s in np.asarray(between, dtype=object)[on]:
+                for arm in self.arms:
+                    onward[ARMS.index(arm), s.grasps[arm]] = True
+            return GoalReach(at_goal, on.reshape(P, B), onward)
 
         return self._cached(("goal_reach", goal, yaw), solve)
 

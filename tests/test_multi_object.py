@@ -33,7 +33,8 @@ def test_multi_object_envs_pass_both_checkers(env_id, handovers):
         gym_check(env.unwrapped, skip_render_check=True)
         sb3_check(env.unwrapped, warn=False)
     spaces = env.observation_space.spaces
-    assert spaces["grasps"].shape == (700, 14) and spaces["placements"].shape == (8, 8)
+    assert spaces["grasps"].shape == (700, 16) and spaces["placements"].shape == (8, 8)
+    assert spaces["place_sites"].shape == (8, 9, 1)
     assert ("handovers" in spaces) == (env_id == "DualArmRegrasp-v0")
     env.close()
 
@@ -104,6 +105,25 @@ def test_the_goal_reach_features_say_which_grasps_each_arm_reaches_at_the_goal(e
                 tcp = goal_pose @ u.prepared.grasps.poses[mine]
                 kin = u.planner.robot.arm(arm)
                 assert kin.ik(tcp, np.random.default_rng(0)).success.mean() >= 0.95
+            # By hand from the planner's intermediate sites: a site leads on where an arm reaches a grasp there
+            # that it reaches at the goal; a grasp leads on where an arm reaches it at such a site.
+            between = u.planner.intermediate_sites(WORK_SPOT, arms=u.arms)
+            B = u.actions.yaw_bins
+            leads = np.zeros((P, B), bool)
+            onward = np.zeros((G, 2), bool)
+            for n, site in enumerate(between):
+                for k, arm in enumerate(ARMS):
+                    if arm in u.arms and reached[site.grasps[arm], k].any():
+                        leads[n // B, n % B] = True
+            for n, site in enumerate(between):
+                if leads[n // B, n % B]:
+                    for k, arm in enumerate(ARMS):
+                        if arm in u.arms:
+                            onward[site.grasps[arm], k] = True
+            np.testing.assert_array_equal(obs["place_sites"][:P, :B, 0] > 0.5, leads)
+            np.testing.assert_array_equal(g[:G, 14:16] > 0.5, onward)
+            assert obs["place_sites"][goal, B, 0] == 1.0 and obs["place_sites"][:, B, 0].sum() == 1.0
+            assert leads.any() and onward.any()
             either = reached.any(axis=1)
             for p in range(P):
                 usable = np.asarray(u.prepared.placements.grasps[p], int)
