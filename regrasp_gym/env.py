@@ -742,7 +742,7 @@ class RegraspEnv(gym.Env):
                 at_goal[ARMS.index(arm), site.grasps[arm]] = True
             between = self.planner.intermediate_sites(WORK_SPOT, arms=self.arms)  # placement-major, as the bins
             on = np.array([any(at_goal[ARMS.index(a), s.grasps[a]].any() for a in self.arms) for s in between])
-            for s in np.asarray(between, dtype=object)[on]:
+            for s in (s for s, leads in zip(between, on) if leads):
                 for arm in self.arms:
                     onward[ARMS.index(arm), s.grasps[arm]] = True
             return GoalReach(at_goal, on.reshape(P, B), onward)
