@@ -353,10 +353,21 @@ class CollisionModel:
     # -- queries -----------------------------------------------------------------------
     def shape_poses(self, q, jaw=None) -> np.ndarray:
         """World poses (N, S, 4, 4) of every robot collision shape."""
-        return self._robot_shape_poses(self.robot.link_poses(q, jaw))
+        return self._robot_shape_poses(self.robot.link_pose_array(q, jaw))
 
-    def _robot_shape_poses(self, links: dict) -> np.ndarray:
-        L = np.stack([links[name] for name in self.robot_shapes.link], axis=1)
+    @cached_property
+    def _link_slot(self) -> dict[str, int]:
+        """Each link's slot in ``RobotModel.link_pose_array``."""
+        return {name: i for i, name in enumerate(self.robot.link_names)}
+
+    @cached_property
+    def _shape_slot(self) -> np.ndarray:
+        """(S,) the slot of each robot shape's link in ``RobotModel.link_pose_array``."""
+        return np.array([self._link_slot[name] for name in self.robot_shapes.link], dtype=int)
+
+    def _robot_shape_poses(self, links: np.ndarray) -> np.ndarray:
+        """The robot shapes' world poses (N, S, 4, 4) from the link poses (L, N, 4, 4)."""
+        L = np.ascontiguousarray(links[self._shape_slot].transpose(1, 0, 2, 3))
         return L @ self.robot_shapes.origin[None]
 
     def check(self, q, jaw=None, *, self_collision: bool = True, table: bool = True,
@@ -386,11 +397,12 @@ class CollisionModel:
                                                         ("ia", "ib", "starts", "ga", "gb", "offsets")))
             pairs = self._pair_cache[key]
         shapes = pairs.shapes
-        links = self.robot.link_poses(q2, jaw)
+        links = self.robot.link_pose_array(q2, jaw)
         poses = self._robot_shape_poses(links)
         n = len(q2)
         if self._attached:
-            held = [links[link][:, None] @ (T @ s.origin)[None] for s, link, T in self._attached.values()]
+            held = [links[self._link_slot[link]][:, None] @ (T @ s.origin)[None]
+                    for s, link, T in self._attached.values()]
             poses = np.concatenate([poses, *held], axis=1)
         if static:
             # Static shapes have one pose for every configuration.

@@ -664,10 +664,10 @@ class RobotModel:
                 r.q, r.success, r.position_error, r.rotation_error)
         return out
 
-    @property
-    def link_names(self) -> list[str]:
+    @cached_property
+    def link_names(self) -> tuple[str, ...]:
         """Every link, root first."""
-        return [self.urdf.root] + [j.child for j in self._tree]
+        return (self.urdf.root,) + tuple(j.child for j in self._tree)
 
     # Batches of at most this many configurations walk the tree in the compiled kernel
     # (planners/collision_kernels.py), with bit-identical poses; numpy is the fallback without
@@ -705,9 +705,10 @@ class RobotModel:
                 np.array(column, dtype=np.int64), c(self._rev_axes, dtype=float), c(self._bend_axes, dtype=float))
         rng = np.random.default_rng(0)
         q = rng.uniform(self.lower, self.upper, (64, len(self.lower)))
-        fingers = self._finger_values(rng.uniform(0.0, self.open_jaws.max(), (64, 2)))
-        fast, slow = self._link_poses_compiled(tree, q, fingers), self._link_poses_numpy(q, fingers)
-        if not all(np.array_equal(fast[k], slow[k]) for k in slow):
+        jaw = rng.uniform(0.0, self.open_jaws.max(), (64, 2))
+        fast, slow = self._link_poses_compiled(tree, q, self._bend_values(jaw)), self._link_poses_numpy(
+            q, self._finger_values(jaw))
+        if not all(np.array_equal(fast[i], slow[k]) for i, k in enumerate(self.link_names)):
             logging.getLogger(__name__).warning("compiled link_poses differ from numpy's here: using numpy only")
             return None
         return tree
@@ -727,6 +728,11 @@ class RobotModel:
         ``FAST_PATH_ROWS`` configurations run compiled (``planners/collision_kernels.py``),
         with bit-identical poses.
         """
+        return dict(zip(self.link_names, self.link_pose_array(q, jaw)))
+
+    def link_pose_array(self, q, jaw=None) -> np.ndarray:
+        """``link_poses`` as one array (L, N, 4, 4), the links in ``link_names`` order (root first): what a
+        batched caller indexes without building a dict."""
         q, _ = _as_batch(q, len(self.joint_order), "q")
         n = len(q)
         if jaw is None:
@@ -734,25 +740,51 @@ class RobotModel:
         jaw = np.broadcast_to(np.asarray(jaw, dtype=float), (n, 2))
         if not np.all(np.isfinite(jaw)):
             raise ValueError("jaw widths contain NaN or infinite values")
-        fingers = self._finger_values(jaw)
         tree = self._kernel_tree if n <= self.FAST_PATH_ROWS else None
         if tree is not None:
-            return self._link_poses_compiled(tree, q, fingers)
-        return self._link_poses_numpy(q, fingers)
+            return self._link_poses_compiled(tree, q, self._bend_values(jaw))
+        out = self._link_poses_numpy(q, self._finger_values(jaw))
+        return np.stack([out[name] for name in self.link_names])
 
-    def _link_poses_compiled(self, tree: tuple, q: np.ndarray, fingers: dict) -> dict[str, np.ndarray]:
-        """``_link_poses_numpy`` in the compiled kernel: few configurations pay numpy's per-operation
-        overhead (once per joint) many times over their arithmetic. numpy takes the sines and
-        cosines, since its SIMD ones need not match libm's to the last bit."""
+    @cached_property
+    def _bend_plan(self) -> tuple | None:
+        """How ``_bend_values`` gets each finger linkage joint (``_bends`` order) from its jaw's drive angle:
+        (arm index, mimic multiplier, offset, whether it is a drive) arrays; None when a joint mimics
+        another mimic (then ``_finger_values`` serves)."""
+        arm, mult, offset, drive = [], [], [], []
+        for j in self._bends:
+            a = self._finger[j.name]
+            joint = {g.name: g for g in self.grippers[a].joints}[j.name]
+            if joint.mimic is not None and joint.mimic[0] not in self.grippers[a].drives:
+                return None
+            src, m, o = joint.mimic if joint.mimic is not None else (j.name, 1.0, 0.0)
+            arm.append(ARMS.index(a))
+            mult.append(m)
+            offset.append(o)
+            drive.append(joint.mimic is None)
+        return np.array(arm, dtype=int), np.array(mult, dtype=float), np.array(offset, dtype=float), np.array(drive)
+
+    def _bend_values(self, jaw: np.ndarray) -> np.ndarray:
+        """(N, Jb) the finger linkage joints' values (rad, ``_bends`` order) at jaw widths (N, 2): the values of
+        ``_finger_values``, by the same arithmetic, without a dict per joint."""
+        plan = self._bend_plan
+        if plan is None:
+            fingers = self._finger_values(jaw)
+            return np.stack([fingers[j.name] for j in self._bends], axis=1)
+        arm, mult, offset, drive = plan
+        angle = np.stack([self.grippers[a].angle(jaw[:, k]) for k, a in enumerate(ARMS)], axis=1)[:, arm]
+        return np.where(drive, angle, mult * angle + offset)
+
+    def _link_poses_compiled(self, tree: tuple, q: np.ndarray, bent: np.ndarray) -> np.ndarray:
+        """``_link_poses_numpy`` in the compiled kernel, as (L, N, 4, 4) in ``link_names`` order: few
+        configurations pay numpy's per-operation overhead (once per joint) many times over their
+        arithmetic. numpy takes the sines and cosines, since its SIMD ones need not match libm's to
+        the last bit."""
         kernels, base, parent, origin, kind, column, rev_axes, bend_axes = tree
         rev = q[:, self._rev_cols]
-        bent = np.stack([fingers[j.name] for j in self._bends], axis=1)
         c = np.ascontiguousarray
-        P = kernels.link_poses(base, parent, origin, kind, column, rev_axes, c(np.cos(rev)), c(np.sin(rev)),
-                               bend_axes, c(np.cos(bent)), c(np.sin(bent)))
-        out = {self.urdf.root: np.broadcast_to(self.base_pose, (len(q), 4, 4))}
-        out.update(zip((j.child for j in self._tree), P[1:]))
-        return out
+        return kernels.link_poses(base, parent, origin, kind, column, rev_axes, c(np.cos(rev)), c(np.sin(rev)),
+                                  bend_axes, c(np.cos(bent)), c(np.sin(bent)))
 
     def _link_poses_numpy(self, q: np.ndarray, fingers: dict) -> dict[str, np.ndarray]:
         """World poses (N, 4, 4) of every link at configurations q (N, J) and finger joint values (N,), batched."""

@@ -317,7 +317,14 @@ def _straight(scene: PlanningScene, state: RobotState, arm: str, q_from, q_to, j
 
 def _line(scene: PlanningScene, arm: str, q_from, q_to):
     """The joint path (K, 6) of ``_straight`` before any collision check, or Failure('ik'): IK at points a
-    centimetre apart on the TCP's line (seeded alike every time, so the answer is a function of the ends)."""
+    centimetre apart on the TCP's line (seeded alike every time, so the answer is a function of the ends,
+    and the scene keeps it)."""
+    q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+    key = ("line", arm, q_from.tobytes(), q_to.tobytes())
+    return scene.remember(key, lambda: _solve_line(scene, arm, q_from, q_to))
+
+
+def _solve_line(scene: PlanningScene, arm: str, q_from: np.ndarray, q_to: np.ndarray):
     kin = scene.kin[arm]
     a, b = kin.fk(q_from), kin.fk(q_to)
     n = max(2, int(np.ceil(np.linalg.norm(b[:3, 3] - a[:3, 3]) / 0.01)) + 1)
@@ -328,7 +335,9 @@ def _line(scene: PlanningScene, arm: str, q_from, q_to):
     ik = kin.ik(targets, np.random.default_rng(0), q0=seeds, seeds_per_round=(1,))
     if not ik.success[1:-1].all() or np.abs(np.diff(ik.q, axis=0)).max() > 0.2:
         return Failure("ik")
-    return np.concatenate([[q_from], ik.q[1:-1], [q_to]])
+    path = np.concatenate([[q_from], ik.q[1:-1], [q_to]])
+    path.flags.writeable = False  # kept and shared by the scene
+    return path
 
 
 def _step(scene: PlanningScene, kind: str, arm: str, grasp: int, traj: np.ndarray, site: Site, event: int) -> Step:

@@ -30,6 +30,18 @@ class PlanningScene:
         self.model = CollisionModel(robot)
         self.model.add_obstacle(OBJECT, list(prepared.object.pieces))
         self.kin = {a: robot.arm(a) for a in robot.description.arms}
+        # Answers of pure functions of joint values (the straight lines' IK, keyed by their ends), kept
+        # because the same sites' approach and lift lines come back state after state.
+        self.memo: dict = {}
+
+    def remember(self, key: tuple, make):
+        """``make()``'s answer for a key, computed once and kept (a bounded store: cleared when full).
+        Only for answers that are a pure function of the key."""
+        if key not in self.memo:
+            if len(self.memo) >= 20000:
+                self.memo.clear()
+            self.memo[key] = make()
+        return self.memo[key]
 
     def put_object(self, pose: np.ndarray) -> None:
         """The object rests at a world pose (4, 4)."""

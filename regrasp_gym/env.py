@@ -586,9 +586,7 @@ class RegraspEnv(gym.Env):
             self._sites["place"] = sites
             reached = np.flatnonzero([self._held in s.grasps[holder] for s in sites])
             rows = A.start("place") + reached
-            m[rows] = self._cached(("place_clear", self._held, self._goal[1]) + self._rest_of_robot(holder),
-                                   lambda: primitives.place_clear(scene, self._robot, holder,
-                                                                  [sites[i] for i in reached], self._held, params))
+            m[rows] = self._place_clear(holder, sites, reached)
             clash[rows] = ~m[rows]
             if self.dual:
                 hs = self.handovers
@@ -614,6 +612,26 @@ class RegraspEnv(gym.Env):
                     m[A.start("receive") + g[clear]] = True
                     clash[A.start("receive") + g[~clear]] = True
         self._mask, self._clash = m, clash  # clash: IK solved, but a fixed configuration collides
+
+    def _place_clear(self, holder: str, sites: list, reached: np.ndarray) -> np.ndarray:
+        """``primitives.place_clear`` of the held grasp at ``sites[reached]`` (``_place_sites`` order), kept in two
+        parts: the yaw bins' sites, which every episode shares, and the goal yaw's, which are the episode's own.
+        One batch checks whichever parts are not kept yet."""
+        rest = self._rest_of_robot(holder)
+        at_bin = reached % (self.actions.yaw_bins + 1) < self.actions.yaw_bins
+        keys = {True: ("place_clear", self._held) + rest, False: ("place_clear", self._held, self._goal[1]) + rest}
+        kept = {part: self._site_cache.get(key) for part, key in keys.items()}
+        todo = [part for part, clear in kept.items() if clear is None]
+        if todo:
+            new = np.isin(at_bin, todo)
+            clear = primitives.place_clear(self.planner.scene, self._robot, holder,
+                                           [sites[i] for i in reached[new]], self._held, self._primitive_params)
+            for part in todo:
+                kept[part] = self._cached(keys[part], lambda: clear[at_bin[new] == part])
+        out = np.zeros(len(reached), bool)
+        for part, clear in kept.items():
+            out[at_bin == part] = clear
+        return out
 
     def _rest_of_robot(self, arm: str) -> tuple:
         """What of the robot's state a check of the arm's candidate configurations depends on (the other joints
