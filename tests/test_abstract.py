@@ -133,3 +133,40 @@ def test_the_mask_leaves_out_picks_whose_fixed_configurations_collide(prepared):
         np.testing.assert_array_equal(u.action_masks(), mask)  # nothing changed
     finally:
         env.close()
+
+
+def test_the_place_mask_keeps_the_yaw_bins_part_across_episodes(prepared, monkeypatch):
+    """The mask's place rows equal ``primitives.place_clear`` over every place site of the held grasp. The
+    yaw bins' sites are checked once for the grasp; a later episode with another goal yaw checks only the
+    goal yaw's sites anew."""
+    from planners import primitives
+    from regrasp_gym.actions import Primitive
+
+    calls = []
+    real = primitives.place_clear
+    monkeypatch.setattr(primitives, "place_clear", lambda scene, state, arm, sites, grasp, params: (
+        calls.append([s.yaw for s in sites]), real(scene, state, arm, sites, grasp, params))[1])
+    env = gym.make("SingleArmRegrasp-v0", object="box_part", execution="abstract")
+    try:
+        u = env.unwrapped
+        B = u.actions.yaw_bins
+        pick = u.actions.encode(Primitive("pick", arm="right", grasp=6))
+        for goal_yaw in (-3.0, 1.0):
+            env.reset(seed=0, options={"init_placement": 1, "init_yaw": 0.0, "goal_placement": 0,
+                                       "goal_yaw": goal_yaw})
+            calls.clear()
+            env.step(pick)
+            assert u.holder == "right"
+            sites = u._place_sites("right")
+            reached = np.flatnonzero([6 in s.grasps["right"] for s in sites])
+            at_goal = reached % (B + 1) == B
+            assert at_goal.any() and (~at_goal).any()  # places at the yaw bins and at the goal's yaw
+            checked = [yaw for call in calls for yaw in call]
+            expect = [sites[i].yaw for i in reached] if goal_yaw == -3.0 else [goal_yaw] * int(at_goal.sum())
+            np.testing.assert_allclose(checked, expect)
+            clear = real(u.planner.scene, u._robot, "right", [sites[i] for i in reached], 6, u._primitive_params)
+            rows = [u.actions.encode(Primitive("place", placement=int(i) // (B + 1), yaw_bin=int(i) % (B + 1)))
+                    for i in reached]
+            np.testing.assert_array_equal(u.action_masks()[rows], clear)
+    finally:
+        env.close()

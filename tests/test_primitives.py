@@ -145,3 +145,23 @@ def test_the_hand_over_checks_reject_only_presents_and_receives_that_fail(prepar
             seen["accepted"] += int(back and ok.any())
     assert min(seen.values()) >= 2, seen
     assert scene.model.attached == []
+
+
+def test_the_scene_keeps_a_straight_lines_ik_as_a_function_of_its_ends(prepared):
+    planner = SingleArmPlanner(prepared["box_part"])
+    start, _ = planner.end_sites(Task(1, 1), np.random.default_rng(0))
+    scene = planner.scene
+    q_pre, q_grasp = start.q_pre["right"][0], start.q_grasp["right"][0]
+    first = primitives._line(scene, "right", q_pre, q_grasp)
+    assert not isinstance(first, Failure) and not first.flags.writeable  # shared, so nobody may write to it
+    assert primitives._line(scene, "right", q_pre.copy(), q_grasp.copy()) is first  # kept, by value
+    # What is kept is what a fresh solve gives, and a path starting elsewhere is solved anew.
+    np.testing.assert_array_equal(first, primitives._solve_line(scene, "right", q_pre, q_grasp))
+    back = primitives._line(scene, "right", q_grasp, q_pre)
+    assert back is not first and np.allclose(back[::-1][[0, -1]], first[[0, -1]])
+    # The TCP follows the line: every waypoint lies on the segment between the ends.
+    kin = scene.kin["right"]
+    p = np.array([kin.fk(q)[:3, 3] for q in first])
+    d = (p[-1] - p[0]) / np.linalg.norm(p[-1] - p[0])
+    off = (p - p[0]) - ((p - p[0]) @ d)[:, None] * d
+    assert np.abs(off).max() < 1e-4
