@@ -20,13 +20,14 @@ import gymnasium as gym
 
 import regrasp_gym  # noqa: F401
 from agents.agreement import agreement
+from arguments import object_source
 
 EXPERT = {"SingleArmRegrasp-v0": "single", "DualArmRegrasp-v0": "dual"}
 
 
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", nargs="+", default=["box_part"])
+    ap.add_argument("--objects", nargs="+", type=object_source, default=["box_part"])
     ap.add_argument("--episodes", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)

@@ -22,6 +22,7 @@ import numpy as np
 
 from planners.objects import BUILTIN_OBJECTS
 from regrasp_gym.experiment import CONFIG, RESULTS, CompareConfig, read_results, run_compare
+from arguments import object_source
 
 
 def summary(out: Path, label: str) -> None:
@@ -44,7 +45,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=100)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--objects", nargs="+", default=list(BUILTIN_OBJECTS))
+    ap.add_argument("--objects", nargs="+", type=object_source, default=list(BUILTIN_OBJECTS))
     ap.add_argument("--out", help="the validated run's results folder, resumed if there (default: a temporary one)")
     ap.add_argument("--compare-unvalidated", type=int, default=0, metavar="N",
                     help="also run N trials per cell without playback")

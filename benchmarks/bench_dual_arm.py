@@ -29,6 +29,7 @@ from planners.objects import BUILTIN_OBJECTS, load_object
 from planners.prepare import prepare_object
 from planners.regrasp import SingleArmPlanner
 from planners.tasks import Task
+from arguments import object_source
 
 
 def offline(names: list[str]) -> dict:
@@ -56,7 +57,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--yaws", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--objects", nargs="+", default=list(BUILTIN_OBJECTS))
+    ap.add_argument("--objects", nargs="+", type=object_source, default=list(BUILTIN_OBJECTS))
     ap.add_argument("--planners", nargs="+", default=["single", "dual", "mixed"])
     ap.add_argument("--offline", action="store_true", help="the offline table only")
     args = ap.parse_args()

@@ -21,11 +21,12 @@ import numpy as np
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, MixedExpert, RandomMaskedPolicy, SingleArmExpert, rollout
 from step_timing import time_executed_steps
+from arguments import object_source
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", nargs="+", default=["box_part"])
+    ap.add_argument("--objects", nargs="+", type=object_source, default=["box_part"])
     ap.add_argument("--executions", nargs="+", default=["kinematic", "abstract", "physics"],
                     choices=["abstract", "kinematic", "physics"])
     ap.add_argument("--episodes", type=int, default=10)

@@ -22,6 +22,8 @@ import subprocess
 import sys
 import tempfile
 
+from arguments import object_source
+
 STAGES = ("grasps and placements", "hand-over map", "hand-over tables", "tabletop reach")
 
 
@@ -54,7 +56,7 @@ def _stages(name: str, workers: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", nargs="+", default=["t_tube", "l_block", "box_part"])
+    ap.add_argument("--objects", nargs="+", type=object_source, default=["t_tube", "l_block", "box_part"])
     ap.add_argument("--workers", nargs="+", type=int, default=[2, 1],
                     help="processes for the hand-over tables; one run per value (default: 2, then 1)")
     ap.add_argument("--child", nargs=2, metavar=("OBJECT", "WORKERS"), help=argparse.SUPPRESS)

@@ -19,13 +19,14 @@ from planners.objects import BUILTIN_OBJECTS, load_object
 from planners.prepare import prepare_object
 from planners.regrasp import SingleArmPlanner
 from planners.tasks import Task
+from arguments import object_source
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--yaws", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--objects", nargs="+", default=list(BUILTIN_OBJECTS))
+    ap.add_argument("--objects", nargs="+", type=object_source, default=list(BUILTIN_OBJECTS))
     args = ap.parse_args()
     print("| object | tasks | solved | median (s) | p95 (s) | median IK (s) | median motion (s) | failures |")
     print("|---|---:|---:|---:|---:|---:|---:|---|")

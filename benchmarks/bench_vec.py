@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import regrasp_gym  # noqa: F401
+from arguments import object_source
 
 
 def rate(env_id: str, obj: str, execution: str, mode: str, n: int, steps: int, seed: int) -> tuple[float, list]:
@@ -61,7 +62,7 @@ def _sample(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="SingleArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
-    ap.add_argument("--object", default="box_part")
+    ap.add_argument("--object", type=object_source, default="box_part")
     ap.add_argument("--execution", default="abstract", choices=["abstract", "kinematic", "physics"])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--steps", type=int, default=400)

@@ -24,6 +24,7 @@ import pybullet as pb
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, SingleArmExpert, rollout
 from step_timing import time_executed_steps
+from arguments import object_source
 
 
 class _Counted:
@@ -42,7 +43,7 @@ class _Counted:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", nargs="+", default=["box_part"])
+    ap.add_argument("--objects", nargs="+", type=object_source, default=["box_part"])
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()

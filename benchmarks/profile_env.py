@@ -23,12 +23,13 @@ import gymnasium as gym
 
 import regrasp_gym  # noqa: F401
 from agents import EXPERTS, RandomMaskedPolicy, rollout
+from arguments import object_source
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="SingleArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
-    ap.add_argument("--object", default="box_part")
+    ap.add_argument("--object", type=object_source, default="box_part")
     ap.add_argument("--execution", default="kinematic", choices=["abstract", "kinematic", "physics"])
     ap.add_argument("--policy", "--expert", dest="expert", default=None,
                     help=f"one of {sorted(EXPERTS) + ['random']} (default: the env's own expert)")

@@ -141,3 +141,24 @@ def test_train_arm_count_refuses_a_missing_dataset_in_one_line(tmp_path, train_s
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot read --data" in err[0]
     assert not (tmp_path / "m.pt").exists()  # nothing written
+
+
+@pytest.mark.parametrize("script,flag", [
+    ("bench_abstract", "--objects"), ("bench_compare", "--objects"), ("bench_dual_arm", "--objects"),
+    ("bench_env", "--objects"), ("bench_precompute", "--objects"), ("bench_single_arm", "--objects"),
+    ("physics_floor", "--objects"), ("bench_vec", "--object"), ("profile_env", "--object")])
+def test_a_benchmark_given_an_unknown_object_says_so_in_one_line(script, flag, capsys, monkeypatch):
+    import runpy
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parent.parent / "benchmarks"
+    monkeypatch.syspath_prepend(str(folder))  # the scripts import their sibling modules
+    monkeypatch.setattr("sys.argv", [f"{script}.py", flag, "no_such_object"])
+    with pytest.raises(SystemExit) as out:
+        runpy.run_path(str(folder / f"{script}.py"), run_name="__main__")
+    assert out.value.code == 2
+    # argparse's usage, then the one line that says what is wrong (and nothing was run).
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    said = [line for line in err.splitlines() if "error:" in line]
+    assert len(said) == 1 and "'no_such_object' is neither a built-in object" in said[0], err
