@@ -757,7 +757,7 @@ class RobotModel:
             joint = {g.name: g for g in self.grippers[a].joints}[j.name]
             if joint.mimic is not None and joint.mimic[0] not in self.grippers[a].drives:
                 return None
-            src, m, o = joint.mimic if joint.mimic is not None else (j.name, 1.0, 0.0)
+            m, o = joint.mimic[1:] if joint.mimic is not None else (1.0, 0.0)
             arm.append(ARMS.index(a))
             mult.append(m)
             offset.append(o)
