@@ -285,3 +285,44 @@ def newton(origin_R, origin_p, origin_identity, principal, axis_sign, tip_R, tip
             for k in range(dof):
                 q[r, k] = min(max(q[r, k] + dq[k] * scale, lower[k]), upper[k])
     return max_iterations + 1
+
+
+@njit(cache=True)
+def shell_possible(targets, shoulders, roll_R, roll_p, along, across, turned, lo, hi, near, far, margin):
+    """(N,) ``ReachShell.possible`` row by row: False where no configuration puts the TCP at ``targets``
+    (N, 4, 4), world, with the shoulder at ``shoulders`` (N, 3); the rest is the shell's ``kernel_args``."""
+    n = targets.shape[0]
+    out = np.empty(n, np.bool_)
+    v2 = 0.0
+    for i in range(3):
+        v2 += along[i] * along[i] + across[i] * across[i]
+    width = hi - lo
+    two_pi = 2.0 * math.pi
+    d = np.empty(3)
+    for r in range(n):
+        for i in range(3):
+            acc = targets[r, i, 3]
+            for j in range(3):
+                acc += targets[r, i, j] * roll_p[j]
+            d[i] = acc - shoulders[r, i]
+        a, b, c, dd = v2, 0.0, 0.0, 0.0
+        for j in range(3):
+            rd = 0.0  # d in the last joint's frame, component j
+            for i in range(3):
+                m = 0.0
+                for k in range(3):
+                    m += targets[r, i, k] * roll_R[k, j]
+                rd += d[i] * m
+            a += 2.0 * rd * along[j]
+            b += 2.0 * rd * across[j]
+            c += 2.0 * rd * turned[j]
+        for i in range(3):
+            dd += d[i] * d[i]
+        a += dd
+        amp, phi = math.hypot(b, c), math.atan2(c, b)
+        e0 = a + b * math.cos(lo) + c * math.sin(lo)
+        e1 = a + b * math.cos(hi) + c * math.sin(hi)
+        top = a + amp if (phi - lo) % two_pi <= width else max(e0, e1)
+        bottom = a - amp if (phi + math.pi - lo) % two_pi <= width else min(e0, e1)
+        out[r] = math.sqrt(max(bottom, 0.0)) <= far + margin and math.sqrt(top) >= near - margin
+    return out

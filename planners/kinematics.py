@@ -16,7 +16,8 @@ import numpy as np
 
 from .description import ARMS, RobotDescription, check_arm, default_base_pose
 from .gripper import Gripper
-from .transforms import axis_angle_matrix, invert_pose
+from .reach_shell import ReachShell
+from .transforms import axis_angle_matrix, invert_pose, rotation_angle
 
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection in the plane y = 0 (the robot's symmetry)
 
@@ -302,6 +303,27 @@ class ArmKinematics:
                 c(self._tip_offset[:3, 3]), c(self.lower), c(self.upper))
 
     @cached_property
+    def _shell(self) -> ReachShell | None:
+        """The arm's reach shell (``planners.reach_shell``) at a given waist angle; None with the waist free
+        (the shoulder then moves) or for a chain of another shape."""
+        if self.waist_free:
+            return None
+        return ReachShell.from_chain(self._origins, self._axes, self._tip_offset, self._all_lower[1:],
+                                     self._all_upper[1:])
+
+    def _possible(self, targets: np.ndarray, waist: np.ndarray) -> np.ndarray:
+        """(N,) whether the arm's reach shell lets each target (N, 4, 4), world, through at its waist angle
+        (rad); compiled for batches of fewer than ``FAST_PATH_ROWS`` targets, as the Newton rounds."""
+        shell = self._shell
+        if shell is None:
+            return np.ones(len(targets), bool)
+        kernels = _ik_kernels() if len(targets) < self.FAST_PATH_ROWS else None
+        if kernels is None:
+            return shell.possible(targets, waist)
+        return kernels.shell_possible(np.ascontiguousarray(targets), np.ascontiguousarray(shell.shoulders(waist, len(targets))),
+                                      *shell.kernel_args)
+
+    @cached_property
     def _seed_table(self):
         from scipy.spatial import cKDTree
 
@@ -350,6 +372,9 @@ class ArmKinematics:
         Solutions always lie within the joint limits; ``success`` marks those within the
         tolerances (m, rad). Unreachable targets come back with success False, never an
         exception. With ``waist_free`` the waist is solved for and ``waist`` is ignored.
+        Targets outside the arm's reach shell (``planners.reach_shell``: no configuration within
+        the limits reaches them) get no Newton step: they fail with q0 (else the zero configuration
+        clipped to the limits) and its residuals; the random seeds others get stay the same.
         Rounds of fewer than ``FAST_PATH_ROWS`` rows (target, seed) run the same Newton
         steps compiled (``planners/ik_kernels.py``, when numba is installed): the same
         success flags and iteration counts, joint values equal to about 1e-11 rad.
@@ -371,11 +396,15 @@ class ArmKinematics:
             waist_all = np.clip(np.arctan2(d[:, 1], d[:, 0]) - azimuth, self.lower[0], self.upper[0])
         if q0 is not None:
             q0 = np.clip(np.broadcast_to(_as_batch(q0, self.dof, "q0")[0], (n, self.dof)), self.lower, self.upper)
+        # Poses no configuration reaches get no Newton step (most candidate grasps are such poses).
+        possible = self._possible(targets, waist_all)
         # A waist-free solve also tries the waist a little either side of its guess.
         offsets = (0.0, -0.5, 0.5) if self.waist_free else (0.0,)
 
-        def seeds(todo: np.ndarray, first: int, k: int) -> np.ndarray:
-            """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows."""
+        def seeds(todo: np.ndarray, first: int, k: int, drawn: np.ndarray) -> np.ndarray:
+            """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows. Random seeds are
+            drawn for every target of ``drawn`` (todo among them), so that the draws do not depend on which
+            poses the shell turned away."""
             out = np.empty((len(todo), k, self.dof))
             slots = np.arange(first, first + k) - (q0 is not None)
             if q0 is not None and first == 0:
@@ -402,7 +431,8 @@ class ArmKinematics:
                 out[:, cols] = arm_q
             rand = np.flatnonzero(slots >= n_table)
             if len(rand):
-                out[:, rand] = self.random_configurations(rng, len(todo) * len(rand)).reshape(len(todo), len(rand), -1)
+                draws = self.random_configurations(rng, len(drawn) * len(rand)).reshape(len(drawn), len(rand), -1)
+                out[:, rand] = draws[np.isin(drawn, todo, assume_unique=True)]
             return out.reshape(-1, self.dof)
 
         best_q = np.empty((n, self.dof))
@@ -412,18 +442,25 @@ class ArmKinematics:
         done = np.zeros(n, bool)
         used = 0
         total = 0
+        if not possible.all():
+            never = np.flatnonzero(~possible)
+            best_q[never] = np.clip(0.0, self.lower, self.upper) if q0 is None else q0[never]
+            T = self.fk(best_q[never], waist_all[never])
+            best_pe[never] = np.linalg.norm(T[:, :3, 3] - targets[never, :3, 3], axis=1)
+            best_re[never] = rotation_angle(T[:, :3, :3], targets[never, :3, :3])
         for r, k in enumerate(seeds_per_round):
-            todo = np.flatnonzero(~done)
+            drawn = np.flatnonzero(~done)
+            todo = drawn[possible[drawn]]
             if not len(todo):
                 break
             rows_t = np.repeat(todo, k)  # target index of each row
             if r == 0:
-                rows_q = seeds(todo, used, k)
+                rows_q = seeds(todo, used, k, drawn)
                 used += k
             else:
                 # Each round goes on from the best point so far, beside k - 1 fresh seeds:
                 # a slow but steady row is not thrown away at a round's end.
-                fresh = seeds(todo, used, k - 1).reshape(len(todo), k - 1, self.dof)
+                fresh = seeds(todo, used, k - 1, drawn).reshape(len(todo), k - 1, self.dof)
                 used += k - 1
                 rows_q = np.concatenate([best_q[todo, None], fresh], axis=1).reshape(-1, self.dof)
             iters = max(2, max_iterations // 2) if r == 0 and len(seeds_per_round) > 1 else max_iterations

@@ -156,6 +156,59 @@ def test_ik_is_deterministic_and_unreachable_targets_fail_quietly(robot):
     assert single.success and single.q.shape == (6,)
 
 
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_reach_shell_bounds_the_wrist_point_as_fk_measures_it(robot, arm):
+    # The shoulder (first arm joint) to wrist point (fifth joint) distance, measured on FK's own link
+    # frames: it depends on the elbow alone, and the shell's near and far are its extremes over the
+    # elbow's range.
+    kin = robot.arm(arm)
+    shell = kin._shell
+    shoulder, wrist = (robot.urdf.joints[kin.joint_names[k]].child for k in (0, 4))
+
+    def distance(q):
+        poses = kin.link_poses(q)
+        return np.linalg.norm(poses[wrist][:, :3, 3] - poses[shoulder][:, :3, 3], axis=1)
+
+    elbow = np.linspace(kin.lower[2], kin.upper[2], 4001)
+    q = np.zeros((len(elbow), 6))
+    q[:, 2] = elbow
+    d = distance(q)
+    assert shell.near == pytest.approx(d.min(), abs=1e-7) and shell.far == pytest.approx(d.max(), abs=1e-7)
+    other = kin.random_configurations(np.random.default_rng(3), len(q))
+    other[:, 2] = elbow
+    np.testing.assert_allclose(distance(other), d, rtol=0, atol=1e-12)
+    # From hironx.md: upper arm 0.25 m down and 0.095 m in, forearm 0.03 m back and 0.235 m down.
+    assert shell.far == pytest.approx(np.hypot(0.095, 0.25 + np.hypot(0.03, 0.235)), abs=1e-9)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_the_reach_shell_turns_away_only_poses_ik_cannot_reach(robot, arm, monkeypatch):
+    kin = robot.arm(arm)
+    rng = np.random.default_rng(4)
+    q = kin.random_configurations(rng, 400)
+    for waist in (0.0, 0.6):
+        reached = kin.fk(q, waist)
+        assert kin._possible(reached, np.full(len(q), waist)).all()
+        assert kin._shell.possible(reached, waist).all()
+    targets = np.concatenate([reached[:200], reached[200:]])
+    targets[200:, :3, 3] += rng.normal(0.0, 0.25, (200, 3))
+    waist = np.full(len(targets), 0.6)
+    kept = kin._possible(targets, waist)
+    np.testing.assert_array_equal(kept, kin._shell.possible(targets, 0.6))  # compiled and numpy alike
+    assert 20 < (~kept).sum() < 200  # it turns some away, not all
+    with_shell = kin.ik(targets, np.random.default_rng(5), waist=0.6)  # default rounds: random seeds too
+    monkeypatch.setitem(kin.__dict__, "_shell", None)
+    without = kin.ik(targets, np.random.default_rng(5), waist=0.6)
+    assert not without.success[~kept].any()
+    np.testing.assert_array_equal(with_shell.success, without.success)
+    np.testing.assert_array_equal(with_shell.q[with_shell.success], without.q[without.success])
+    assert with_shell.success[:200].all()
+    out = ~kept
+    assert np.all((with_shell.q[out] >= kin.lower) & (with_shell.q[out] <= kin.upper))
+    T = kin.fk(with_shell.q[out], 0.6)
+    np.testing.assert_allclose(with_shell.position_error[out], np.linalg.norm(T[:, :3, 3] - targets[out, :3, 3], axis=1))
+
+
 @pytest.mark.parametrize("bad, message", [
     (np.zeros(5), "shape"),
     (np.full(6, np.nan), "NaN"),
