@@ -14,6 +14,12 @@ and with it turned off (``ArmKinematics.FAST_PATH_ROWS = 0``, the numpy path alo
 roboticstoolbox-python is optional: without it its row is skipped with one line. "ms per
 call" is per target for pybullet's repeated calls; throughput ratios are against pybullet's
 defaults measured in the same run.
+
+A second table takes the targets the planners really ask about: ``--candidates`` of the box
+part's candidate grasps at every placement and yaw bin at the work spot (most of them out
+of reach), solved as the tabletop sites solve them (seeds (2, 4) from the home pose), with
+the reach shell (the default) and without it (``ArmKinematics.REACH_SHELL = False``), beside
+roboticstoolbox's ``ik_LM`` on the same targets.
 """
 
 from __future__ import annotations
@@ -32,6 +38,17 @@ from planners.resources import HIRONX_URDF, asset_path
 from planners.transforms import invert_pose, matrix_to_quaternion, quaternion_to_matrix, rotation_angle
 
 POS_TOL, ROT_TOL = 1e-4, 1e-3
+
+
+@contextmanager
+def reach_shell(on: bool):
+    """Run with IK's reach shell on (the default) or off (every target tried)."""
+    saved = ArmKinematics.REACH_SHELL
+    ArmKinematics.REACH_SHELL = on
+    try:
+        yield
+    finally:
+        ArmKinematics.REACH_SHELL = saved
 
 
 @contextmanager
@@ -55,8 +72,23 @@ def _judge(kin: ArmKinematics, q: np.ndarray, targets: np.ndarray) -> tuple[floa
     return float((near & inside).mean()), float(near.mean())
 
 
+def candidate_targets(robot: RobotModel, n: int, seed: int) -> np.ndarray:
+    """TCP poses (n, 4, 4), world, of the box part's candidate grasps at each placement and yaw bin at the work
+    spot, for the right arm: a random n of them (the planners' tabletop sites ask for all)."""
+    from planners.prepare import prepare_object
+    from planners.regrasp import RegraspParams
+    from planners.tasks import WORK_SPOT, table_pose
+
+    prepared = prepare_object("box_part", robot=robot)
+    p, g = prepared.placements, prepared.grasps
+    bins = RegraspParams().yaw_bins
+    T = np.concatenate([table_pose(p.poses[k], 2 * np.pi * b / bins, WORK_SPOT) @ g.poses[np.asarray(p.grasps[k], int)]
+                        for k in range(len(p.poses)) for b in range(bins)])
+    return T[np.sort(np.random.default_rng(seed).choice(len(T), size=min(n, len(T)), replace=False))]
+
+
 def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fast: bool = True, per_call: int = 0,
-         **kw) -> dict:
+         shell: bool = True, **kw) -> dict:
     """Our IK on all targets in one batched call (``per_call=0``) or ``per_call`` targets a call, best of 3 runs.
 
     The one-off setup is the seed table (built once per arm) plus, on the compiled path, the
@@ -67,7 +99,7 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fa
     kin._seed_table  # one-off, like loading a URDF; reported apart
     table = time.perf_counter() - t
     size = per_call or len(targets)
-    with fast_path(fast):
+    with fast_path(fast), reach_shell(shell):
         # The first call's extra cost over a second one: the kernels' loading or compiling.
         t = time.perf_counter()
         kin.ik(targets[:1], np.random.default_rng(seed), **kw)
@@ -173,7 +205,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--targets", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--candidates", type=int, default=2000,
+                    help="candidate grasp targets for the second table (0: skip it)")
     args = ap.parse_args()
+    if args.targets < 1 or args.candidates < 0:
+        ap.error("--targets must be at least 1 and --candidates at least 0")
     robot = RobotModel()
     kin = robot.arm("right")
     targets = kin.fk(kin.random_configurations(np.random.default_rng(args.seed), args.targets))
@@ -217,6 +253,36 @@ def main() -> None:
         ms = r["seconds"] / -(-n // per_call) * 1e3
         print(f"| {name} | {per_call:,} | {rate:,.0f} | {ms:,.3f} | {r['success']:.1%} | {r['close']:.1%} "
               f"| {rate * base:.1f}x | {r['setup']:.2f} |")
+    if args.candidates:
+        _candidates(robot, args)
+
+
+def _candidates(robot: RobotModel, args) -> None:
+    """The second table: candidate grasps at tabletop poses, the tabletop sites' IK with and without the shell."""
+    targets = candidate_targets(robot, args.candidates, args.seed)
+    n = len(targets)
+    home = robot.home[robot.columns("right")]
+    kw = dict(seeds_per_round=(2, 4), q0=home)
+    rows = [("regrasp-gym batched IK, seeds (2, 4), reach shell (default)", n,
+             ours(robot, targets, False, args.seed + 1, **kw)),
+            ("regrasp-gym batched IK, seeds (2, 4), no reach shell", n,
+             ours(robot, targets, False, args.seed + 1, shell=False, **kw)),
+            ("regrasp-gym IK, one target per call, seeds (2, 4), reach shell", 1,
+             ours(robot, targets, False, args.seed + 1, per_call=1, **kw)),
+            ("regrasp-gym IK, one target per call, seeds (2, 4), no reach shell", 1,
+             ours(robot, targets, False, args.seed + 1, per_call=1, shell=False, **kw))]
+    peer = rtb_ik(robot, targets, tol=1e-10)
+    if peer is not None:
+        rows.append(("roboticstoolbox-python ik_LM (C++, tol=1e-10)", 1, peer))
+    shell_off = rows[1][2]["seconds"]
+    out = (~robot.arm("right")._possible(targets, np.zeros(n))).mean()
+    print(f"\n{n} candidate grasps of the box part at its placements and yaw bins (right arm); "
+          f"{out:.1%} of them outside the reach shell\n")
+    print("| solver | targets per call | targets settled/s | ms per call | reached | time vs batched, no shell |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, per_call, r in rows:
+        print(f"| {name} | {per_call:,} | {n / r['seconds']:,.0f} | {r['seconds'] / -(-n // per_call) * 1e3:,.3f} "
+              f"| {r['success']:.1%} | {r['seconds'] / shell_off:.2f}x |")
 
 
 if __name__ == "__main__":

@@ -290,6 +290,9 @@ class ArmKinematics:
     # size: the compiled rows are ahead at every size, from 1 target to 32,768 (README), so
     # they take every round. 0 turns the compiled path off (tests compare the two).
     FAST_PATH_ROWS = math.inf
+    # IK turns away the targets outside the arm's reach shell before any Newton step (it changes
+    # no answer: ``planners/reach_shell.py``). False tries every target (benchmarks compare).
+    REACH_SHELL = True
 
     @cached_property
     def _kernel_chain(self) -> tuple | None:
@@ -315,7 +318,7 @@ class ArmKinematics:
         """(N,) whether the arm's reach shell lets each target (N, 4, 4), world, through at its waist angle
         (rad); compiled for batches of fewer than ``FAST_PATH_ROWS`` targets, as the Newton rounds."""
         shell = self._shell
-        if shell is None:
+        if shell is None or not self.REACH_SHELL:
             return np.ones(len(targets), bool)
         kernels = _ik_kernels() if len(targets) < self.FAST_PATH_ROWS else None
         if kernels is None:

@@ -197,7 +197,7 @@ def test_the_reach_shell_turns_away_only_poses_ik_cannot_reach(robot, arm, monke
     np.testing.assert_array_equal(kept, kin._shell.possible(targets, 0.6))  # compiled and numpy alike
     assert 20 < (~kept).sum() < 200  # it turns some away, not all
     with_shell = kin.ik(targets, np.random.default_rng(5), waist=0.6)  # default rounds: random seeds too
-    monkeypatch.setitem(kin.__dict__, "_shell", None)
+    monkeypatch.setattr(ArmKinematics, "REACH_SHELL", False)
     without = kin.ik(targets, np.random.default_rng(5), waist=0.6)
     assert not without.success[~kept].any()
     np.testing.assert_array_equal(with_shell.success, without.success)
