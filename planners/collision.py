@@ -196,8 +196,9 @@ def _urdf_entries(urdf, links=None) -> list:
 
 
 @lru_cache(maxsize=1)
-def _kernels():
-    """The compiled broad phase (``planners.collision_kernels``), or None when numba is missing.
+def compiled_kernels():
+    """The compiled collision kernels (``planners.collision_kernels``: the broad phase and box tests), or None
+    when numba is missing.
 
     Imported on first use, not with this module: numba's import costs a few tenths of a
     second that a process which never checks a collision should not pay.
@@ -493,7 +494,7 @@ class CollisionModel:
         ``first_only`` a configuration's FCL tests stop at its first hit (enough for a verdict).
         """
         S = pairs.shapes
-        kernels = _kernels() if P.shape[0] <= self.FAST_PATH_ROWS else None
+        kernels = compiled_kernels() if P.shape[0] <= self.FAST_PATH_ROWS else None
         if kernels is not None:
             # Few configurations: the broad phase and the box test below pay numpy's overhead per
             # operation, so the same comparisons on the same values run compiled instead.

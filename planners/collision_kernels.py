@@ -221,3 +221,38 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
             if done:
                 break
     return out[:m].copy()
+
+
+@njit(cache=True)
+def hand_pairs(Pi, Pj, half_i, half_j, grown_i, grown_j, radius_i, radius_j, near_i, near_j, margin):
+    """``handover.hand_hand_matrix``'s box tests, grasp pair by grasp pair: (R, G) grown and exact overlaps.
+
+    Pi (R, K, 4, 4) and Pj (G, K, 4, 4) are the two hands' box poses (object frame, m) at their
+    grasps; ``half_*`` (K, 3) the boxes' half extents, ``grown_*`` the same grown by ``margin``,
+    ``radius_*`` (K,) the grown boxes' bounding radii. Only the grasp pairs ``near_i``, ``near_j``
+    (whose whole hands' spheres meet) are tested; a box pair whose spheres are apart is skipped,
+    and a grasp pair stops at its first exact overlap (it is then both grown and exact), as the
+    numpy path's sets do. Its box test is ``_obb_overlap``: the numpy path's comparisons.
+    """
+    R, G, K = Pi.shape[0], Pj.shape[0], Pi.shape[1]
+    grown = np.zeros((R, G), np.bool_)
+    exact = np.zeros((R, G), np.bool_)
+    pair = np.empty((2, 4, 4))
+    for m in range(near_i.shape[0]):
+        i, j = near_i[m], near_j[m]
+        for a in range(K):
+            for b in range(K):
+                if exact[i, j]:
+                    break
+                dx = Pi[i, a, 0, 3] - Pj[j, b, 0, 3]
+                dy = Pi[i, a, 1, 3] - Pj[j, b, 1, 3]
+                dz = Pi[i, a, 2, 3] - Pj[j, b, 2, 3]
+                if np.sqrt(dx * dx + dy * dy + dz * dz) > radius_i[a] + radius_j[b]:
+                    continue
+                pair[0], pair[1] = Pi[i, a], Pj[j, b]
+                if not _obb_overlap(pair, 0, 1, grown_i[a], grown_j[b]):
+                    continue
+                grown[i, j] = True
+                if margin == 0.0 or _obb_overlap(pair, 0, 1, half_i[a], half_j[b]):
+                    exact[i, j] = True
+    return grown, exact

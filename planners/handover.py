@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from .cache import cached
-from .collision import CollisionModel, obb_overlap
+from .collision import CollisionModel, compiled_kernels, obb_overlap
 from .gripper import Gripper
 from .description import ARMS
 from .kinematics import RobotModel, shared_robot
@@ -171,11 +171,10 @@ def handover_position(robot: RobotModel | None = None, params: HandoverParams | 
 
 
 # -- hand-hand ------------------------------------------------------------------------------
-def gripper_boxes(gripper: Gripper, tcp_poses: np.ndarray, jaw: np.ndarray, margin: float = 0.0):
-    """A gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,): centres (G, K, 3), rotations, half sizes
-    (grown by ``margin``)."""
-    P = tcp_poses[:, None] @ gripper.box_poses(jaw)
-    return P[..., :3, 3], P[..., :3, :3], gripper.box_halves + margin
+def gripper_boxes(gripper: Gripper, tcp_poses: np.ndarray, jaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A gripper's boxes at TCP poses (G, 4, 4) and jaw widths (G,) (m): their poses (G, K, 4, 4), in the frame
+    of ``tcp_poses``, and half sizes (K, 3)."""
+    return tcp_poses[:, None] @ gripper.box_poses(jaw), gripper.box_halves
 
 
 def hand_hand_matrix(robot: RobotModel, grasp_poses: np.ndarray, jaw: np.ndarray,
@@ -185,16 +184,18 @@ def hand_hand_matrix(robot: RobotModel, grasp_poses: np.ndarray, jaw: np.ndarray
     Both jaws open at ``jaw`` (G,) (m). Returns the matrix with every box grown by
     ``margin`` (what planning uses: the hands keep that clearance) and the one of the real
     shapes. Bounding spheres of the whole hands, then of each box pair, prune the pairs;
-    the rest go through the exact box test in batches. ``rows`` (indices of right-hand
-    grasps) computes only those rows, (R, G).
+    the rest go through the exact box test (compiled, ``collision_kernels.hand_pairs``; in
+    numpy batches without numba). ``rows`` (indices of right-hand grasps) computes only those
+    rows, (R, G).
     """
     G = len(grasp_poses)
     rows = np.arange(G) if rows is None else np.asarray(rows, dtype=int)
     grown, exact = np.zeros((len(rows), G), bool), np.zeros((len(rows), G), bool)
     if not G or not len(rows):
         return grown, exact
-    ci, Ri, hi = gripper_boxes(robot.gripper("right"), grasp_poses[rows], jaw[rows])
-    cj, Rj, hj = gripper_boxes(robot.gripper("left"), grasp_poses, jaw)
+    Pi, hi = gripper_boxes(robot.gripper("right"), grasp_poses[rows], jaw[rows])
+    Pj, hj = gripper_boxes(robot.gripper("left"), grasp_poses, jaw)
+    (ci, Ri), (cj, Rj) = (Pi[..., :3, 3], Pi[..., :3, :3]), (Pj[..., :3, 3], Pj[..., :3, :3])
     K = ci.shape[1]
     radius = [np.linalg.norm(h + margin, axis=1) for h in (hi, hj)]  # (K,) per arm, of the grown boxes
     # Whole hands: a sphere about each hand's mean box centre holding all its (grown) boxes.
@@ -202,6 +203,12 @@ def hand_hand_matrix(robot: RobotModel, grasp_poses: np.ndarray, jaw: np.ndarray
     ri = (np.linalg.norm(ci - mi[:, None], axis=-1) + radius[0]).max(axis=1)
     rj = (np.linalg.norm(cj - mj[:, None], axis=-1) + radius[1]).max(axis=1)
     near_i, near_j = np.nonzero(np.linalg.norm(mi[:, None] - mj[None], axis=-1) <= ri[:, None] + rj[None])
+    kernels = compiled_kernels()
+    if kernels is not None:
+        # The same tests pair by pair, compiled: the loop below pays numpy's overhead per box pair.
+        c = np.ascontiguousarray
+        return kernels.hand_pairs(c(Pi), c(Pj), c(hi), c(hj), c(hi + margin), c(hj + margin), c(radius[0]),
+                                  c(radius[1]), near_i, near_j, float(margin))
     for a in range(K):
         for b in range(K):
             d = np.linalg.norm(ci[near_i, a] - cj[near_j, b], axis=-1)

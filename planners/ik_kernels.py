@@ -288,9 +288,10 @@ def newton(origin_R, origin_p, origin_identity, principal, axis_sign, tip_R, tip
 
 
 @njit(cache=True)
-def shell_possible(targets, shoulders, roll_R, roll_p, along, across, turned, lo, hi, near, far, margin):
+def shell_possible(targets, waist, waist_R, waist_p, waist_axis, shoulder, roll_R, roll_p, along, across, turned,
+                   lo, hi, near, far, margin):
     """(N,) ``ReachShell.possible`` row by row: False where no configuration puts the TCP at ``targets``
-    (N, 4, 4), world, with the shoulder at ``shoulders`` (N, 3); the rest is the shell's ``kernel_args``."""
+    (N, 4, 4), world, with the waist at ``waist`` (N,), rad; the rest is the shell's ``kernel_args``."""
     n = targets.shape[0]
     out = np.empty(n, np.bool_)
     v2 = 0.0
@@ -299,12 +300,26 @@ def shell_possible(targets, shoulders, roll_R, roll_p, along, across, turned, lo
     width = hi - lo
     two_pi = 2.0 * math.pi
     d = np.empty(3)
+    turn = np.empty((3, 3))
+    kx, ky, kz = waist_axis[0], waist_axis[1], waist_axis[2]
     for r in range(n):
+        # The shoulder in the world: the waist frame turned by the waist angle (Rodrigues), then its offset.
+        c, s = math.cos(waist[r]), math.sin(waist[r])
+        K = ((0.0, -kz, ky), (kz, 0.0, -kx), (-ky, kx, 0.0))
+        for i in range(3):
+            for j in range(3):
+                kk = K[i][0] * K[0][j] + K[i][1] * K[1][j] + K[i][2] * K[2][j]
+                turn[i, j] = (1.0 if i == j else 0.0) + s * K[i][j] + (1.0 - c) * kk
         for i in range(3):
             acc = targets[r, i, 3]
             for j in range(3):
                 acc += targets[r, i, j] * roll_p[j]
-            d[i] = acc - shoulders[r, i]
+            for j in range(3):
+                m = 0.0
+                for k in range(3):
+                    m += waist_R[i, k] * turn[k, j]
+                acc -= m * shoulder[j]
+            d[i] = acc - waist_p[i]
         a, b, c, dd = v2, 0.0, 0.0, 0.0
         for j in range(3):
             rd = 0.0  # d in the last joint's frame, component j

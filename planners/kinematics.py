@@ -323,7 +323,7 @@ class ArmKinematics:
         kernels = _ik_kernels() if len(targets) < self.FAST_PATH_ROWS else None
         if kernels is None:
             return shell.possible(targets, waist)
-        return kernels.shell_possible(np.ascontiguousarray(targets), np.ascontiguousarray(shell.shoulders(waist, len(targets))),
+        return kernels.shell_possible(np.ascontiguousarray(targets), np.ascontiguousarray(waist, dtype=float),
                                       *shell.kernel_args)
 
     @cached_property
@@ -435,7 +435,7 @@ class ArmKinematics:
             rand = np.flatnonzero(slots >= n_table)
             if len(rand):
                 draws = self.random_configurations(rng, len(drawn) * len(rand)).reshape(len(drawn), len(rand), -1)
-                out[:, rand] = draws[np.isin(drawn, todo, assume_unique=True)]
+                out[:, rand] = draws[possible[drawn]]
             return out.reshape(-1, self.dof)
 
         best_q = np.empty((n, self.dof))

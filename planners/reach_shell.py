@@ -107,10 +107,11 @@ class ReachShell:
 
     @cached_property
     def kernel_args(self) -> tuple:
-        """What ``ik_kernels.shell_possible`` takes after the targets and shoulders."""
-        X = self.tip_to_roll
-        return (np.ascontiguousarray(X[:3, :3]), np.ascontiguousarray(X[:3, 3]), self.along, self.across,
-                self.turned, float(self.roll_range[0]), float(self.roll_range[1]), self.near, self.far, MARGIN)
+        """What ``ik_kernels.shell_possible`` takes after the targets and waist angles."""
+        c, X, W = np.ascontiguousarray, self.tip_to_roll, self.waist_origin
+        return (c(W[:3, :3]), c(W[:3, 3]), c(self.waist_axis), c(self.shoulder), c(X[:3, :3]), c(X[:3, 3]),
+                c(self.along), c(self.across), c(self.turned), float(self.roll_range[0]), float(self.roll_range[1]),
+                self.near, self.far, MARGIN)
 
     def possible(self, targets: np.ndarray, waist) -> np.ndarray:
         """(N,) False where no configuration within the limits puts the TCP at ``targets`` (N, 4, 4), world,

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from planners.collision import CollisionModel
-from planners.handover import (HandoverParams, _fork_context, handover_map, handover_rotations, handover_set,
-                               point_manipulability)
+from planners import handover
+from planners.handover import (HandoverParams, _fork_context, hand_hand_matrix, handover_map, handover_rotations,
+                               handover_set, point_manipulability)
 from planners.description import ARMS
 from planners.transforms import rotation_angle
 from regrasp_gym.world import World
@@ -131,6 +132,21 @@ def test_hand_hand_matrix_agrees_with_pybullet(robot, prepared, l_block_handover
             # bullet rounds a box's edges and corners by its 1 mm collision margin: boxes whose
             # edges or corners just meet are up to (sqrt(3) - 1) mm apart there.
             assert (gap <= (np.sqrt(3) - 1) * 1e-3 + 1e-4) if E[i, j] else (gap > -1e-4), (i, j, gap)
+
+
+@pytest.mark.parametrize("margin", [0.002, 0.0])
+def test_the_compiled_hand_hand_matrix_equals_the_numpy_paths(robot, prepared, margin, monkeypatch):
+    pytest.importorskip("numba")
+    grasps = prepared["l_block"].grasps
+    rows = np.arange(0, len(grasps.poses), 7)
+    compiled = hand_hand_matrix(robot, grasps.poses, grasps.opening, margin, rows=rows)
+    monkeypatch.setattr(handover, "compiled_kernels", lambda: None)
+    numpy_path = hand_hand_matrix(robot, grasps.poses, grasps.opening, margin, rows=rows)
+    for a, b in zip(compiled, numpy_path):
+        np.testing.assert_array_equal(a, b)
+    grown, exact = compiled
+    assert np.all(grown >= exact) and 0 < exact.sum() <= grown.sum() < grown.size  # both outcomes, in both
+    assert (exact.sum() < grown.sum()) == (margin > 0)
 
 
 def test_the_tables_are_the_same_in_any_number_of_processes(robot, prepared, monkeypatch):

@@ -209,6 +209,30 @@ def test_the_reach_shell_turns_away_only_poses_ik_cannot_reach(robot, arm, monke
     np.testing.assert_allclose(with_shell.position_error[out], np.linalg.norm(T[:, :3, 3] - targets[out, :3, 3], axis=1))
 
 
+def test_the_planners_tabletop_reach_is_the_same_with_the_reach_shell_and_without(robot, prepared, monkeypatch):
+    from planners.registry import make_planner
+    from planners.tasks import WORK_SPOT
+
+    planner = make_planner("single", prepared["box_part"], robot=robot)
+    wanted = [(k, y) for k in range(len(prepared["box_part"].placements)) for y in (0.0, 2.0, -2.5)]
+    candidates = sum(len(prepared["box_part"].placements.grasps[k]) for k, _ in wanted)
+
+    def reach():
+        return planner.table_sites(ARMS, wanted, np.random.default_rng(0), WORK_SPOT)
+
+    with_shell = reach()
+    monkeypatch.setattr(ArmKinematics, "REACH_SHELL", False)
+    without = reach()
+    reached = 0
+    for a, b in zip(with_shell, without):
+        for arm in ARMS:
+            np.testing.assert_array_equal(a.grasps[arm], b.grasps[arm])
+            for qa, qb in ((a.q_grasp, b.q_grasp), (a.q_pre, b.q_pre), (a.q_lift, b.q_lift)):
+                np.testing.assert_array_equal(qa[arm], qb[arm])
+            reached += len(a.grasps[arm])
+    assert 0.3 < reached / (2 * candidates) < 0.9  # both outcomes are in the set
+
+
 @pytest.mark.parametrize("bad, message", [
     (np.zeros(5), "shape"),
     (np.full(6, np.nan), "NaN"),
