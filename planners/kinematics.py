@@ -17,7 +17,7 @@ import numpy as np
 from .description import ARMS, RobotDescription, check_arm, default_base_pose
 from .gripper import Gripper
 from .reach_shell import ReachShell
-from .transforms import axis_angle_matrix, invert_pose, rotation_angle
+from .transforms import axis_angle_matrix, invert_pose
 
 MIRROR = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection in the plane y = 0 (the robot's symmetry)
 
@@ -450,7 +450,9 @@ class ArmKinematics:
             best_q[never] = np.clip(0.0, self.lower, self.upper) if q0 is None else q0[never]
             T = self.fk(best_q[never], waist_all[never])
             best_pe[never] = np.linalg.norm(T[:, :3, 3] - targets[never, :3, 3], axis=1)
-            best_re[never] = rotation_angle(T[:, :3, :3], targets[never, :3, :3])
+            # The angle from the trace: a residual to report, where rotation_log's precision near 0 is not needed.
+            trace = np.einsum("nij,nij->n", T[:, :3, :3], targets[never, :3, :3])
+            best_re[never] = np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0))
         for r, k in enumerate(seeds_per_round):
             drawn = np.flatnonzero(~done)
             todo = drawn[possible[drawn]]

@@ -207,6 +207,8 @@ def test_the_reach_shell_turns_away_only_poses_ik_cannot_reach(robot, arm, monke
     assert np.all((with_shell.q[out] >= kin.lower) & (with_shell.q[out] <= kin.upper))
     T = kin.fk(with_shell.q[out], 0.6)
     np.testing.assert_allclose(with_shell.position_error[out], np.linalg.norm(T[:, :3, 3] - targets[out, :3, 3], axis=1))
+    np.testing.assert_allclose(with_shell.rotation_error[out], rotation_angle(T[:, :3, :3], targets[out, :3, :3]),
+                               rtol=0, atol=1e-6)
 
 
 def test_the_planners_tabletop_reach_is_the_same_with_the_reach_shell_and_without(robot, prepared, monkeypatch):
