@@ -620,7 +620,7 @@ class RegraspEnv(gym.Env):
         rest = self._rest_of_robot(holder)
         at_bin = reached % (self.actions.yaw_bins + 1) < self.actions.yaw_bins
         keys = {True: ("place_clear", self._held) + rest, False: ("place_clear", self._held, self._goal[1]) + rest}
-        kept = {part: self._site_cache.get(key) for part, key in keys.items()}
+        kept = {part: self._kept(key) for part, key in keys.items()}
         todo = [part for part, clear in kept.items() if clear is None]
         if todo:
             new = np.isin(at_bin, todo)
@@ -646,11 +646,15 @@ class RegraspEnv(gym.Env):
         air = self.planner.handover_site(k)
         return self.planner.with_pairs(air.restrict({holder: [self._held], other: air.grasps[other]}))
 
+    def _kept(self, key: tuple):
+        """The fixed or kept site of a key, or None."""
+        site = self._fixed_sites.get(key)
+        return self._site_cache.get(key) if site is None else site
+
     def _cached(self, key: tuple, make):
         """The site of a key: a fixed one, a kept one, or ``make()`` (kept). Sites are pure functions of
         their keys (IK seeded alike every time), so keeping them changes no result."""
-        site = self._fixed_sites.get(key)
-        site = self._site_cache.get(key) if site is None else site
+        site = self._kept(key)
         if site is None:
             if len(self._site_cache) >= 4096:
                 self._site_cache.clear()
