@@ -300,26 +300,21 @@ def shell_possible(targets, waist, waist_R, waist_p, waist_axis, shoulder, roll_
     width = hi - lo
     two_pi = 2.0 * math.pi
     d = np.empty(3)
-    turn = np.empty((3, 3))
-    kx, ky, kz = waist_axis[0], waist_axis[1], waist_axis[2]
+    x, y, z = waist_axis[0], waist_axis[1], waist_axis[2]
+    sx, sy, sz = shoulder[0], shoulder[1], shoulder[2]
     for r in range(n):
-        # The shoulder in the world: the waist frame turned by the waist angle (Rodrigues), then its offset.
+        # The shoulder offset turned by the waist angle about its axis (axis_angle_matrix's entries), then into
+        # the world by the waist's frame.
         c, s = math.cos(waist[r]), math.sin(waist[r])
-        K = ((0.0, -kz, ky), (kz, 0.0, -kx), (-ky, kx, 0.0))
+        C = 1.0 - c
+        turned_shoulder = ((c + x * x * C) * sx + (x * y * C - z * s) * sy + (x * z * C + y * s) * sz,
+                           (y * x * C + z * s) * sx + (c + y * y * C) * sy + (y * z * C - x * s) * sz,
+                           (z * x * C - y * s) * sx + (z * y * C + x * s) * sy + (c + z * z * C) * sz)
         for i in range(3):
+            acc = targets[r, i, 3] - waist_p[i]
             for j in range(3):
-                kk = K[i][0] * K[0][j] + K[i][1] * K[1][j] + K[i][2] * K[2][j]
-                turn[i, j] = (1.0 if i == j else 0.0) + s * K[i][j] + (1.0 - c) * kk
-        for i in range(3):
-            acc = targets[r, i, 3]
-            for j in range(3):
-                acc += targets[r, i, j] * roll_p[j]
-            for j in range(3):
-                m = 0.0
-                for k in range(3):
-                    m += waist_R[i, k] * turn[k, j]
-                acc -= m * shoulder[j]
-            d[i] = acc - waist_p[i]
+                acc += targets[r, i, j] * roll_p[j] - waist_R[i, j] * turned_shoulder[j]
+            d[i] = acc
         a, b, c, dd = v2, 0.0, 0.0, 0.0
         for j in range(3):
             rd = 0.0  # d in the last joint's frame, component j

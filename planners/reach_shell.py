@@ -28,13 +28,9 @@ from functools import cached_property
 
 import numpy as np
 
+from .transforms import axis_angle_matrix
+
 MARGIN = 1e-3  # metres the shell is widened by: far more than IK's 1e-5 m and 1e-4 rad tolerances reach
-
-
-def _axis_turn(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation (3, 3) by angle (rad) about a unit axis."""
-    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
 
 
 def harmonic_range(a, b, c, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
@@ -85,10 +81,10 @@ class ReachShell:
         # Shoulder to wrist point: |t3 + R3 Rot(elbow) u|, u the wrist point in the elbow's turned frame.
         u = t[4] + origins[4][:3, :3] @ t[5]
         e = axes[3]
-        along = e * (e @ u)
+        u_along = e * (e @ u)
         R3 = origins[3][:3, :3]
-        a = t[3] @ t[3] + u @ u + 2 * t[3] @ R3 @ along
-        near2, far2 = harmonic_range(a, 2 * t[3] @ R3 @ (u - along), 2 * t[3] @ R3 @ np.cross(e, u),
+        a = t[3] @ t[3] + u @ u + 2 * t[3] @ R3 @ u_along
+        near2, far2 = harmonic_range(a, 2 * t[3] @ R3 @ (u - u_along), 2 * t[3] @ R3 @ np.cross(e, u),
                                      float(lower[2]), float(upper[2]))
         k = np.asarray(axes[6], float)
         v = -origins[6][:3, :3].T @ t[6]  # the fifth joint's origin in the sixth's frame
@@ -103,7 +99,7 @@ class ReachShell:
         W = self.waist_origin
         if not np.any(w):
             return np.broadcast_to(W[:3, 3] + W[:3, :3] @ self.shoulder, (n, 3))
-        return W[:3, 3] + np.stack([W[:3, :3] @ _axis_turn(self.waist_axis, x) for x in w]) @ self.shoulder
+        return W[:3, 3] + (W[:3, :3] @ axis_angle_matrix(self.waist_axis, w) @ self.shoulder)
 
     @cached_property
     def kernel_args(self) -> tuple:
