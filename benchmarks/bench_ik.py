@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import sys
 import time
 import warnings
 from contextlib import contextmanager
@@ -94,6 +95,7 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fa
     The one-off setup is the seed table (built once per arm) plus, on the compiled path, the
     first call's extra cost: loading the kernels from numba's cache, or compiling them.
     """
+    print(f"timing our IK on {len(targets)} targets, {per_call or len(targets)} a call ...", file=sys.stderr, flush=True)
     kin = robot.arm("right", waist_free=waist_free)
     t = time.perf_counter()
     kin._seed_table  # one-off, like loading a URDF; reported apart
@@ -120,6 +122,7 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fa
 
 
 def pybullet_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict:
+    print(f"timing pybullet's IK on {len(targets)} targets ...", file=sys.stderr, flush=True)
     c = pb.connect(pb.DIRECT)
     try:
         uid = pb.loadURDF(str(asset_path(*HIRONX_URDF)), [0, 0, 0.97], useFixedBase=True, physicsClientId=c)
@@ -173,6 +176,7 @@ def rtb_ik(robot: RobotModel, targets: np.ndarray, **kw) -> dict | None:
         import roboticstoolbox as rtb
     except ImportError:
         return None
+    print(f"timing roboticstoolbox's ik_LM on {len(targets)} targets ...", file=sys.stderr, flush=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # Robot.URDF's deprecation notice
         urdf = rtb.Robot.URDF(str(asset_path(*HIRONX_URDF)))
