@@ -211,6 +211,15 @@ def compiled_kernels():
     return collision_kernels
 
 
+def _mounted_numpy(links: np.ndarray, slot: np.ndarray, origin: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """``collision_kernels.shape_poses`` in numpy: world poses (N, M + F, 4, 4) of the M shapes at ``origin``
+    (M, 4, 4) in link slots ``slot`` of ``links`` (L, N, 4, 4), then the F ``fixed`` ones (F, 4, 4)."""
+    poses = np.ascontiguousarray(links[slot].transpose(1, 0, 2, 3)) @ origin[None]
+    if len(fixed):
+        poses = np.concatenate([poses, np.broadcast_to(fixed[None], (len(poses),) + fixed.shape)], axis=1)
+    return poses
+
+
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 
@@ -354,7 +363,8 @@ class CollisionModel:
     # -- queries -----------------------------------------------------------------------
     def shape_poses(self, q, jaw=None) -> np.ndarray:
         """World poses (N, S, 4, 4) of every robot collision shape."""
-        return self._robot_shape_poses(self.robot.link_pose_array(q, jaw))
+        return self._mounted_poses(self.robot.link_pose_array(q, jaw), self._shape_slot,
+                                   np.ascontiguousarray(self.robot_shapes.origin, dtype=float), np.zeros((0, 4, 4)))
 
     @cached_property
     def _link_slot(self) -> dict[str, int]:
@@ -364,12 +374,32 @@ class CollisionModel:
     @cached_property
     def _shape_slot(self) -> np.ndarray:
         """(S,) the slot of each robot shape's link in ``RobotModel.link_pose_array``."""
-        return np.array([self._link_slot[name] for name in self.robot_shapes.link], dtype=int)
+        return np.array([self._link_slot[name] for name in self.robot_shapes.link], dtype=np.int64)
 
-    def _robot_shape_poses(self, links: np.ndarray) -> np.ndarray:
-        """The robot shapes' world poses (N, S, 4, 4) from the link poses (L, N, 4, 4)."""
-        L = np.ascontiguousarray(links[self._shape_slot].transpose(1, 0, 2, 3))
-        return L @ self.robot_shapes.origin[None]
+    def _mounted_poses(self, links: np.ndarray, slot: np.ndarray, origin: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+        """World poses (N, M + F, 4, 4): M shapes at ``origin`` (M, 4, 4) in link slots ``slot`` (M,) of ``links``
+        (L, N, 4, 4), then F ``fixed`` (F, 4, 4) ones, the same in every configuration."""
+        if links.shape[1] <= self.FAST_PATH_ROWS and self._shape_kernel is not None:
+            return self._shape_kernel.shape_poses(links, slot, origin, fixed)
+        return _mounted_numpy(links, slot, origin, fixed)
+
+    @cached_property
+    def _shape_kernel(self):
+        """``collision_kernels`` for ``shape_poses``, or None: without numba, or where its poses are not
+        bit-identical to the numpy path's at random configurations (a BLAS that rounds otherwise)."""
+        kernels = compiled_kernels()
+        if kernels is None:
+            return None
+        rng = np.random.default_rng(0)
+        robot = self.robot
+        links = robot.link_pose_array(rng.uniform(robot.lower, robot.upper, (64, len(robot.lower))),
+                                      rng.uniform(0.0, robot.open_jaws.max(), (64, 2)))
+        args = (links, self._shape_slot, np.ascontiguousarray(self.robot_shapes.origin, dtype=float),
+                np.ascontiguousarray(self.table_shapes.origin, dtype=float))
+        if not np.array_equal(kernels.shape_poses(*args), _mounted_numpy(*args)):
+            logging.getLogger(__name__).warning("compiled shape poses differ from numpy's here: using numpy only")
+            return None
+        return kernels
 
     def check(self, q, jaw=None, *, self_collision: bool = True, table: bool = True,
               obstacles: bool | list[str] = True, return_pairs: bool = False, margin: float = 0.0,
@@ -399,16 +429,17 @@ class CollisionModel:
             pairs = self._pair_cache[key]
         shapes = pairs.shapes
         links = self.robot.link_pose_array(q2, jaw)
-        poses = self._robot_shape_poses(links)
         n = len(q2)
+        # The robot's shapes and the held objects' hang from links; static shapes have one pose
+        # for every configuration.
+        slot, origin = self._shape_slot, self.robot_shapes.origin
         if self._attached:
-            held = [links[self._link_slot[link]][:, None] @ (T @ s.origin)[None]
-                    for s, link, T in self._attached.values()]
-            poses = np.concatenate([poses, *held], axis=1)
-        if static:
-            # Static shapes have one pose for every configuration.
-            fixed = np.concatenate([pose @ s.origin for s, pose in static])
-            poses = np.concatenate([poses, np.broadcast_to(fixed[None], (n,) + fixed.shape)], axis=1)
+            held = list(self._attached.values())
+            slot = np.concatenate([slot] + [np.full(len(s.link), self._link_slot[link], dtype=np.int64)
+                                            for s, link, _ in held])
+            origin = np.concatenate([origin] + [T @ s.origin for s, _, T in held])
+        fixed = np.concatenate([pose @ s.origin for s, pose in static]) if static else np.zeros((0, 4, 4))
+        poses = self._mounted_poses(links, slot, np.ascontiguousarray(origin, dtype=float), fixed)
         cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
         collides = np.zeros(n, bool)
         collides[cfg] = True

@@ -1,11 +1,13 @@
 """Compiled (numba) kernels of the collision checks: whole-robot FK and the broad phase.
 
-Two jobs, configuration by configuration in machine code, where the numpy paths pay their
+Three jobs, configuration by configuration in machine code, where the numpy paths pay their
 per-operation overhead once per joint or per array operation (a few tenths of a ms a call
 whatever the batch; the planners check 1 to 40 configurations at a time):
 
 - ``link_poses`` walks the URDF tree (both arms, the head and the grippers' linkage) for
   ``RobotModel.link_poses``;
+- ``shape_poses`` places every collision shape on its link (the robot's and the held
+  objects'), beside the static ones, in the one array the broad phase reads;
 - ``candidates`` runs ``CollisionModel._test``'s world-axis box broad phase and exact
   oriented-box test; FCL's narrow phase for the other shapes stays in Python.
 
@@ -19,8 +21,9 @@ poses are bit-identical to it:
 - the 4x4 and 3x3 matrix products are those of numpy's ``@``, which runs OpenBLAS's dgemm
   for every matrix of a stack: a chain of fused multiply-adds over k = 0, 1, 2(, 3) from the
   first product. ``_matmul`` makes those FMAs explicit (``_fma``). A machine whose BLAS
-  rounds otherwise would break the identity, so ``RobotModel`` compares the two paths on
-  random configurations before it first uses the kernel, and keeps to numpy if they differ.
+  rounds otherwise would break the identity, so ``RobotModel`` (for ``link_poses``) and
+  ``CollisionModel`` (for ``shape_poses``) compare the two paths on random configurations
+  before they first use a kernel, and keep to numpy if they differ.
 
 The broad phase makes the numpy path's comparisons on the same values (the boxes' extents
 summed in the same order), so it finds the same pairs. Frames and units are those of
@@ -118,6 +121,26 @@ def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_
 
 
 @njit(cache=True)
+def shape_poses(links, slot, origin, fixed):
+    """World poses (N, M + F, 4, 4) of M shapes mounted on links and F fixed ones, configuration by configuration.
+
+    Shape m sits at ``origin[m]`` (4, 4) in link slot ``slot[m]`` of ``links`` (L, N, 4, 4), so its
+    pose is ``links[slot[m], r] @ origin[m]``, rounded as numpy's ``@`` rounds it (``_matmul``);
+    the F shapes of ``fixed`` (F, 4, 4) have one pose in every configuration. This is
+    ``CollisionModel``'s numpy gather, product and concatenation in one pass, writing the
+    array the broad phase reads.
+    """
+    M, F, n = slot.shape[0], fixed.shape[0], links.shape[1]
+    out = np.empty((n, M + F, 4, 4))
+    for r in range(n):
+        for m in range(M):
+            _matmul(links[slot[m], r], origin[m], out[r, m], 4)
+        for f in range(F):
+            out[r, M + f] = fixed[f]
+    return out
+
+
+@njit(cache=True)
 def _grow(buf, size):
     """``buf`` (M, 3) with room for at least ``size`` rows (doubled when full), its first rows kept."""
     if size <= buf.shape[0]:
@@ -128,15 +151,13 @@ def _grow(buf, size):
 
 
 @njit(cache=True)
-def _obb_overlap(P, x, y, ha, hb):
+def _obb_overlap(P, x, y, ha, hb, R, absR, t):
     """Whether the boxes of shapes x and y (poses P[x], P[y] (4, 4), half extents ha, hb (3,), m) overlap.
 
     ``collision.obb_overlap`` for one pair, its expressions in its order: R[i, j] = A_i . B_j
-    and the centre offset t in A's frame, then the 15 separating axes.
+    and the centre offset t in A's frame, then the 15 separating axes. R, absR (3, 3) and
+    t (3,) are the caller's scratch space (an allocation per test cost more than the test).
     """
-    R = np.empty((3, 3))
-    absR = np.empty((3, 3))
-    t = np.empty(3)
     d0, d1, d2 = P[y, 0, 3] - P[x, 0, 3], P[y, 1, 3] - P[x, 1, 3], P[y, 2, 3] - P[x, 2, 3]
     for i in range(3):
         for j in range(3):
@@ -182,6 +203,7 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
     lo, hi = np.empty((S, 3)), np.empty((S, 3))
     glo, ghi = np.empty((G, 3)), np.empty((G, 3))
     out = np.empty((1024, 3), dtype=np.int64)
+    R, absR, t = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     m = 0
     for r in range(n):
         Pr = P[r]
@@ -210,7 +232,7 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
                 if not single and not (lo[u, 0] <= hi[v, 0] and lo[v, 0] <= hi[u, 0] and lo[u, 1] <= hi[v, 1]
                                        and lo[v, 1] <= hi[u, 1] and lo[u, 2] <= hi[v, 2] and lo[v, 2] <= hi[u, 2]):
                     continue
-                if not _obb_overlap(Pr, u, v, half[u], half[v]):
+                if not _obb_overlap(Pr, u, v, half[u], half[v], R, absR, t):
                     continue
                 out = _grow(out, m + 1)
                 out[m, 0], out[m, 1], out[m, 2] = r, u, v
@@ -238,6 +260,7 @@ def hand_pairs(Pi, Pj, half_i, half_j, grown_i, grown_j, radius_i, radius_j, nea
     grown = np.zeros((R, G), np.bool_)
     exact = np.zeros((R, G), np.bool_)
     pair = np.empty((2, 4, 4))
+    R, absR, t = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     for m in range(near_i.shape[0]):
         i, j = near_i[m], near_j[m]
         for a in range(K):
@@ -250,9 +273,9 @@ def hand_pairs(Pi, Pj, half_i, half_j, grown_i, grown_j, radius_i, radius_j, nea
                 if np.sqrt(dx * dx + dy * dy + dz * dz) > radius_i[a] + radius_j[b]:
                     continue
                 pair[0], pair[1] = Pi[i, a], Pj[j, b]
-                if not _obb_overlap(pair, 0, 1, grown_i[a], grown_j[b]):
+                if not _obb_overlap(pair, 0, 1, grown_i[a], grown_j[b], R, absR, t):
                     continue
                 grown[i, j] = True
-                if margin == 0.0 or _obb_overlap(pair, 0, 1, half_i[a], half_j[b]):
+                if margin == 0.0 or _obb_overlap(pair, 0, 1, half_i[a], half_j[b], R, absR, t):
                     exact[i, j] = True
     return grown, exact

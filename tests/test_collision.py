@@ -333,6 +333,30 @@ def test_compiled_broad_phase_agrees_on_the_free_gripper(robot, prepared, monkey
     assert 0.1 < verdicts.mean() < 0.9
 
 
+def test_compiled_shape_poses_are_the_numpy_paths_bit_for_bit(robot, prepared):
+    # The robot's shapes and a held object's hang from links, the table's are fixed: the kernel
+    # must give the numpy path's poses exactly, so that the broad phase sees the same values.
+    pytest.importorskip("numba")
+    from planners.collision import _mounted_numpy, compiled_kernels
+
+    p = prepared["t_tube"]
+    model = CollisionModel(robot)
+    model.attach("held", list(p.object.pieces), robot.tcp_link("left"), np.linalg.inv(p.grasps.poses[3]))
+    (held, link, T), = model.attachments()
+    rng = np.random.default_rng(5)
+    slot = np.concatenate([model._shape_slot, np.full(len(held.link), model._link_slot[link], dtype=np.int64)])
+    origin = np.ascontiguousarray(np.concatenate([model.robot_shapes.origin, T @ held.origin]))
+    fixed = np.ascontiguousarray(make_pose(None, (0.1, -0.2, 0.3)) @ model.table_shapes.origin)
+    for n in (1, 2, 17, 64):
+        q = rng.uniform(robot.lower, robot.upper, (n, len(robot.lower)))
+        links = robot.link_pose_array(q, rng.uniform(0.0, 0.09, (n, 2)))
+        fast = compiled_kernels().shape_poses(links, slot, origin, fixed)
+        slow = _mounted_numpy(links, slot, origin, fixed)
+        assert fast.shape == (n, len(slot) + len(fixed), 4, 4)
+        assert np.array_equal(fast, slow), n
+    assert model._shape_kernel is not None  # the model's own comparison found them equal too
+
+
 def test_importing_planners_compiles_nothing():
     # numba and the kernels wait for the first link_poses or check call.
     import subprocess
