@@ -98,7 +98,7 @@ def ours(robot: RobotModel, targets: np.ndarray, waist_free: bool, seed: int, fa
     print(f"timing our IK on {len(targets)} targets, {per_call or len(targets)} a call ...", file=sys.stderr, flush=True)
     kin = robot.arm("right", waist_free=waist_free)
     t = time.perf_counter()
-    kin._seed_table  # one-off, like loading a URDF; reported apart
+    kin.prepare()  # one-off, like loading a URDF; reported apart
     table = time.perf_counter() - t
     size = per_call or len(targets)
     with fast_path(fast), reach_shell(shell):
@@ -279,7 +279,7 @@ def _candidates(robot: RobotModel, args) -> None:
     if peer is not None:
         rows.append(("roboticstoolbox-python ik_LM (C++, tol=1e-10)", 1, peer))
     shell_off = rows[1][2]["seconds"]
-    out = (~robot.arm("right")._possible(targets, np.zeros(n))).mean()
+    out = (~robot.arm("right").within_reach_shell(targets)).mean()
     print(f"\n{n} candidate grasps of the box part at its placements and yaw bins (right arm); "
           f"{out:.1%} of them outside the reach shell\n")
     print("| solver | targets per call | targets settled/s | ms per call | reached | time vs batched, no shell |")

@@ -314,6 +314,18 @@ class ArmKinematics:
         return ReachShell.from_chain(self._origins, self._axes, self._tip_offset, self._all_lower[1:],
                                      self._all_upper[1:])
 
+    def within_reach_shell(self, targets, waist=0.0) -> np.ndarray:
+        """(N,) False where a TCP pose of ``targets`` (N, 4, 4; world frame, m) lies outside the arm's reach
+        shell at the waist angle ``waist`` (rad, one or (N,)): no configuration within the joint limits
+        reaches it. True promises nothing (IK decides); every target is True with ``REACH_SHELL`` off,
+        with the waist free, or for a chain without a shell."""
+        targets = np.asarray(targets, dtype=float).reshape(-1, 4, 4)
+        return self._possible(targets, np.broadcast_to(np.asarray(waist, dtype=float), (len(targets),)))
+
+    def prepare(self) -> None:
+        """Build the IK seed table now (once per arm, about a second), rather than in the first ``ik`` call."""
+        self._seed_table
+
     def _possible(self, targets: np.ndarray, waist: np.ndarray) -> np.ndarray:
         """(N,) whether the arm's reach shell lets each target (N, 4, 4), world, through at its waist angle
         (rad); compiled for batches of fewer than ``FAST_PATH_ROWS`` targets, as the Newton rounds."""

@@ -188,16 +188,17 @@ def test_the_reach_shell_turns_away_only_poses_ik_cannot_reach(robot, arm, monke
     q = kin.random_configurations(rng, 400)
     for waist in (0.0, 0.6):
         reached = kin.fk(q, waist)
-        assert kin._possible(reached, np.full(len(q), waist)).all()
+        assert kin.within_reach_shell(reached, waist).all()
         assert kin._shell.possible(reached, waist).all()
     targets = np.concatenate([reached[:200], reached[200:]])
     targets[200:, :3, 3] += rng.normal(0.0, 0.25, (200, 3))
     waist = np.full(len(targets), 0.6)
-    kept = kin._possible(targets, waist)
+    kept = kin.within_reach_shell(targets, waist)
     np.testing.assert_array_equal(kept, kin._shell.possible(targets, 0.6))  # compiled and numpy alike
     assert 20 < (~kept).sum() < 200  # it turns some away, not all
     with_shell = kin.ik(targets, np.random.default_rng(5), waist=0.6)  # default rounds: random seeds too
     monkeypatch.setattr(ArmKinematics, "REACH_SHELL", False)
+    assert kin.within_reach_shell(targets, waist).all()  # the shell off lets every target through
     without = kin.ik(targets, np.random.default_rng(5), waist=0.6)
     assert not without.success[~kept].any()
     np.testing.assert_array_equal(with_shell.success, without.success)
