@@ -146,7 +146,8 @@ def test_train_arm_count_refuses_a_missing_dataset_in_one_line(tmp_path, train_s
 @pytest.mark.parametrize("script,flag", [
     ("bench_abstract", "--objects"), ("bench_compare", "--objects"), ("bench_dual_arm", "--objects"),
     ("bench_env", "--objects"), ("bench_precompute", "--objects"), ("bench_single_arm", "--objects"),
-    ("physics_floor", "--objects"), ("bench_vec", "--object"), ("profile_env", "--object")])
+    ("physics_floor", "--objects"), ("bench_vec", "--object"), ("profile_env", "--object"),
+    ("ab_trees", "--object")])
 def test_a_benchmark_given_an_unknown_object_says_so_in_one_line(script, flag, capsys, monkeypatch):
     import runpy
     from pathlib import Path
