@@ -364,7 +364,7 @@ class CollisionModel:
     def shape_poses(self, q, jaw=None) -> np.ndarray:
         """World poses (N, S, 4, 4) of every robot collision shape."""
         return self._mounted_poses(self.robot.link_pose_array(q, jaw), self._shape_slot,
-                                   np.ascontiguousarray(self.robot_shapes.origin, dtype=float), np.zeros((0, 4, 4)))
+                                   np.ascontiguousarray(self.robot_shapes.origin, dtype=float), np.zeros((0, 4, 4)))[0]
 
     @cached_property
     def _link_slot(self) -> dict[str, int]:
@@ -376,12 +376,15 @@ class CollisionModel:
         """(S,) the slot of each robot shape's link in ``RobotModel.link_pose_array``."""
         return np.array([self._link_slot[name] for name in self.robot_shapes.link], dtype=np.int64)
 
-    def _mounted_poses(self, links: np.ndarray, slot: np.ndarray, origin: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    def _mounted_poses(self, links: np.ndarray, slot: np.ndarray, origin: np.ndarray,
+                       fixed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World poses (N, M + F, 4, 4): M shapes at ``origin`` (M, 4, 4) in link slots ``slot`` (M,) of ``links``
-        (L, N, 4, 4), then F ``fixed`` (F, 4, 4) ones, the same in every configuration."""
+        (L, N, 4, 4), then F ``fixed`` (F, 4, 4) ones, the same in every configuration; and (M + F,) which
+        shapes' poses may differ between configurations (the compiled path tells; numpy's says all)."""
         if links.shape[1] <= self.FAST_PATH_ROWS and self._shape_kernel is not None:
             return self._shape_kernel.shape_poses(links, slot, origin, fixed)
-        return _mounted_numpy(links, slot, origin, fixed)
+        poses = _mounted_numpy(links, slot, origin, fixed)
+        return poses, np.ones(poses.shape[1], bool)
 
     @cached_property
     def _shape_kernel(self):
@@ -396,7 +399,7 @@ class CollisionModel:
                                       rng.uniform(0.0, robot.open_jaws.max(), (64, 2)))
         args = (links, self._shape_slot, np.ascontiguousarray(self.robot_shapes.origin, dtype=float),
                 np.ascontiguousarray(self.table_shapes.origin, dtype=float))
-        if not np.array_equal(kernels.shape_poses(*args), _mounted_numpy(*args)):
+        if not np.array_equal(kernels.shape_poses(*args)[0], _mounted_numpy(*args)):
             logging.getLogger(__name__).warning("compiled shape poses differ from numpy's here: using numpy only")
             return None
         return kernels
@@ -439,8 +442,8 @@ class CollisionModel:
                                             for s, link, _ in held])
             origin = np.concatenate([origin] + [T @ s.origin for s, _, T in held])
         fixed = np.concatenate([pose @ s.origin for s, pose in static]) if static else np.zeros((0, 4, 4))
-        poses = self._mounted_poses(links, slot, np.ascontiguousarray(origin, dtype=float), fixed)
-        cfg, a, b = self._test(poses, pairs, first_only=not return_pairs)
+        poses, vary = self._mounted_poses(links, slot, np.ascontiguousarray(origin, dtype=float), fixed)
+        cfg, a, b = self._test(poses, pairs, first_only=not return_pairs, vary=vary)
         collides = np.zeros(n, bool)
         collides[cfg] = True
         out_pairs = None
@@ -518,11 +521,13 @@ class CollisionModel:
         """Boolean (N,) verdicts of ``check``."""
         return self.check(q, jaw, **kw).collides
 
-    def _test(self, P: np.ndarray, pairs: _Pairs, first_only: bool = False):
+    def _test(self, P: np.ndarray, pairs: _Pairs, first_only: bool = False, vary: np.ndarray | None = None):
         """Colliding (config, shape a, shape b) triples among shape pairs over all configurations.
 
         P (N, S, 4, 4) holds every shape's world pose in every configuration. With
         ``first_only`` a configuration's FCL tests stop at its first hit (enough for a verdict).
+        ``vary`` (S,) may say which shapes' poses differ between configurations (default: all);
+        the compiled broad phase then tests the others' pairs once.
         """
         S = pairs.shapes
         kernels = compiled_kernels() if P.shape[0] <= self.FAST_PATH_ROWS else None
@@ -530,7 +535,8 @@ class CollisionModel:
             # Few configurations: the broad phase and the box test below pay numpy's overhead per
             # operation, so the same comparisons on the same values run compiled instead.
             found = kernels.candidates(np.ascontiguousarray(P, dtype=float), *pairs.kernel_args,
-                                       bool(first_only and self.narrow_phase == "auto"))
+                                       bool(first_only and self.narrow_phase == "auto"),
+                                       np.ones(P.shape[1], bool) if vary is None else vary)
             cfg, a, b = found[:, 0], found[:, 1], found[:, 2]
             return self._narrow(P, S, cfg, a, b, np.ones(len(cfg), bool), first_only)
         # World-axis bounding boxes of every shape's box, (3, S, N) with the batch last, and

@@ -86,6 +86,19 @@ def _axis_angle(x, y, z, c, s, R):
 
 
 @njit(cache=True)
+def _same_columns(c, s):
+    """(J,) whether column j of the cosines ``c`` and sines ``s`` (N, J) holds row 0's values in every row."""
+    n, J = c.shape
+    same = np.ones(J, np.bool_)
+    for j in range(J):
+        for r in range(1, n):
+            if c[r, j] != c[0, j] or s[r, j] != s[0, j]:
+                same[j] = False
+                break
+    return same
+
+
+@njit(cache=True)
 def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_axes, bend_c, bend_s):
     """World poses (1 + T, N, 4, 4) of the root (``base``, (4, 4)) and the child link of each of T tree joints.
 
@@ -95,9 +108,19 @@ def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_
     ``rev_axes[column[t]]`` (3,)) or BEND (a finger linkage joint about ``bend_axes[column[t]]``).
     ``rev_c``, ``rev_s`` (N, Jr) and ``bend_c``, ``bend_s`` (N, Jb) are the cosines and sines of
     the joint angles (rad) per configuration.
+
+    A link whose joint values, and its parent's pose, are the same in every row (the arm
+    that does not move in a check of the other's candidates) is computed in row 0 and copied:
+    the same operations on the same values would give the same bits.
     """
     T = parent.shape[0]
     n = rev_c.shape[0]
+    rev_same, bend_same = _same_columns(rev_c, rev_s), _same_columns(bend_c, bend_s)
+    same = np.ones(T + 1, np.bool_)
+    for t in range(T):
+        k = kind[t]
+        own = k == FIXED or (rev_same[column[t]] if k == REVOLUTE else bend_same[column[t]])
+        same[t + 1] = same[parent[t]] and own
     out = np.empty((T + 1, n, 4, 4))
     P = np.empty((4, 4))
     R = np.empty((3, 3))
@@ -105,6 +128,9 @@ def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_
     for r in range(n):
         out[0, r] = base
         for t in range(T):
+            if r > 0 and same[t + 1]:
+                out[t + 1, r] = out[t + 1, 0]
+                continue
             # P = parent pose @ origin
             _matmul(out[parent[t], r], origin[t], P, 4)
             k = kind[t]
@@ -122,22 +148,41 @@ def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_
 
 @njit(cache=True)
 def shape_poses(links, slot, origin, fixed):
-    """World poses (N, M + F, 4, 4) of M shapes mounted on links and F fixed ones, configuration by configuration.
+    """World poses (N, M + F, 4, 4) of M shapes mounted on links and F fixed ones, configuration by configuration,
+    and (M + F,) whether each shape's pose differs between configurations.
 
     Shape m sits at ``origin[m]`` (4, 4) in link slot ``slot[m]`` of ``links`` (L, N, 4, 4), so its
     pose is ``links[slot[m], r] @ origin[m]``, rounded as numpy's ``@`` rounds it (``_matmul``);
     the F shapes of ``fixed`` (F, 4, 4) have one pose in every configuration. This is
     ``CollisionModel``'s numpy gather, product and concatenation in one pass, writing the
-    array the broad phase reads.
+    array the broad phase reads. A shape on a link whose pose is the same in every row is
+    computed in row 0 and copied, and marked as not varying for ``candidates``.
     """
-    M, F, n = slot.shape[0], fixed.shape[0], links.shape[1]
+    L, M, F, n = links.shape[0], slot.shape[0], fixed.shape[0], links.shape[1]
+    same = np.ones(L, np.bool_)
+    for k in range(L):
+        for r in range(1, n):
+            differs = False
+            for i in range(4):
+                for j in range(4):
+                    if links[k, r, i, j] != links[k, 0, i, j]:
+                        differs = True
+            if differs:
+                same[k] = False
+                break
     out = np.empty((n, M + F, 4, 4))
+    vary = np.zeros(M + F, np.bool_)
+    for m in range(M):
+        vary[m] = not same[slot[m]]
     for r in range(n):
         for m in range(M):
-            _matmul(links[slot[m], r], origin[m], out[r, m], 4)
+            if r > 0 and not vary[m]:
+                out[r, m] = out[0, m]
+            else:
+                _matmul(links[slot[m], r], origin[m], out[r, m], 4)
         for f in range(F):
             out[r, M + f] = fixed[f]
-    return out
+    return out, vary
 
 
 @njit(cache=True)
@@ -184,7 +229,7 @@ def _obb_overlap(P, x, y, ha, hb, R, absR, t):
 
 
 @njit(cache=True)
-def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
+def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only, vary):
     """The (configuration, shape a, shape b) triples (M, 3) whose boxes overlap: ``CollisionModel._test``'s
     broad phase and exact box test, configuration by configuration.
 
@@ -197,22 +242,37 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
     its first box-box candidate: it collides whatever follows. Comparisons are the numpy
     path's, on the same floating-point values, so the triples are those it finds (the order
     aside, and with ``first_only`` a subset that gives the same verdicts).
+
+    ``vary`` (S,) says which shapes' poses may differ between configurations (False: row 0's
+    pose in every row, as ``shape_poses`` reports). Their boxes are worked out once, and a
+    group pair of two unvarying groups gives in every row what it gives in row 0: when row 0
+    went through every pair and found no candidate among those, later rows skip them.
     """
     n, S = P.shape[0], P.shape[1]
     G = starts.shape[0]
     lo, hi = np.empty((S, 3)), np.empty((S, 3))
     glo, ghi = np.empty((G, 3)), np.empty((G, 3))
+    gvary = np.zeros(G, np.bool_)
+    for g in range(G):
+        end = starts[g + 1] if g + 1 < G else S
+        for s in range(starts[g], end):
+            gvary[g] = gvary[g] or vary[s]
     out = np.empty((1024, 3), dtype=np.int64)
     R, absR, t = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
     m = 0
+    skip = False  # later rows may leave out the pairs of unvarying groups
     for r in range(n):
         Pr = P[r]
         for s in range(S):
+            if r > 0 and not vary[s]:
+                continue  # lo, hi keep row 0's box
             for i in range(3):
                 e = abs(Pr[s, i, 0]) * half[s, 0] + abs(Pr[s, i, 1]) * half[s, 1] + abs(Pr[s, i, 2]) * half[s, 2]
                 lo[s, i] = Pr[s, i, 3] - e
                 hi[s, i] = Pr[s, i, 3] + e
         for g in range(G):
+            if r > 0 and not gvary[g]:
+                continue
             end = starts[g + 1] if g + 1 < G else S
             for i in range(3):
                 a, b = lo[starts[g], i], hi[starts[g], i]
@@ -221,8 +281,11 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
                     b = max(b, hi[s, i])
                 glo[g, i], ghi[g, i] = a, b
         done = False
+        fixed_found = False
         for k in range(ga.shape[0]):
             x, y = ga[k], gb[k]
+            if skip and not gvary[x] and not gvary[y]:
+                continue
             if not (glo[x, 0] <= ghi[y, 0] and glo[y, 0] <= ghi[x, 0] and glo[x, 1] <= ghi[y, 1]
                     and glo[y, 1] <= ghi[x, 1] and glo[x, 2] <= ghi[y, 2] and glo[y, 2] <= ghi[x, 2]):
                 continue
@@ -237,11 +300,14 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only):
                 out = _grow(out, m + 1)
                 out[m, 0], out[m, 1], out[m, 2] = r, u, v
                 m += 1
+                fixed_found = fixed_found or (not gvary[x] and not gvary[y])
                 if first_only and box[u] and box[v]:
                     done = True
                     break
             if done:
                 break
+        if r == 0:
+            skip = not done and not fixed_found
     return out[:m].copy()
 
 

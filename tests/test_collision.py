@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from planners.collision import CollisionModel, obb_overlap
-from planners.kinematics import shared_robot
+from planners.kinematics import RobotModel, shared_robot
 from planners.transforms import axis_angle_matrix, make_pose
 from regrasp_gym.world import World
 
@@ -264,7 +264,6 @@ def test_compiled_broad_phase_finds_the_numpy_paths_pairs(robot, prepared, monke
     # moving, scenes without the table, self-collision or the obstacles, both narrow phases:
     # verdicts and colliding pairs with the compiled path on and off, on seeded configurations.
     pytest.importorskip("numba")
-    from planners.kinematics import RobotModel
     from planners.tasks import table_pose
 
     p = prepared["t_tube"]
@@ -281,6 +280,12 @@ def test_compiled_broad_phase_finds_the_numpy_paths_pairs(robot, prepared, monke
         q, jaw = _random_configurations(robot, n, 100 + i)
         near = n // 2  # half of them near home: mostly free of collisions
         q[:near] = np.clip(HOME + rng.normal(0.0, 0.3, (near, len(HOME))), robot.lower, robot.upper)
+        if i % 3 == 0:  # one arm's candidates, the rest of the robot as in row 0: the kernels reuse row 0
+            arm = ("right", "left")[(i // 3) % 2]
+            rest = np.setdiff1d(np.arange(len(HOME)), robot.columns(arm))
+            q[:, rest] = q[0, rest]
+            other = 1 - ("right", "left").index(arm)
+            jaw[:, other] = jaw[0, other]
         kw = {"margin": (0.0, 0.0, 0.01, 0.04)[i % 4], "return_pairs": bool(i % 2),
               "moving": (None, None, "right", "left")[(i // 4) % 4], "table": bool((i // 3) % 4),
               "self_collision": bool((i // 7) % 3), "obstacles": (True, ["tube"], False, ["object"])[(i // 2) % 4]}
@@ -333,7 +338,7 @@ def test_compiled_broad_phase_agrees_on_the_free_gripper(robot, prepared, monkey
     assert 0.1 < verdicts.mean() < 0.9
 
 
-def test_compiled_shape_poses_are_the_numpy_paths_bit_for_bit(robot, prepared):
+def test_compiled_shape_poses_are_the_numpy_paths_bit_for_bit(robot, prepared, monkeypatch):
     # The robot's shapes and a held object's hang from links, the table's are fixed: the kernel
     # must give the numpy path's poses exactly, so that the broad phase sees the same values.
     pytest.importorskip("numba")
@@ -343,18 +348,37 @@ def test_compiled_shape_poses_are_the_numpy_paths_bit_for_bit(robot, prepared):
     model = CollisionModel(robot)
     model.attach("held", list(p.object.pieces), robot.tcp_link("left"), np.linalg.inv(p.grasps.poses[3]))
     (held, link, T), = model.attachments()
+    kernels = compiled_kernels()
     rng = np.random.default_rng(5)
     slot = np.concatenate([model._shape_slot, np.full(len(held.link), model._link_slot[link], dtype=np.int64)])
     origin = np.ascontiguousarray(np.concatenate([model.robot_shapes.origin, T @ held.origin]))
     fixed = np.ascontiguousarray(make_pose(None, (0.1, -0.2, 0.3)) @ model.table_shapes.origin)
+    left = robot.columns("left")
     for n in (1, 2, 17, 64):
-        q = rng.uniform(robot.lower, robot.upper, (n, len(robot.lower)))
-        links = robot.link_pose_array(q, rng.uniform(0.0, 0.09, (n, 2)))
-        fast = compiled_kernels().shape_poses(links, slot, origin, fixed)
-        slow = _mounted_numpy(links, slot, origin, fixed)
-        assert fast.shape == (n, len(slot) + len(fixed), 4, 4)
-        assert np.array_equal(fast, slow), n
-    assert model._shape_kernel is not None  # the model's own comparison found them equal too
+        for only_left in (False, True):
+            q = rng.uniform(robot.lower, robot.upper, (n, len(robot.lower)))
+            jaw = rng.uniform(0.0, 0.09, (n, 2))
+            if only_left:  # the rest of the robot as in row 0: row 0's poses are copied
+                rest = np.setdiff1d(np.arange(q.shape[1]), left)
+                q[:, rest], jaw[:, 0] = q[0, rest], jaw[0, 0]
+            links = robot.link_pose_array(q, jaw)
+            with monkeypatch.context() as m:
+                m.setattr(RobotModel, "FAST_PATH_ROWS", 0)
+                assert np.array_equal(links, robot.link_pose_array(q, jaw)), (n, only_left)  # FK too
+            fast, vary = kernels.shape_poses(links, slot, origin, fixed)
+            slow = _mounted_numpy(links, slot, origin, fixed)
+            assert fast.shape == (n, len(slot) + len(fixed), 4, 4)
+            assert np.array_equal(fast, slow), (n, only_left)
+            moved = (slow != slow[:1]).any(axis=(0, 2, 3))
+            assert not (moved & ~vary).any()  # a shape that moves is never called unvarying
+            if only_left and n > 1:
+                on_left = np.isin(model.robot_shapes.link, robot.description.arm("left").links)
+                assert vary[:len(on_left)][on_left].all() and not vary[len(slot):].any()
+                on_right = np.isin(model.robot_shapes.link, robot.description.arm("right").links)
+                assert on_right.any() and not vary[:len(on_right)][on_right].any()
+                assert vary[len(model.robot_shapes.link):len(slot)].all()  # the object in the left hand
+    # The models' own comparisons at first use found both kernels equal to numpy too.
+    assert robot._kernel_tree is not None and model._shape_kernel is not None
 
 
 def test_importing_planners_compiles_nothing():
