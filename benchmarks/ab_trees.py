@@ -3,7 +3,7 @@
     git worktree add ../before <commit>
     python benchmarks/ab_trees.py --before ../before [--after .] [--env DualArmRegrasp-v0]
                                   [--object box_part] [--execution abstract] [--policy random]
-                                  [--rounds 12] [--episodes 2] [--seed 0]
+                                  [--rounds 40] [--episodes 1] [--seed 0]
 
 A machine whose speed drifts by tens of percent from one minute to the next (a shared one)
 makes two benchmark runs, one per commit, incomparable. Here each checkout runs in its own
@@ -12,7 +12,8 @@ few seeded episodes each per round, in the order ABBA, so that both meet the sam
 Each round times ``reset`` and the executed primitives of ``env.step`` (as
 ``bench_env.py`` does) and hashes every action, reward and outcome: the two checkouts are
 on the same episodes only if the hashes agree, which the last line says. Printed are each
-checkout's median over the rounds and the median of the per-round ratios.
+checkout's median over the rounds and the median and quartiles of the per-round ratios
+(on a shared machine a round's ratio strays by 20% either way; many short rounds tame it).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ def main() -> None:
     ap.add_argument("--object", type=object_source, default="box_part")
     ap.add_argument("--execution", default="abstract", choices=["abstract", "kinematic", "physics"])
     ap.add_argument("--policy", default="random", choices=["random", "expert"])
-    ap.add_argument("--rounds", type=_positive, default=12)
-    ap.add_argument("--episodes", type=_positive, default=2, help="episodes per checkout and round")
+    ap.add_argument("--rounds", type=_positive, default=40)
+    ap.add_argument("--episodes", type=_positive, default=1, help="episodes per checkout and round")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -61,16 +62,18 @@ def main() -> None:
             w.stdin.close()
             w.wait()
     rate = {tag: np.array([x["steps"] / x["step_seconds"] for x in rs]) for tag, rs in rows.items()}
+
     reset = {tag: np.array([1e3 * np.median(x["resets"]) for x in rs]) for tag, rs in rows.items()}
     steps = sum(x["steps"] for x in rows["after"])
     print(f"{args.env}, {args.object}, {args.execution} execution, {args.policy} policy: {args.rounds} rounds of "
           f"{args.episodes} episodes per checkout ({steps} executed primitives each)\n")
-    print("| measure | before | after | after vs before (median of the rounds' ratios) |")
+    print("| measure | before | after | after vs before: median of the rounds' ratios (quartiles) |")
     print("|---|---:|---:|---:|")
-    print(f"| executed primitives per second | {np.median(rate['before']):.1f} | {np.median(rate['after']):.1f} | "
-          f"{np.median(rate['after'] / rate['before']):.2f}x |")
-    print(f"| reset median (ms) | {np.median(reset['before']):.1f} | {np.median(reset['after']):.1f} | "
-          f"{np.median(reset['before'] / reset['after']):.2f}x faster |")
+    for name, b, a in (("executed primitives per second", rate["before"], rate["after"]),
+                       ("reset median (ms), as speed", 1 / reset["before"], 1 / reset["after"])):
+        q1, q2, q3 = np.percentile(a / b, [25, 50, 75])
+        shown = (b, a) if name.startswith("executed") else (1 / b, 1 / a)
+        print(f"| {name} | {np.median(shown[0]):.1f} | {np.median(shown[1]):.1f} | {q2:.2f}x ({q1:.2f}-{q3:.2f}) |")
     same = all(a["digest"] == b["digest"] for a, b in zip(rows["before"], rows["after"]))
     print(f"\nsame episodes (actions, rewards and outcomes) in every round: {'yes' if same else 'NO'}")
 
