@@ -826,8 +826,17 @@ class RobotModel:
             fingers = self._finger_values(jaw)
             return np.stack([fingers[j.name] for j in self._bends], axis=1)
         arm, mult, offset, drive = plan
-        angle = np.stack([self.grippers[a].angle(jaw[:, k]) for k, a in enumerate(ARMS)], axis=1)[:, arm]
+        if self._same_hands:  # one interpolation for both jaws (it is element-wise)
+            angle = self.grippers[ARMS[0]].angle(jaw)[:, arm]
+        else:
+            angle = np.stack([self.grippers[a].angle(jaw[:, k]) for k, a in enumerate(ARMS)], axis=1)[:, arm]
         return np.where(drive, angle, mult * angle + offset)
+
+    @cached_property
+    def _same_hands(self) -> bool:
+        """Whether both grippers map jaw widths to drive angles by the same table (the HiroNX's do)."""
+        a, b = (self.grippers[arm] for arm in ARMS)
+        return np.array_equal(a.widths, b.widths) and np.array_equal(a.angles, b.angles)
 
     def _link_poses_compiled(self, tree: tuple, q: np.ndarray, bent: np.ndarray) -> np.ndarray:
         """``_link_poses_numpy`` in the compiled kernel, as (L, N, 4, 4) in ``link_names`` order: few

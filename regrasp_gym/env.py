@@ -72,7 +72,11 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     def frame(v):
         x, y = v[..., 3:6], v[..., 6:9]
-        return np.stack([x, y, np.cross(x, y)], axis=-1)
+        # x cross y, the products and differences np.cross makes, without its per-call overhead (a step's
+        # reward pays it twice)
+        z = np.stack([x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1], x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2],
+                      x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]], axis=-1)
+        return np.stack([x, y, z], axis=-1)
 
     # trace(Ra^T Rb) = 1 + 2 cos(angle), summed elementwise so that batches stay (N,).
     c = (np.sum(frame(a) * frame(b), axis=(-2, -1)) - 1.0) / 2.0
