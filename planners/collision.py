@@ -298,6 +298,10 @@ class CollisionModel:
         # sets named by id in the keys are kept alive beside them, so that no id is reused.
         self._pair_cache: dict = {}
         self._pair_shapes: dict[int, ShapeSet] = {}
+        # The static shapes' world poses per (table, obstacle names), and the shapes hanging from links
+        # (slots, poses in their links): kept until an obstacle moves or a hand takes or lets go.
+        self._fixed: dict[tuple, np.ndarray] = {}
+        self._mount: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- obstacles ---------------------------------------------------------------------
     def add_obstacle(self, name: str, pieces, pose=None) -> None:
@@ -312,6 +316,7 @@ class CollisionModel:
             raise ValueError(f"obstacle name {name!r} is taken")
         self._obstacles[name] = (_mesh_shapes(name, pieces), np.eye(4))
         self._clear_pairs()
+        self._fixed.clear()
         self.set_obstacle_pose(name, np.eye(4) if pose is None else pose)
 
     def attach(self, name: str, pieces, link: str, link_to_object) -> None:
@@ -325,15 +330,17 @@ class CollisionModel:
             raise ValueError(f"no robot link {link!r}")
         if name in self._obstacles or name in self.robot.urdf.links or name == "table":
             raise ValueError(f"name {name!r} is taken")
-        T = np.asarray(link_to_object, dtype=float)
+        T = np.array(link_to_object, dtype=float)  # a copy: the poses worked out from it are kept
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise ValueError("link_to_object must be a finite 4x4 matrix")
         shapes = self._obstacles[pieces][0] if isinstance(pieces, str) else _mesh_shapes(name, pieces)
         self._attached[name] = (shapes, link, T)
+        self._mount = None
 
     def detach(self, name: str) -> None:
         """Let go of an attached object (no error if absent)."""
         self._attached.pop(name, None)
+        self._mount = None
 
     @property
     def attached(self) -> list[str]:
@@ -345,16 +352,18 @@ class CollisionModel:
 
     def set_obstacle_pose(self, name: str, pose) -> None:
         """Move an obstacle to a world pose (4, 4)."""
-        pose = np.asarray(pose, dtype=float)
+        pose = np.array(pose, dtype=float)  # a copy: the poses worked out from it are kept
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise ValueError("obstacle pose must be a finite 4x4 matrix")
         shapes, _ = self._obstacles[name]
         self._obstacles[name] = (shapes, pose)
+        self._fixed.clear()
 
     def remove_obstacle(self, name: str) -> None:
         """Remove an obstacle (no error if absent)."""
         self._obstacles.pop(name, None)
         self._clear_pairs()
+        self._fixed.clear()
 
     @property
     def obstacles(self) -> list[str]:
@@ -420,8 +429,6 @@ class CollisionModel:
         single = q.ndim == 1
         q2 = q[None] if single else q
         names = self.obstacles if obstacles is True else (list(obstacles) if obstacles else [])
-        static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
-        static += [self._obstacles[name] for name in names]
         pairs = self._pairs(self_collision, table, tuple(names), moving)
         if margin:
             key = ("grown", self_collision, table, tuple(names), margin, moving, self._layout())
@@ -435,14 +442,7 @@ class CollisionModel:
         n = len(q2)
         # The robot's shapes and the held objects' hang from links; static shapes have one pose
         # for every configuration.
-        slot, origin = self._shape_slot, self.robot_shapes.origin
-        if self._attached:
-            held = list(self._attached.values())
-            slot = np.concatenate([slot] + [np.full(len(s.link), self._link_slot[link], dtype=np.int64)
-                                            for s, link, _ in held])
-            origin = np.concatenate([origin] + [T @ s.origin for s, _, T in held])
-        fixed = np.concatenate([pose @ s.origin for s, pose in static]) if static else np.zeros((0, 4, 4))
-        poses, vary = self._mounted_poses(links, slot, np.ascontiguousarray(origin, dtype=float), fixed)
+        poses, vary = self._mounted_poses(links, *self._hanging(), self._static_poses(table, tuple(names)))
         cfg, a, b = self._test(poses, pairs, first_only=not return_pairs, vary=vary)
         collides = np.zeros(n, bool)
         collides[cfg] = True
@@ -455,6 +455,29 @@ class CollisionModel:
         if single:
             return CollisionResult(collides[:1], out_pairs[:1] if return_pairs else None)
         return CollisionResult(collides, out_pairs)
+
+    def _hanging(self) -> tuple[np.ndarray, np.ndarray]:
+        """The shapes that hang from links, the robot's then each held object's: their link slots (M,) in
+        ``RobotModel.link_pose_array`` and their poses (M, 4, 4) in those links."""
+        if self._mount is None:
+            slot, origin = self._shape_slot, self.robot_shapes.origin
+            held = list(self._attached.values())
+            if held:
+                slot = np.concatenate([slot] + [np.full(len(s.link), self._link_slot[link], dtype=np.int64)
+                                                for s, link, _ in held])
+                origin = np.concatenate([origin] + [T @ s.origin for s, _, T in held])
+            self._mount = (slot, np.ascontiguousarray(origin, dtype=float))
+        return self._mount
+
+    def _static_poses(self, table: bool, names: tuple) -> np.ndarray:
+        """World poses (F, 4, 4) of the static shapes, the table's (if ``table``) then the named obstacles'."""
+        key = (table, names)
+        if key not in self._fixed:
+            static = ([(self.table_shapes, np.eye(4))] if table and len(self.table_shapes.link) else [])
+            static += [self._obstacles[name] for name in names]
+            self._fixed[key] = (np.ascontiguousarray(np.concatenate([pose @ s.origin for s, pose in static]))
+                                if static else np.zeros((0, 4, 4)))
+        return self._fixed[key]
 
     def _pairs(self, self_collision: bool, table: bool, names: tuple, moving: str | None = None) -> _Pairs:
         """All shapes (robot, then held objects, the table and the named obstacles) and the pairs to test
@@ -538,6 +561,8 @@ class CollisionModel:
                                        bool(first_only and self.narrow_phase == "auto"),
                                        np.ones(P.shape[1], bool) if vary is None else vary)
             cfg, a, b = found[:, 0], found[:, 1], found[:, 2]
+            if not len(found):  # most checks: nothing near anything
+                return cfg, a, b
             return self._narrow(P, S, cfg, a, b, np.ones(len(cfg), bool), first_only)
         # World-axis bounding boxes of every shape's box, (3, S, N) with the batch last, and
         # of every group: two bodies whose boxes are apart in a configuration skip all their

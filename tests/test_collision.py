@@ -194,6 +194,28 @@ def test_obstacles_move_and_go(robot):
     assert not model.check(HOME).collides[0] and model.obstacles == []
 
 
+def test_a_held_object_follows_attach_detach_and_its_own_pose(robot):
+    # The held shapes' poses are kept between checks: each attach and detach must show at once.
+    model = CollisionModel(robot, table=False)
+    box = trimesh.creation.box((0.15, 0.15, 0.15))  # wider than the open jaw: it meets the left hand
+    right = robot.arm("right").fk(HOME[shared_robot().columns("right")])
+    left = robot.arm("left").fk(HOME[shared_robot().columns("left")])
+    at_left = np.linalg.inv(right) @ left  # from the right TCP, the box sits in the left hand
+    assert not model.check(HOME).collides[0]
+    model.attach("held", [box], robot.tcp_link("right"), at_left)
+    assert model.check(HOME).collides[0]
+    model.detach("held")
+    assert not model.check(HOME).collides[0]
+    far = make_pose(None, (0.0, 0.0, 2.0))
+    model.attach("held", [box], robot.tcp_link("right"), far)
+    assert not model.check(HOME).collides[0]
+    far[:3, 3] = at_left[:3, 3]  # the caller's array changing afterwards changes nothing
+    far[:3, :3] = at_left[:3, :3]
+    assert not model.check(HOME).collides[0]
+    model.attach("held", [box], robot.tcp_link("right"), at_left)  # replaced
+    assert model.check(HOME).collides[0]
+
+
 def test_concave_obstacles_collide_by_their_surface(robot):
     model = CollisionModel(robot, table=False)
     # An open bin around the right gripper: inside the hollow it touches nothing, though
