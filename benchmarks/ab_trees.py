@@ -61,12 +61,16 @@ def main() -> None:
         for w in workers.values():
             w.stdin.close()
             w.wait()
-    rate = {tag: np.array([x["steps"] / x["step_seconds"] for x in rs]) for tag, rs in rows.items()}
-
+    # A round whose episodes executed nothing (a task the expert finds impossible) times no step.
+    timed = [k for k in range(args.rounds) if rows["before"][k]["steps"] and rows["after"][k]["steps"]]
+    if not timed:
+        raise SystemExit("no round executed a primitive: nothing to time")
+    rate = {tag: np.array([rs[k]["steps"] / rs[k]["step_seconds"] for k in timed]) for tag, rs in rows.items()}
     reset = {tag: np.array([1e3 * np.median(x["resets"]) for x in rs]) for tag, rs in rows.items()}
     steps = sum(x["steps"] for x in rows["after"])
     print(f"{args.env}, {args.object}, {args.execution} execution, {args.policy} policy: {args.rounds} rounds of "
-          f"{args.episodes} episodes per checkout ({steps} executed primitives each)\n")
+          f"{args.episodes} episodes per checkout ({steps} executed primitives each; steps timed in "
+          f"{len(timed)} rounds)\n")
     print("| measure | before | after | after vs before: median of the rounds' ratios (quartiles) |")
     print("|---|---:|---:|---:|")
     for name, b, a in (("executed primitives per second", rate["before"], rate["after"]),
