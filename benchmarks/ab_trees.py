@@ -45,7 +45,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=_positive, default=40)
     ap.add_argument("--episodes", type=_positive, default=1, help="episodes per checkout and round")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--worker", type=_checkout, help=argparse.SUPPRESS)  # run as the worker of this checkout
     args = ap.parse_args()
     if args.worker:
         _serve(args)
@@ -98,7 +98,7 @@ def _positive(value: str) -> int:
 
 def _start(tree: Path, args) -> subprocess.Popen:
     """A worker process running this script with ``tree``'s packages first on its path."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--before", str(tree), "--env", args.env,
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), "--before", str(tree), "--env", args.env,
            "--object", args.object, "--execution", args.execution, "--policy", args.policy,
            "--episodes", str(args.episodes), "--seed", str(args.seed)]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")]))
@@ -116,15 +116,15 @@ def _ask(worker: subprocess.Popen, round_: int) -> dict:
 
 def _serve(args) -> None:
     """Worker: build and warm the env, then run the episodes of each round number read from stdin."""
-    sys.path.insert(0, str(args.before))  # this checkout's packages, before any installed copy
+    sys.path.insert(0, str(args.worker))  # this checkout's packages, before any installed copy
     import gymnasium as gym
 
     import regrasp_gym  # noqa: F401
     from agents import EXPERTS, RandomMaskedPolicy
 
     where = Path(regrasp_gym.__file__).resolve().parents[1]
-    if where != args.before:
-        raise SystemExit(f"the worker for {args.before} imported regrasp_gym from {where}")
+    if where != args.worker:
+        raise SystemExit(f"the worker for {args.worker} imported regrasp_gym from {where}")
     print(f"worker: regrasp_gym from {where}", file=sys.stderr, flush=True)
     env = gym.make(args.env, object=args.object, execution=args.execution)
     env.reset(seed=args.seed)  # warm: the cache loaded, the robot model built, the kernels compiled

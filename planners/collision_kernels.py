@@ -147,6 +147,16 @@ def link_poses(base, parent, origin, kind, column, rev_axes, rev_c, rev_s, bend_
 
 
 @njit(cache=True)
+def _same_pose(A, B):
+    """Whether two poses (4, 4) are equal entry for entry (it stops at the first that differs)."""
+    for i in range(4):
+        for j in range(4):
+            if A[i, j] != B[i, j]:
+                return False
+    return True
+
+
+@njit(cache=True)
 def shape_poses(links, slot, origin, fixed):
     """World poses (N, M + F, 4, 4) of M shapes mounted on links and F fixed ones, configuration by configuration,
     and (M + F,) whether each shape's pose differs between configurations.
@@ -162,12 +172,7 @@ def shape_poses(links, slot, origin, fixed):
     same = np.ones(L, np.bool_)
     for k in range(L):
         for r in range(1, n):
-            differs = False
-            for i in range(4):
-                for j in range(4):
-                    if links[k, r, i, j] != links[k, 0, i, j]:
-                        differs = True
-            if differs:
+            if not _same_pose(links[k, r], links[k, 0]):
                 same[k] = False
                 break
     out = np.empty((n, M + F, 4, 4))
@@ -281,7 +286,7 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only, vary):
                     b = max(b, hi[s, i])
                 glo[g, i], ghi[g, i] = a, b
         done = False
-        fixed_found = False
+        still_found = False  # a candidate between two unvarying groups
         for k in range(ga.shape[0]):
             x, y = ga[k], gb[k]
             if skip and not gvary[x] and not gvary[y]:
@@ -300,14 +305,14 @@ def candidates(P, half, box, starts, ga, gb, offsets, ia, ib, first_only, vary):
                 out = _grow(out, m + 1)
                 out[m, 0], out[m, 1], out[m, 2] = r, u, v
                 m += 1
-                fixed_found = fixed_found or (not gvary[x] and not gvary[y])
+                still_found = still_found or (not gvary[x] and not gvary[y])
                 if first_only and box[u] and box[v]:
                     done = True
                     break
             if done:
                 break
         if r == 0:
-            skip = not done and not fixed_found
+            skip = not done and not still_found
     return out[:m].copy()
 
 
