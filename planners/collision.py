@@ -134,7 +134,7 @@ def _mesh_shapes(owner: str, pieces) -> ShapeSet:
     for piece in pieces:
         v, f = (piece.vertices, piece.faces) if hasattr(piece, "vertices") else piece
         v, f = np.asarray(v, dtype=float), np.asarray(f)
-        if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4 or not np.all(np.isfinite(v)):
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4 or not np.isfinite(v).all():
             raise ValueError(f"obstacle {owner!r}: vertices must be a finite (V >= 4, 3) array")
         if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
             raise ValueError(f"obstacle {owner!r}: faces must be an (F >= 4, 3) array of vertex indices")
@@ -331,7 +331,7 @@ class CollisionModel:
         if name in self._obstacles or name in self.robot.urdf.links or name == "table":
             raise ValueError(f"name {name!r} is taken")
         T = np.array(link_to_object, dtype=float)  # a copy: the poses worked out from it are kept
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        if T.shape != (4, 4) or not np.isfinite(T).all():
             raise ValueError("link_to_object must be a finite 4x4 matrix")
         shapes = self._obstacles[pieces][0] if isinstance(pieces, str) else _mesh_shapes(name, pieces)
         self._attached[name] = (shapes, link, T)
@@ -353,11 +353,12 @@ class CollisionModel:
     def set_obstacle_pose(self, name: str, pose) -> None:
         """Move an obstacle to a world pose (4, 4)."""
         pose = np.array(pose, dtype=float)  # a copy: the poses worked out from it are kept
-        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        if pose.shape != (4, 4) or not np.isfinite(pose).all():
             raise ValueError("obstacle pose must be a finite 4x4 matrix")
-        shapes, _ = self._obstacles[name]
+        shapes, old = self._obstacles[name]
         self._obstacles[name] = (shapes, pose)
-        self._fixed.clear()
+        if not np.array_equal(old, pose):  # only the static poses with this obstacle among them have moved
+            self._fixed = {key: v for key, v in self._fixed.items() if name not in key[1]}
 
     def remove_obstacle(self, name: str) -> None:
         """Remove an obstacle (no error if absent)."""
@@ -633,11 +634,11 @@ class CollisionModel:
         T = np.asarray(tcp_poses, dtype=float)
         single = T.ndim == 2
         T = T[None] if single else T
-        if T.shape[1:] != (4, 4) or not np.all(np.isfinite(T)):
+        if T.shape[1:] != (4, 4) or not np.isfinite(T).all():
             raise ValueError(f"tcp_poses must be finite (N, 4, 4) poses, got shape {np.shape(tcp_poses)}")
         n = len(T)
         width = np.broadcast_to(np.asarray(jaw, dtype=float), (n,))
-        if not np.all(np.isfinite(width)):
+        if not np.isfinite(width).all():
             raise ValueError("jaw widths contain NaN or infinite values")
         if obstacle not in self._obstacles:
             raise KeyError(f"no obstacle {obstacle!r}; obstacles are {self.obstacles}")

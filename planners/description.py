@@ -132,7 +132,11 @@ class RobotDescription:
         """Configurations (N, J): an arm's joints q (N, 6) (rad), the rest from base (J,) or (N, J) (default home)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         base = self.home if base is None else np.asarray(base, dtype=float)
-        out = base.copy() if base.ndim == 2 else np.tile(base, (len(q), 1))
+        if base.ndim == 2:
+            out = base.copy()
+        else:
+            out = np.empty((len(q), len(base)))
+            out[:] = base
         out[:, self.columns(arm)] = q
         return out
 

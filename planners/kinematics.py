@@ -33,6 +33,10 @@ class IKResult:
     iterations: int
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def _as_batch(x, width: int, what: str) -> tuple[np.ndarray, bool]:
     """(N, width) float array of x, and whether x was a single row; checks shape and finiteness."""
     a = np.asarray(x, dtype=float)
@@ -41,7 +45,7 @@ def _as_batch(x, width: int, what: str) -> tuple[np.ndarray, bool]:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != width:
         raise ValueError(f"{what} must have shape (N, {width}) or ({width},), got {np.shape(x)}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{what} contains NaN or infinite values")
     return a, single
 
@@ -53,10 +57,10 @@ def _as_poses(T) -> tuple[np.ndarray, bool]:
         a = a[None]
     if a.ndim != 3 or a.shape[1:] != (4, 4):
         raise ValueError(f"target poses must have shape (N, 4, 4) or (4, 4), got {np.shape(T)}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError("target poses contain NaN or infinite values")
     R = a[:, :3, :3]
-    if np.any(np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)) > 1e-6) or np.any(np.linalg.det(R) < 0):
+    if (np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3) > 1e-6).any() or (np.linalg.det(R) < 0).any():
         raise ValueError("target poses must have orthonormal, right-handed rotations")
     return a, single
 
@@ -157,8 +161,9 @@ class ArmKinematics:
     def _full_q(self, q: np.ndarray, waist) -> np.ndarray:
         if self.waist_free:
             return q
-        w = np.broadcast_to(np.asarray(waist, dtype=float), (len(q),))
-        if not np.all(np.isfinite(w)):
+        w = np.asarray(waist, dtype=float)
+        w = np.full(len(q), float(w)) if w.ndim == 0 else np.broadcast_to(w, (len(q),))
+        if not np.isfinite(w).all():
             raise ValueError("waist angle must be finite")
         return np.concatenate([w[:, None], q], axis=1)
 
@@ -400,8 +405,9 @@ class ArmKinematics:
         if max_iterations is None:
             # The redundant 7-joint chain takes smaller minimum-norm steps.
             max_iterations = 20 if self.waist_free else 10
-        waist_all = np.broadcast_to(np.asarray(0.0 if self.waist_free else waist, dtype=float), (n,)).copy()
-        if not np.all(np.isfinite(waist_all)):
+        waist = np.asarray(0.0 if self.waist_free else waist, dtype=float)
+        waist_all = np.full(n, float(waist)) if waist.ndim == 0 else np.broadcast_to(waist, (n,)).copy()
+        if not np.isfinite(waist_all).all():
             raise ValueError("waist angle must be finite")
         table_q, table_R, tree, azimuth = self._seed_table
         n_table = min(sum(seeds_per_round[:2]), len(table_q))  # table seeds, then random ones
@@ -760,7 +766,7 @@ class RobotModel:
         rng = np.random.default_rng(0)
         q = rng.uniform(self.lower, self.upper, (64, len(self.lower)))
         jaw = rng.uniform(0.0, self.open_jaws.max(), (64, 2))
-        fast, slow = self._link_poses_compiled(tree, q, self._bend_values(jaw)), self._link_poses_numpy(
+        fast, slow = self._link_poses_compiled(tree, q, *self._bend_trig(jaw)), self._link_poses_numpy(
             q, self._finger_values(jaw))
         if not all(np.array_equal(fast[i], slow[k]) for i, k in enumerate(self.link_names)):
             logging.getLogger(__name__).warning("compiled link_poses differ from numpy's here: using numpy only")
@@ -791,12 +797,14 @@ class RobotModel:
         n = len(q)
         if jaw is None:
             jaw = self.open_jaws
-        jaw = np.broadcast_to(np.asarray(jaw, dtype=float), (n, 2))
-        if not np.all(np.isfinite(jaw)):
+        jaw = np.asarray(jaw, dtype=float)
+        if jaw.shape != (n, 2):
+            jaw = np.broadcast_to(jaw, (n, 2))
+        if not np.isfinite(jaw).all():
             raise ValueError("jaw widths contain NaN or infinite values")
         tree = self._kernel_tree if n <= self.FAST_PATH_ROWS else None
         if tree is not None:
-            return self._link_poses_compiled(tree, q, self._bend_values(jaw))
+            return self._link_poses_compiled(tree, q, *self._bend_trig(jaw))
         out = self._link_poses_numpy(q, self._finger_values(jaw))
         return np.stack([out[name] for name in self.link_names])
 
@@ -832,13 +840,30 @@ class RobotModel:
             angle = np.stack([self.grippers[a].angle(jaw[:, k]) for k, a in enumerate(ARMS)], axis=1)[:, arm]
         return np.where(drive, angle, mult * angle + offset)
 
+    def _bend_trig(self, jaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cosines and sines (N, Jb) of ``_bend_values(jaw)``, contiguous, as the compiled FK takes them. Kept
+        per jaw array: checks come back with the same few widths (open, or holding a grasp)."""
+        key = (jaw.shape, jaw.tobytes())
+        out = self._trig_cache.get(key)
+        if out is None:
+            if len(self._trig_cache) >= 256:
+                self._trig_cache.clear()
+            bent = self._bend_values(jaw)
+            # Writable, though never written: numba would compile another specialisation for read-only arrays.
+            out = self._trig_cache[key] = np.ascontiguousarray(np.cos(bent)), np.ascontiguousarray(np.sin(bent))
+        return out
+
+    @cached_property
+    def _trig_cache(self) -> dict:
+        return {}
+
     @cached_property
     def _same_hands(self) -> bool:
         """Whether both grippers map jaw widths to drive angles by the same table (the HiroNX's do)."""
         a, b = (self.grippers[arm] for arm in ARMS)
         return np.array_equal(a.widths, b.widths) and np.array_equal(a.angles, b.angles)
 
-    def _link_poses_compiled(self, tree: tuple, q: np.ndarray, bent: np.ndarray) -> np.ndarray:
+    def _link_poses_compiled(self, tree: tuple, q: np.ndarray, cos_bent: np.ndarray, sin_bent: np.ndarray) -> np.ndarray:
         """``_link_poses_numpy`` in the compiled kernel, as (L, N, 4, 4) in ``link_names`` order: few
         configurations pay numpy's per-operation overhead (once per joint) many times over their
         arithmetic. numpy takes the sines and cosines, since its SIMD ones need not match libm's to
@@ -847,7 +872,7 @@ class RobotModel:
         rev = q[:, self._rev_cols]
         c = np.ascontiguousarray
         return kernels.link_poses(base, parent, origin, kind, column, rev_axes, c(np.cos(rev)), c(np.sin(rev)),
-                                  bend_axes, c(np.cos(bent)), c(np.sin(bent)))
+                                  bend_axes, cos_bent, sin_bent)
 
     def _link_poses_numpy(self, q: np.ndarray, fingers: dict) -> dict[str, np.ndarray]:
         """World poses (N, 4, 4) of every link at configurations q (N, J) and finger joint values (N,), batched."""

@@ -133,7 +133,7 @@ def rrt_connect(start, goal, is_free, lower, upper, rng: np.random.Generator,
     t0 = params.clock()
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-    if start.shape != goal.shape or start.shape != lower.shape or not np.all(np.isfinite(np.r_[start, goal])):
+    if start.shape != goal.shape or start.shape != lower.shape or not np.isfinite(np.r_[start, goal]).all():
         raise ValueError("start, goal and the limits must be finite arrays of one length")
     check = _Counter(is_free)
     ends = check(np.stack([start, goal]))

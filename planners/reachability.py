@@ -52,7 +52,8 @@ def reach_grasps(robot: RobotModel, model: CollisionModel, arms: np.ndarray, tcp
     if not n:
         z = np.zeros((0, 6))
         return Reach(z, z.copy(), z.copy(), np.zeros(0, bool))
-    home = np.stack([robot.description.arm(a).home for a in arms])
+    names, which = np.unique(arms, return_inverse=True)
+    home = np.stack([robot.description.arm(str(a)).home for a in names])[which.ravel()]
 
     def solve(rows_arm, targets, q0, per_round) -> IKResult:
         if mirror_batch or len(set(rows_arm.tolist())) > 1:

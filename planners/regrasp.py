@@ -92,7 +92,10 @@ class RegraspPlanner:
         sites = [Site(T, True, k, -1, y) for (k, y), T in zip(wanted, Ts)]
         idx = [np.asarray(p.grasps[k], dtype=int) for k, _ in wanted]
         if only is not None:
-            idx = [i[np.isin(i, only)] for i in idx]
+            keep = np.zeros(len(g), bool)
+            only = np.asarray(only, dtype=int).ravel()
+            keep[only[(only >= 0) & (only < len(g))]] = True
+            idx = [i[keep[i]] for i in idx]
         owner = np.concatenate([np.full(len(i), n) for n, i in enumerate(idx)]) if idx else np.zeros(0, int)
         flat = np.concatenate(idx) if idx else np.zeros(0, int)
         # Every arm's rows in one batch: (arm, candidate) arm-major.

@@ -72,11 +72,14 @@ def goal_distances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     def frame(v):
         x, y = v[..., 3:6], v[..., 6:9]
-        # x cross y, the products and differences np.cross makes, without its per-call overhead (a step's
-        # reward pays it twice)
-        z = np.stack([x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1], x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2],
-                      x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]], axis=-1)
-        return np.stack([x, y, z], axis=-1)
+        f = np.empty(v.shape[:-1] + (3, 3))  # columns x, y and x cross y
+        f[..., 0], f[..., 1] = x, y
+        # the products and differences np.cross makes, without its per-call overhead (a step's reward pays it
+        # twice)
+        f[..., 0, 2] = x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1]
+        f[..., 1, 2] = x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2]
+        f[..., 2, 2] = x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
+        return f
 
     # trace(Ra^T Rb) = 1 + 2 cos(angle), summed elementwise so that batches stay (N,).
     c = (np.sum(frame(a) * frame(b), axis=(-2, -1)) - 1.0) / 2.0
@@ -409,7 +412,9 @@ class RegraspEnv(gym.Env):
             reward = np.where((pos <= POSITION_TOLERANCE) & (rot <= ROTATION_TOLERANCE) & released, 0.0, -1.0)
         else:
             reward = -(pos + rot / np.pi) - (~released)
-        reward = reward - self.failure_penalty * np.isin(failed, PENALISED)
+        # Element by element: np.isin sorts object arrays, which cost more than the step's own reward.
+        penalised = np.fromiter((f in PENALISED for f in failed.flat), bool, failed.size).reshape(failed.shape)
+        reward = reward - self.failure_penalty * penalised
         return float(reward) if np.ndim(reward) == 0 else reward
 
     @staticmethod
@@ -586,15 +591,15 @@ class RegraspEnv(gym.Env):
                 m[first + g[clear]] = True
                 clash[first + g[~clear]] = True
         elif holder is not None:
-            sites = self._place_sites(holder)
+            sites, reached = self._place_sites(holder)
             self._sites["place"] = sites
-            reached = np.flatnonzero([self._held in s.grasps[holder] for s in sites])
             rows = A.start("place") + reached
             m[rows] = self._place_clear(holder, sites, reached)
             clash[rows] = ~m[rows]
             if self.dual:
                 hs = self.handovers
-                rows = np.flatnonzero((hs.arm == ARMS.index(holder)) & (hs.grasp == self._held))
+                rows = self._cached(("present_rows", holder, self._held), lambda: np.flatnonzero(
+                    (hs.arm == ARMS.index(holder)) & (hs.grasp == self._held)))
                 clear = self._cached(("present_clear", self._held) + self._rest_of_robot(holder),
                                      lambda: primitives.present_clear(scene, self._robot, holder, hs.q[rows],
                                                                       self._held))
@@ -665,8 +670,9 @@ class RegraspEnv(gym.Env):
             site = self._site_cache[key] = make()
         return site
 
-    def _place_sites(self, arm: str) -> list:
-        """Every place target (placement-major, yaw bins then the goal's yaw) for the arm's held grasp.
+    def _place_sites(self, arm: str) -> tuple[list, np.ndarray]:
+        """Every place target (placement-major, yaw bins then the goal's yaw) for the arm's held grasp, and the
+        indices of those where the arm reaches it.
 
         The bins every 45 degrees do not depend on the task: they are the planners' own
         intermediate poses, solved once per environment for every grasp; the goal's yaw is
@@ -679,9 +685,12 @@ class RegraspEnv(gym.Env):
             self._episode_sites[key] = self.planner.table_sites(arm, wanted, np.random.default_rng(0), WORK_SPOT,
                                                                only=[self._held])
         goal = self._episode_sites[key]
-        B = self.actions.yaw_bins
-        return [fixed[k * B + b] if b < B else goal[k] for k in range(len(self.prepared.placements))
-                for b in range(B + 1)]
+        B, P = self.actions.yaw_bins, len(self.prepared.placements)
+        at_bins = self._cached(("bins_reached", arm, self._held),
+                               lambda: np.array([self._held in s.grasps[arm] for s in fixed]).reshape(P, B))
+        at_goal = np.array([[self._held in s.grasps[arm]] for s in goal]).reshape(P, 1)
+        sites = [fixed[k * B + b] if b < B else goal[k] for k in range(P) for b in range(B + 1)]
+        return sites, np.flatnonzero(np.hstack([at_bins, at_goal]))
 
     def _plan(self, p: Primitive):
         """The planned Step of a feasible primitive, or None and why not."""

@@ -132,6 +132,7 @@ class World:
         self._mounts: dict[str, int] = {}  # free gripper -> the constraint that holds it
         self._mimic: dict[tuple[str, str], tuple[int, np.ndarray]] = {}  # (body, arm) -> uid, (joint, source, mult, offset)
         self._constraints: dict[str, int] = {}
+        self._inertial: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # uid -> its inertial frame and inverse
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
         self._joint_index: dict[str, int] = {}
@@ -408,8 +409,10 @@ class World:
         cid = self._mounts.pop(name, None)
         if cid is not None:
             pb.removeConstraint(cid, physicsClientId=self._client)
-        pb.removeBody(self.body_id(name), physicsClientId=self._client)
+        uid = self.body_id(name)
+        pb.removeBody(uid, physicsClientId=self._client)
         del self._bodies[name]
+        self._inertial.pop(uid, None)  # pybullet hands a removed body's id to the next one
         self._hands = {k: v for k, v in self._hands.items() if k[0] != name}
         self._drive_limits = {k: v for k, v in self._drive_limits.items() if k[0] != name}
         self._mimic = {k: v for k, v in self._mimic.items() if k[0] != name}
@@ -418,7 +421,7 @@ class World:
     def set_pose(self, name: str, pose) -> None:
         """Teleport a body's frame to a world pose (4, 4) and stop it."""
         pose = np.asarray(pose, dtype=float)
-        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        if pose.shape != (4, 4) or not np.isfinite(pose).all():
             raise ValueError("pose must be a finite 4x4 matrix")
         uid = self.body_id(name)
         # pybullet places a body by its inertial frame; convert from the body frame.
@@ -449,19 +452,29 @@ class World:
         """World pose (4, 4) of a body's frame."""
         uid = self.body_id(name)
         pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
-        return make_pose(quaternion_to_matrix(orn), pos) @ np.linalg.inv(self._inertial_frame(uid))
+        return make_pose(quaternion_to_matrix(orn), pos) @ self._inertial_frames(uid)[1]
 
     def _inertial_frame(self, uid: int) -> np.ndarray:
         """A body's inertial frame (centre of mass, principal axes) in its own frame."""
-        info = pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)
-        return make_pose(quaternion_to_matrix(info[4]), info[3])
+        return self._inertial_frames(uid)[0]
+
+    def _inertial_frames(self, uid: int) -> tuple[np.ndarray, np.ndarray]:
+        """A body's inertial frame in its own frame, and its inverse; read once, since pybullet fixes it when
+        the body is made (``changeDynamics`` sets the inertia's diagonal, not its frame)."""
+        if uid not in self._inertial:
+            info = pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)
+            frame = make_pose(quaternion_to_matrix(info[4]), info[3])
+            inverse = np.linalg.inv(frame)
+            frame.flags.writeable = inverse.flags.writeable = False
+            self._inertial[uid] = frame, inverse
+        return self._inertial[uid]
 
     # -- the robot ---------------------------------------------------------------------
     def set_joint_positions(self, q, jaw=None) -> None:
         """Teleport the robot to q (J,) in the robot's ``joint_order`` (radians) and jaw widths (2,) (m)."""
         order = self.robot.joint_order
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(order),) or not np.all(np.isfinite(q)):
+        if q.shape != (len(order),) or not np.isfinite(q).all():
             raise ValueError(f"q must be a finite array of {len(order)} joint values")
         values = {self._joint_index[name]: float(v) for name, v in zip(order, q)}
         jaws = () if jaw is None else tuple(zip(ARMS, np.broadcast_to(np.asarray(jaw, dtype=float), (2,))))
@@ -476,7 +489,7 @@ class World:
     def set_arm_positions(self, arm: str, q) -> None:
         """Teleport one arm's six joints to q (6,), radians."""
         q = np.asarray(q, dtype=float)
-        if q.shape != (6,) or not np.all(np.isfinite(q)):
+        if q.shape != (6,) or not np.isfinite(q).all():
             raise ValueError("q must be 6 finite joint values")
         names = self.robot.description.arm(arm).joints  # validates the arm
         self._reset_joints("robot", {self._joint_index[n]: float(v) for n, v in zip(names, q)})
@@ -486,7 +499,7 @@ class World:
         for some physics steps."""
         order = self.robot.joint_order
         q = np.asarray(q, dtype=float)
-        if q.shape != (len(order),) or not np.all(np.isfinite(q)):
+        if q.shape != (len(order),) or not np.isfinite(q).all():
             raise ValueError(f"q must be a finite array of {len(order)} joint values")
         uid = self.body_id("robot")
         if jaw is not None:

@@ -157,8 +157,9 @@ def test_the_place_mask_keeps_the_yaw_bins_part_across_episodes(prepared, monkey
             calls.clear()
             env.step(pick)
             assert u.holder == "right"
-            sites = u._place_sites("right")
+            sites, kept = u._place_sites("right")
             reached = np.flatnonzero([6 in s.grasps["right"] for s in sites])
+            np.testing.assert_array_equal(kept, reached)  # the kept yaw bins' part is the sites' own
             at_goal = reached % (B + 1) == B
             assert at_goal.any() and (~at_goal).any()  # places at the yaw bins and at the goal's yaw
             checked = [yaw for call in calls for yaw in call]

@@ -194,6 +194,32 @@ def test_obstacles_move_and_go(robot):
     assert not model.check(HOME).collides[0] and model.obstacles == []
 
 
+def test_moving_one_obstacle_leaves_the_others_and_the_table_where_they_are(robot):
+    # The static shapes' world poses are kept per (table, obstacles) set: a move must reach every set that
+    # holds the obstacle, and only those may be worked out again.
+    model = CollisionModel(robot)
+    tcp = robot.arm("right").fk(HOME[shared_robot().columns("right")])
+    away = make_pose(None, (2.0, 0.0, 0.0))
+    model.add_obstacle("a", [trimesh.creation.box((0.1, 0.1, 0.1))], tcp)
+    model.add_obstacle("b", [trimesh.creation.box((0.1, 0.1, 0.1))], away)
+    sets = (True, ["a"], ["b"], False)
+    assert [model.check(HOME, obstacles=o).collides[0] for o in sets] == [True, True, False, False]
+    model.set_obstacle_pose("a", away)
+    model.set_obstacle_pose("b", tcp)
+    assert [model.check(HOME, obstacles=o).collides[0] for o in sets] == [True, False, True, False]
+    model.set_obstacle_pose("b", tcp)  # the same pose again
+    model.set_obstacle_pose("b", away)
+    assert [model.check(HOME, obstacles=o).collides[0] for o in sets] == [False, False, False, False]
+    below = make_pose(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]]), (0.40, -0.25, 0.915 - 0.01))
+    ik = robot.arm("right").ik(below, np.random.default_rng(0))
+    assert ik.success
+    down = HOME.copy()
+    down[3:9] = ik.q
+    # The table stays in every set, and in none without it.
+    assert [model.check(down, obstacles=o).collides[0] for o in sets] == [True, True, True, True]
+    assert not model.check(down, table=False).collides[0]
+
+
 def test_a_held_object_follows_attach_detach_and_its_own_pose(robot):
     # The held shapes' poses are kept between checks: each attach and detach must show at once.
     model = CollisionModel(robot, table=False)

@@ -82,6 +82,27 @@ def test_objects_poses_and_contacts(world):
     assert "box" not in world.bodies
 
 
+def test_a_body_loaded_after_another_is_placed_by_its_own_centre_of_mass(world):
+    # pybullet gives a removed body's id to the next one, so the inertial frame kept per id must go with it.
+    pose = make_pose(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]), (0.45, 0.1, 1.2))
+    uids = []
+    for name, shift in (("a", (0.03, 0.0, 0.0)), ("b", (0.0, -0.05, 0.01))):
+        mesh = trimesh.creation.box((0.06, 0.04, 0.03))
+        mesh.apply_translation(shift)  # its centre of mass off the body's frame
+        world.load_object(name, mesh, pose, mass=0.1)
+        try:
+            uids.append(world.body_id(name))
+            pos, _ = pb.getBasePositionAndOrientation(uids[-1], physicsClientId=world.client)
+            np.testing.assert_allclose(pos, pose[:3, :3] @ mesh.center_mass + pose[:3, 3], atol=1e-9)
+            np.testing.assert_allclose(world.pose(name), pose, atol=1e-9)
+            moved = pose @ make_pose(None, (0.0, 0.02, 0.0))
+            world.set_pose(name, moved)
+            np.testing.assert_allclose(world.pose(name), moved, atol=1e-9)
+        finally:
+            world.remove(name)
+    assert uids[0] == uids[1]  # the case this test is for
+
+
 def test_bad_input_is_rejected(world):
     with pytest.raises(ValueError, match="15"):
         world.set_joint_positions(np.zeros(3))
