@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import os
 from dataclasses import asdict, dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 import trimesh
@@ -263,8 +263,20 @@ class HandoverSet:
         return out
 
     def reachable(self, k: int, arm: str) -> np.ndarray:
-        """Indices into the flat arrays of configuration k's grasps for an arm."""
-        return np.flatnonzero((self.rotation == k) & (self.arm == ARMS.index(arm)))
+        """Indices into the flat arrays of configuration k's grasps for an arm (ascending)."""
+        a = ARMS.index(arm)
+        if not 0 <= k < len(self.rotations):
+            return np.zeros(0, dtype=np.intp)
+        order, starts = self._groups
+        return order[starts[2 * k + a]: starts[2 * k + a + 1]].copy()
+
+    @cached_property
+    def _groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """The flat rows grouped by (configuration, arm): a stable order of them (so ascending within a group)
+        and where each group starts in it. Masks over every row cost a hand-over site 0.3 ms."""
+        key = self.rotation.astype(np.int64) * 2 + self.arm
+        order = np.argsort(key, kind="stable")
+        return order, np.searchsorted(key[order], np.arange(2 * len(self.rotations) + 1))
 
     def collide(self, grasps_a: np.ndarray, arm_a: str, grasps_b: np.ndarray, grown: bool = True) -> np.ndarray:
         """(A, B) whether arm_a's hand at grasps_a and the other hand at grasps_b collide.

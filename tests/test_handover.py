@@ -79,9 +79,12 @@ def test_reachable_grasps_reach_without_crossing_or_collision(robot, prepared, l
         jaw = np.tile(robot.open_jaws, (len(sel), 1))
         jaw[:, a] = grasps.opening[hs.grasp[sel]]
         assert not model.collides(full, jaw).any()
-    # Every configuration has grasps for both hands.
+    # Every configuration has grasps for both hands: its rows of the flat arrays, ascending.
     for k in range(len(hs.rotations)):
         assert len(hs.reachable(k, "right")) and len(hs.reachable(k, "left"))
+        for a, arm in enumerate(ARMS):
+            np.testing.assert_array_equal(hs.reachable(k, arm), np.flatnonzero((hs.rotation == k) & (hs.arm == a)))
+    assert not len(hs.reachable(len(hs.rotations), "right")) and not len(hs.reachable(-1, "left"))
 
 
 def test_handover_set_is_cached(robot, prepared, tmp_path, monkeypatch):
