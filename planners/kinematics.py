@@ -842,15 +842,18 @@ class RobotModel:
 
     def _bend_trig(self, jaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cosines and sines (N, Jb) of ``_bend_values(jaw)``, contiguous, as the compiled FK takes them. Kept
-        per jaw array: checks come back with the same few widths (open, or holding a grasp)."""
-        key = (jaw.shape, jaw.tobytes())
+        per jaw array of up to 64 rows: small checks, whose fixed costs count, come back with the same few
+        widths (open, or holding a grasp)."""
+        key = (jaw.shape, jaw.tobytes()) if len(jaw) <= 64 else None
         out = self._trig_cache.get(key)
         if out is None:
-            if len(self._trig_cache) >= 256:
-                self._trig_cache.clear()
             bent = self._bend_values(jaw)
             # Writable, though never written: numba would compile another specialisation for read-only arrays.
-            out = self._trig_cache[key] = np.ascontiguousarray(np.cos(bent)), np.ascontiguousarray(np.sin(bent))
+            out = np.ascontiguousarray(np.cos(bent)), np.ascontiguousarray(np.sin(bent))
+            if key is not None:
+                if len(self._trig_cache) >= 256:
+                    self._trig_cache.clear()
+                self._trig_cache[key] = out
         return out
 
     @cached_property
