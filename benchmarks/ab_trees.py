@@ -36,7 +36,7 @@ HERE = Path(__file__).resolve().parent
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--before", type=_checkout, required=True, help="the checkout to compare against")
+    ap.add_argument("--before", type=_checkout, help="the checkout to compare against (required)")
     ap.add_argument("--after", type=_checkout, default=_checkout(str(HERE.parent)))
     ap.add_argument("--env", default="DualArmRegrasp-v0", choices=["SingleArmRegrasp-v0", "DualArmRegrasp-v0"])
     ap.add_argument("--object", type=object_source, default="box_part")
@@ -50,6 +50,8 @@ def main() -> None:
     if args.worker:
         _serve(args)
         return
+    if args.before is None:
+        ap.error("--before is required: the checkout to compare against")
     workers = {tag: _start(tree, args) for tag, tree in (("before", args.before), ("after", args.after))}
     rows: dict[str, list[dict]] = {"before": [], "after": []}
     try:
@@ -98,7 +100,7 @@ def _positive(value: str) -> int:
 
 def _start(tree: Path, args) -> subprocess.Popen:
     """A worker process running this script with ``tree``'s packages first on its path."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), "--before", str(tree), "--env", args.env,
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), "--env", args.env,
            "--object", args.object, "--execution", args.execution, "--policy", args.policy,
            "--episodes", str(args.episodes), "--seed", str(args.seed)]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tree), os.environ.get("PYTHONPATH", "")]))

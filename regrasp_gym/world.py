@@ -294,7 +294,7 @@ class World:
         gripper = self.robot.description.gripper("right", load_urdf(path))  # the right hand alone
         self._link_gripper(name, "right", gripper)
         self._gripper_tcp[name] = gripper.hand_to_tcp  # the URDF's root link is the hand
-        com = np.linalg.inv(self._inertial_frame(uid))  # the hand frame in its inertial frame
+        com = self._inertial_frame(uid)[1]  # the hand frame in its inertial frame
         cid = pb.createConstraint(uid, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], com[:3, 3].tolist(), [0, 0, 0],
                                   matrix_to_quaternion(com[:3, :3]).tolist(), physicsClientId=self._client)
         self._mounts[name] = cid
@@ -425,7 +425,7 @@ class World:
             raise ValueError("pose must be a finite 4x4 matrix")
         uid = self.body_id(name)
         # pybullet places a body by its inertial frame; convert from the body frame.
-        inertial = pose @ self._inertial_frame(uid)
+        inertial = pose @ self._inertial_frame(uid)[0]
         pb.resetBasePositionAndOrientation(uid, inertial[:3, 3].tolist(), matrix_to_quaternion(inertial[:3, :3]).tolist(),
                                            physicsClientId=self._client)
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
@@ -452,15 +452,12 @@ class World:
         """World pose (4, 4) of a body's frame."""
         uid = self.body_id(name)
         pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
-        return make_pose(quaternion_to_matrix(orn), pos) @ self._inertial_frames(uid)[1]
+        return make_pose(quaternion_to_matrix(orn), pos) @ self._inertial_frame(uid)[1]
 
-    def _inertial_frame(self, uid: int) -> np.ndarray:
-        """A body's inertial frame (centre of mass, principal axes) in its own frame."""
-        return self._inertial_frames(uid)[0]
-
-    def _inertial_frames(self, uid: int) -> tuple[np.ndarray, np.ndarray]:
-        """A body's inertial frame in its own frame, and its inverse; read once, since pybullet fixes it when
-        the body is made (``changeDynamics`` sets the inertia's diagonal, not its frame)."""
+    def _inertial_frame(self, uid: int) -> tuple[np.ndarray, np.ndarray]:
+        """A body's inertial frame (centre of mass, principal axes) in its own frame, and its inverse; read
+        once, since pybullet fixes it when the body is made (``changeDynamics`` sets the inertia's diagonal,
+        not its frame)."""
         if uid not in self._inertial:
             info = pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)
             frame = make_pose(quaternion_to_matrix(info[4]), info[3])
@@ -519,7 +516,7 @@ class World:
         d = pb.getDynamicsInfo(robot, li, physicsClientId=self._client)
         link_com = make_pose(quaternion_to_matrix(d[4]), d[3])  # the link's inertial frame in its own frame
         # pybullet joins the two inertial frames: link_com @ parent = body_com @ child, child = identity.
-        parent = np.linalg.inv(link_com) @ np.asarray(link_to_body, dtype=float) @ self._inertial_frame(uid)
+        parent = np.linalg.inv(link_com) @ np.asarray(link_to_body, dtype=float) @ self._inertial_frame(uid)[0]
         cid = pb.createConstraint(robot, li, uid, -1, pb.JOINT_FIXED, [0, 0, 0], parent[:3, 3].tolist(), [0, 0, 0],
                                   matrix_to_quaternion(parent[:3, :3]).tolist(), [0, 0, 0, 1],
                                   physicsClientId=self._client)
