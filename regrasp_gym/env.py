@@ -7,7 +7,8 @@ state as it was, costs ``failure_penalty`` and says why in ``info["failure"]``. 
 (``action_masks()`` as booleans, ``info["action_mask"]`` as int8) holds the actions whose preconditions hold,
 whose IK is solved and whose fixed configurations pass the primitive's own collision checks
 (``planners.primitives.pick_clear``, ``place_clear``, ``present_clear`` and ``receive_clear``); the
-motions between them can still fail.
+motions between them can still fail. Once the episode has ended, the mask is empty, since ``step``
+then changes nothing.
 
 Observations are a Dict: ``observation`` (object pose, which hand holds it with which grasp,
 whether it is at a hand-over, both arms' joints), ``achieved_goal`` and ``desired_goal``
@@ -357,7 +358,7 @@ class RegraspEnv(gym.Env):
             info = self._info(failure="episode_ended")
             return self._observation(), 0.0, True, False, info
         t0 = time.perf_counter()
-        failure, planning, execution, contacts, duration = "", 0.0, 0.0, [], 0.0
+        failure, planning, execution, contacts, duration, step = "", 0.0, 0.0, [], 0.0, None
         index = _action_index(action)
         try:
             p = self.actions.decode(index) if index is not None else None
@@ -381,6 +382,8 @@ class RegraspEnv(gym.Env):
         dropped = self._dropped()
         if dropped:
             failure = "dropped"
+        if step is not None:  # the state changed
+            self._end_or_update_mask(success or dropped)
         self.last_failure = failure
         info = self._info(failure=failure, planning_time=planning, execution_time=execution, contacts=contacts,
                           is_success=success, duration=duration, primitive=str(p) if p is not None else "")
@@ -513,7 +516,7 @@ class RegraspEnv(gym.Env):
         self.world.set_pose("object", np.array(state["object_pose"], dtype=float))
         self.player.set_state(state["player"])
         self._episode_sites = {}
-        self._update_mask()
+        self._end_or_update_mask(self._ended)
 
     def __reduce__(self):
         # Rebuilt from its arguments and its state: the simulator and collision objects do not pickle.
@@ -621,6 +624,15 @@ class RegraspEnv(gym.Env):
                     m[A.start("receive") + g[clear]] = True
                     clash[A.start("receive") + g[~clear]] = True
         self._mask, self._clash = m, clash  # clash: IK solved, but a fixed configuration collides
+
+    def _end_or_update_mask(self, ended: bool) -> None:
+        """The mask of a new state: none in an ended episode (``step`` then changes nothing), else
+        ``_update_mask``'s. An episode ends at the goal with the IK of every grasp at a pose seen for the
+        first time, which no action would use."""
+        if ended:
+            self._mask, self._clash, self._sites = np.zeros(self.actions.n, bool), np.zeros(self.actions.n, bool), {}
+        else:
+            self._update_mask()
 
     def _place_clear(self, holder: str, sites: list, reached: np.ndarray) -> np.ndarray:
         """``primitives.place_clear`` of the held grasp at ``sites[reached]`` (``_place_sites`` order), kept in two
@@ -732,7 +744,6 @@ class RegraspEnv(gym.Env):
             self._held = step.grasp
             self._object = ObjectState(self.world.pose("object"), False, -1, 0.0,
                                         step.handover)
-        self._update_mask()
         return contacts
 
     def _dropped(self) -> bool:

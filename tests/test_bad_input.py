@@ -122,14 +122,22 @@ def test_a_step_after_the_end_changes_nothing_and_says_so(env):
         if terminated or truncated:
             break
     assert terminated and info["is_success"]
+    # Nothing is feasible once the episode has ended, and a saved ended state says so too.
+    assert not info["action_mask"].any() and not env.unwrapped.action_masks().any()
+    state = env.unwrapped.get_state()
     pose = env.unwrapped.world.pose("object")
     for a in range(3):
         with pytest.warns(UserWarning, match="after the episode ended"):
             after, reward, term, trunc, info = env.unwrapped.step(a)
         assert info["failure"] == "episode_ended" and reward == 0.0 and term and not trunc
+        assert not info["action_mask"].any()
         np.testing.assert_array_equal(after["observation"], obs["observation"])
     np.testing.assert_array_equal(env.unwrapped.world.pose("object"), pose)
     env.reset(seed=4)  # and reset() starts afresh
+    assert env.unwrapped.action_masks().any()
+    env.unwrapped.set_state(state)
+    assert not env.unwrapped.action_masks().any()
+    env.reset(seed=4)
     assert env.unwrapped.step(0)[4]["failure"] != "episode_ended"
 
 
