@@ -336,3 +336,31 @@ def shell_possible(targets, waist, waist_R, waist_p, waist_axis, shoulder, roll_
         bottom = a - amp if (phi + math.pi - lo) % two_pi <= width else min(e0, e1)
         out[r] = math.sqrt(max(bottom, 0.0)) <= far + margin and math.sqrt(top) >= near - margin
     return out
+
+
+@njit(cache=True)
+def pose_defect(T, tol):
+    """What is wrong with target poses T (N, 4, 4), in ``kinematics._as_poses``' order: 0 nothing, 1 an entry
+    that is not finite, 2 a rotation that is not orthonormal (an entry of R R^T off the identity's by more
+    than ``tol``) or not right-handed (a negative determinant)."""
+    n = T.shape[0]
+    for r in range(n):
+        for i in range(4):
+            for j in range(4):
+                if not math.isfinite(T[r, i, j]):
+                    return 1
+    for r in range(n):
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += T[r, i, k] * T[r, j, k]
+                if abs(acc - (1.0 if i == j else 0.0)) > tol:
+                    return 2
+        # Orthonormal, so the determinant is +-1 and its sign is the cofactor expansion's.
+        det = (T[r, 0, 0] * (T[r, 1, 1] * T[r, 2, 2] - T[r, 1, 2] * T[r, 2, 1])
+               - T[r, 0, 1] * (T[r, 1, 0] * T[r, 2, 2] - T[r, 1, 2] * T[r, 2, 0])
+               + T[r, 0, 2] * (T[r, 1, 0] * T[r, 2, 1] - T[r, 1, 1] * T[r, 2, 0]))
+        if det < 0.0:
+            return 2
+    return 0

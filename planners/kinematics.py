@@ -50,17 +50,28 @@ def _as_batch(x, width: int, what: str) -> tuple[np.ndarray, bool]:
     return a, single
 
 
-def _as_poses(T) -> tuple[np.ndarray, bool]:
+def _as_poses(T, fast_rows: float = 0) -> tuple[np.ndarray, bool]:
+    """(N, 4, 4) float array of target poses T, and whether T was a single pose; checks shape, finiteness and
+    that the rotations are orthonormal (to 1e-6) and right-handed. Fewer than ``fast_rows`` poses are checked
+    in one compiled kernel (``ik_kernels.pose_defect``), the same checks without numpy's small-array
+    overhead, which had cost a fifth of a one-target IK."""
     a = np.asarray(T, dtype=float)
     single = a.ndim == 2
     if single:
         a = a[None]
     if a.ndim != 3 or a.shape[1:] != (4, 4):
         raise ValueError(f"target poses must have shape (N, 4, 4) or (4, 4), got {np.shape(T)}")
-    if not np.isfinite(a).all():
+    kernels = _ik_kernels() if len(a) < fast_rows else None
+    if kernels is not None:
+        a = np.ascontiguousarray(a)
+        defect = kernels.pose_defect(a, 1e-6)
+    else:
+        R = a[:, :3, :3]
+        defect = 1 if not np.isfinite(a).all() else 2 if (
+            (np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3) > 1e-6).any() or (np.linalg.det(R) < 0).any()) else 0
+    if defect == 1:
         raise ValueError("target poses contain NaN or infinite values")
-    R = a[:, :3, :3]
-    if (np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3) > 1e-6).any() or (np.linalg.det(R) < 0).any():
+    if defect == 2:
         raise ValueError("target poses must have orthonormal, right-handed rotations")
     return a, single
 
@@ -399,7 +410,7 @@ class ArmKinematics:
         steps compiled (``planners/ik_kernels.py``, when numba is installed): the same
         success flags and iteration counts, joint values equal to about 1e-11 rad.
         """
-        targets, single = _as_poses(targets)
+        targets, single = _as_poses(targets, self.FAST_PATH_ROWS)
         n = len(targets)
         rng = np.random.default_rng(0) if rng is None else rng
         if max_iterations is None:
@@ -416,7 +427,8 @@ class ArmKinematics:
             d = targets[:, :3, 3] - self.base_pose[:3, 3]
             waist_all = np.clip(np.arctan2(d[:, 1], d[:, 0]) - azimuth, self.lower[0], self.upper[0])
         if q0 is not None:
-            q0 = np.clip(np.broadcast_to(_as_batch(q0, self.dof, "q0")[0], (n, self.dof)), self.lower, self.upper)
+            q0 = _as_batch(q0, self.dof, "q0")[0]
+            q0 = np.clip(q0 if q0.shape == (n, self.dof) else np.broadcast_to(q0, (n, self.dof)), self.lower, self.upper)
         # Poses no configuration reaches get no Newton step (most candidate grasps are such poses).
         possible = self._possible(targets, waist_all)
         # A waist-free solve also tries the waist a little either side of its guess.
@@ -426,6 +438,8 @@ class ArmKinematics:
             """Seed slots first..first+k-1 of the targets todo, as (len(todo) * k, dof) rows. Random seeds are
             drawn for every target of ``drawn`` (todo among them), so that the draws do not depend on which
             poses the shell turned away."""
+            if q0 is not None and first == 0 and k == 1:
+                return q0[todo]  # a straight line's seeds: q0 alone, no table and no draws
             out = np.empty((len(todo), k, self.dof))
             slots = np.arange(first, first + k) - (q0 is not None)
             if q0 is not None and first == 0:

@@ -439,3 +439,37 @@ def test_link_poses_without_numba_fall_back_to_the_numpy_path(robot, monkeypatch
         a = model.link_poses(q, jaw)
         for name in b:
             np.testing.assert_array_equal(a[name], b[name])
+
+
+def test_the_compiled_pose_check_gives_numpys_verdicts():
+    # Rotations, then the same perturbed about the 1e-6 tolerance, reflected, and with a non-finite entry.
+    from planners.kinematics import _as_poses
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(40, 3, 3)))
+    q *= np.sign(np.linalg.det(q))[:, None, None]
+    poses = [make_pose(R, rng.normal(size=3)) for R in q]
+    for T in list(poses[:10]):
+        for eps in (1e-8, 4e-7, 2e-6, 1e-3):
+            bad = T.copy()
+            bad[:3, :3] *= 1 + eps
+            poses.append(bad)
+        flipped = T.copy()
+        flipped[:3, 2] *= -1
+        poses.append(flipped)
+        for v in (np.nan, np.inf):
+            bad = T.copy()
+            bad[3, 3] = v
+            poses.append(bad)
+
+    def verdict(T, fast_rows):
+        try:
+            _as_poses(T, fast_rows)
+            return "ok"
+        except ValueError as e:
+            return str(e)
+
+    verdicts = [verdict(T, np.inf) for T in poses]
+    assert verdicts == [verdict(T, 0) for T in poses]
+    assert {v.split()[-1] for v in verdicts} == {"ok", "values", "rotations"}
+    assert verdict(np.stack(poses[:40]), np.inf) == verdict(np.stack(poses[:40]), 0) == "ok"
+    assert verdict(np.stack(poses), np.inf) == verdict(np.stack(poses), 0) != "ok"
