@@ -428,7 +428,9 @@ class ArmKinematics:
             waist_all = np.clip(np.arctan2(d[:, 1], d[:, 0]) - azimuth, self.lower[0], self.upper[0])
         if q0 is not None:
             q0 = _as_batch(q0, self.dof, "q0")[0]
-            q0 = np.clip(q0 if q0.shape == (n, self.dof) else np.broadcast_to(q0, (n, self.dof)), self.lower, self.upper)
+            if q0.shape != (n, self.dof):
+                q0 = np.broadcast_to(q0, (n, self.dof))
+            q0 = np.clip(q0, self.lower, self.upper)
         # Poses no configuration reaches get no Newton step (most candidate grasps are such poses).
         possible = self._possible(targets, waist_all)
         # A waist-free solve also tries the waist a little either side of its guess.

@@ -630,7 +630,8 @@ class RegraspEnv(gym.Env):
         ``_update_mask``'s. An episode ends at the goal with the IK of every grasp at a pose seen for the
         first time, which no action would use."""
         if ended:
-            self._mask, self._clash, self._sites = np.zeros(self.actions.n, bool), np.zeros(self.actions.n, bool), {}
+            self._mask, self._sites = np.zeros(self.actions.n, bool), {}
+            self._clash = self._mask.copy()
         else:
             self._update_mask()
 

@@ -36,9 +36,9 @@ def test_a_grasp_is_reached_when_ik_holds_and_each_configuration_keeps_its_clear
             qs = (r.q[i], r.q_pre[i], r.q_lift[i])
             # IK held: each configuration puts the TCP on its pose (IK's tolerances), and the backed-off and lifted
             # ones stay within the branch jump of the grasp's.
-            solved = all(rotation_angle(robot.arm(arm).fk(q)[:3, :3], goal[i, :3, :3]) <= 1e-4
-                         and np.linalg.norm(robot.arm(arm).fk(q)[:3, 3] - goal[i, :3, 3]) <= 1e-5
-                         for q, goal in zip(qs, goals))
+            at = [robot.arm(arm).fk(q) for q in qs]
+            solved = all(rotation_angle(F[:3, :3], goal[i, :3, :3]) <= 1e-4
+                         and np.linalg.norm(F[:3, 3] - goal[i, :3, 3]) <= 1e-5 for F, goal in zip(at, goals))
             solved &= max(np.abs(qs[1] - qs[0]).max(), np.abs(qs[2] - qs[0]).max()) <= P.max_branch_jump
             if not solved:
                 assert not r.ok[i]
