@@ -24,7 +24,7 @@ from .sb3 import algo_class, make_env, make_vec_env, preprocess_vec_env
 from .zoo import OWN_KEYS, ZooEntry, read_entry, resolve, saved_stats
 
 __all__ = ["OWN_KEYS", "check_algo_kwargs", "check_clone_config", "check_config", "clone", "load_config", "model_name",
-           "train"]
+           "train", "with_env_kwargs"]
 SET_BY_US = ("env", "seed", "device", "verbose", "tensorboard_log")  # arguments train() gives the algorithm itself
 
 
@@ -43,6 +43,15 @@ def load_config(path, env_id: str) -> dict:
     if env_id not in table:
         raise ValueError(f"{path} has no entry for {env_id} (it has {', '.join(table) or 'none'})")
     return dict(table[env_id])
+
+
+def with_env_kwargs(config: dict, **values) -> dict:
+    """The configuration with ``env_kwargs`` entries given on a command line (``object``, ``execution``...) in
+    place of the configured ones; a value of None leaves that entry as configured."""
+    given = {k: v for k, v in values.items() if v is not None}
+    if not given:
+        return config
+    return {**config, "env_kwargs": {**(config.get("env_kwargs") or {}), **given}}
 
 
 def model_name(algo: str, env_id: str) -> str:

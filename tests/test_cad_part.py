@@ -13,7 +13,9 @@ from planners.objects import load_object
 from agents.cli import main
 from regrasp_gym.playback import validate
 
-pytestmark = pytest.mark.slow
+# One worker takes the whole module: its fixture's decomposition (coacd, minutes on a slow machine) is then
+# made once, where a second worker would sit waiting on the cache's lock for it.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_cad_part")]
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ pytest.importorskip("sb3_contrib")
 
 from agents.evaluation import evaluate  # noqa: E402
 from agents.sb3 import ModelPolicy, load_model  # noqa: E402
+from agents.training import load_config  # noqa: E402
 from regrasp_gym.env import goal_distances  # noqa: E402
 
 pytestmark = pytest.mark.slow  # minutes of episodes and training
@@ -30,11 +31,16 @@ def test_each_algorithm_trains_saves_loads_and_evaluates_on_both_envs(env_id, al
         table[env_id]["learning_starts"] = 50
         (tmp_path / "dqn.yml").write_text(yaml.safe_dump(table))
         config = ["--config", str(tmp_path / "dqn.yml")]
+    # Masked PPO trains as README advises, in abstract execution (its every action is feasible, so each step
+    # plans); the evaluation below plays the model in kinematic execution. PPO and DQN train kinematically.
+    execution = "abstract" if algo == "maskable_ppo" else "kinematic"
     path = train_sb3.main(["--env", env_id, "--algo", algo, "--timesteps", "300", "--n-envs", str(n_envs),
                            "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
-                           "--out", str(tmp_path / "run"), "--no-progress", *config])
+                           "--execution", execution, "--out", str(tmp_path / "run"), "--no-progress", *config])
     tmp_path = tmp_path / "run"  # the run's folder from here on
     assert path.is_file() and (tmp_path / "config.yml").is_file()
+    used = load_config(tmp_path / "config.yml", env_id)
+    assert used["env_kwargs"]["execution"] == execution and used["env_kwargs"]["object"] == "t_tube"
     assert load_model(tmp_path / f"{algo}_{env_id}_best.zip").num_timesteps > 0
     assert list((tmp_path / "checkpoints").glob("*.zip"))
     with np.load(tmp_path / "evaluations.npz") as z:  # evaluations with the success rate of every episode
@@ -66,12 +72,16 @@ def test_a_config_without_the_env_is_refused(tmp_path, train_script):
 def test_behaviour_cloning_matches_the_expert_on_its_tasks_and_beats_random_on_new_ones(tmp_path, cache, train_script):
     train_bc = train_script("train_bc")
 
-    path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "20", "--out", str(tmp_path)])
+    # Cloned from the expert's episodes in abstract execution, as README advises, and played on the same tasks
+    # in kinematic execution, every motion planned and played back.
+    path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "20", "--execution", "abstract",
+                          "--out", str(tmp_path)])
     trained = evaluate("SingleArmRegrasp-v0", ["expert", f"bc={path}"], 20, 0, {"object": "t_tube"})
     expert, bc = trained["expert"], trained["bc"]
     assert expert["successes"] >= 4  # the expert solves some of the 20 training tasks
     assert bc["success"] >= 0.8 * expert["success"]
-    held_out = evaluate("SingleArmRegrasp-v0", ["random", f"bc={path}"], 40, 1000, {"object": "t_tube"})
+    held_out = evaluate("SingleArmRegrasp-v0", ["random", f"bc={path}"], 40, 1000,
+                        {"object": "t_tube", "execution": "abstract"})
     assert held_out["bc"]["success"] > held_out["random"]["success"]
 
     # The saved policy acts as the trained one did, observation by observation, under the same masks.
@@ -153,8 +163,10 @@ def test_a_cloned_policy_is_fine_tuned_by_masked_ppo(tmp_path, cache, train_scri
     train_bc = train_script("train_bc")
 
     path = train_bc.main(["--env", "SingleArmRegrasp-v0", "--episodes", "6", "--epochs", "5", "--finetune", "128",
-                          "--out", str(tmp_path), "--no-progress"])
+                          "--execution", "abstract", "--out", str(tmp_path), "--no-progress"])
     assert path == tmp_path / "finetune" / "maskable_ppo_SingleArmRegrasp-v0.zip" and path.is_file()
+    used = load_config(tmp_path / "finetune" / "config.yml", "SingleArmRegrasp-v0")
+    assert used["env_kwargs"]["execution"] == "abstract"  # the fine-tuning's environments too
     cloned = load_model(tmp_path / "maskable_ppo_bc_SingleArmRegrasp-v0.zip")
     tuned = load_model(path)
     assert tuned.num_timesteps >= cloned.num_timesteps + 128  # it went on learning from the clone

@@ -131,6 +131,23 @@ def test_a_default_entry_serves_environments_without_their_own(tmp_path):
         load_config(tmp_path / "c.yml", ENV)
 
 
+def test_the_command_lines_environment_replaces_the_configured_one_and_a_bad_mode_is_refused(train_script,
+                                                                                               capsys):
+    from agents.training import with_env_kwargs
+
+    config = {"n_timesteps": 5, "env_kwargs": {"object": "t_tube", "reward_type": "dense"}}
+    assert with_env_kwargs(config, object=None, execution="abstract") == {
+        "n_timesteps": 5, "env_kwargs": {"object": "t_tube", "reward_type": "dense", "execution": "abstract"}}
+    assert with_env_kwargs(config, object="l_block")["env_kwargs"]["object"] == "l_block"
+    assert with_env_kwargs(config, object=None, execution=None) is config  # nothing given: as configured
+    assert config["env_kwargs"] == {"object": "t_tube", "reward_type": "dense"}  # the given one untouched
+    assert with_env_kwargs({"env_kwargs": None}, execution="physics") == {"env_kwargs": {"execution": "physics"}}
+    for script, args in (("train_sb3", ["--algo", "ppo"]), ("train_bc", []), ("evaluate", [])):
+        with pytest.raises(SystemExit) as e:
+            train_script(script).main(["--env", ENV, *args, "--execution", "fast"])
+        assert e.value.code == 2 and "invalid choice: 'fast'" in capsys.readouterr().err, script
+
+
 def test_the_zoos_saved_configuration_is_read_safely(tmp_path):
     from collections import OrderedDict
 

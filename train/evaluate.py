@@ -1,7 +1,7 @@
 """Evaluate trained policies and the experts on the same seeded episodes: a table and a plot.
 
-    python train/evaluate.py --env SingleArmRegrasp-v0 [--object t_tube] [--episodes 50] [--seed 1000]
-                             [--policies expert random MODEL.zip ...] [--algo ALGO] [--sample]
+    python train/evaluate.py --env SingleArmRegrasp-v0 [--object t_tube] [--execution MODE] [--episodes 50]
+                             [--seed 1000] [--policies expert random MODEL.zip ...] [--algo ALGO] [--sample]
                              [--plot FILE] [--json FILE]
 
 A policy is ``expert`` (the environment's planner: single arm, or ``dual`` / ``mixed`` on the
@@ -15,6 +15,8 @@ rate with its Wilson 95% interval, mean steps, planning time (the environment's 
 planning plus the policy's own) and robot execution time per episode, and the steps and
 robot time of its successful episodes. Models take their most probable action, or with
 ``--sample`` draw it from their distribution under the mask (seeded by ``--seed``).
+``--execution`` plays the episodes in abstract, kinematic (the default) or physics execution,
+whatever the models were trained in: the spaces are the same.
 """
 
 from __future__ import annotations
@@ -25,12 +27,14 @@ from pathlib import Path
 
 from agents.evaluation import evaluate, format_table, parse_spec, plot
 from agents.sb3 import ALGOS, ENV_IDS
+from regrasp_gym.env import EXECUTIONS
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", required=True, choices=ENV_IDS)
     ap.add_argument("--object", default="t_tube")
+    ap.add_argument("--execution", choices=EXECUTIONS, help="the environment's execution (default: kinematic)")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1000, help="first episode seed (training uses 0 up)")
     ap.add_argument("--policies", nargs="+", default=["expert", "random"])
@@ -40,11 +44,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     try:
-        table = evaluate(args.env, args.policies, args.episodes, args.seed, {"object": args.object}, args.algo,
+        env_kwargs = {"object": args.object} | ({"execution": args.execution} if args.execution else {})
+        table = evaluate(args.env, args.policies, args.episodes, args.seed, env_kwargs, args.algo,
                          sampled=[parse_spec(p)[0] for p in args.policies] if args.sample else ())
     except (FileNotFoundError, ValueError) as e:
         ap.exit(2, f"evaluate: {e}\n")
-    print(f"{args.env}, {args.object}: {args.episodes} episodes from seed {args.seed}\n")
+    mode = f", {args.execution} execution" if args.execution else ""
+    print(f"{args.env}, {args.object}{mode}: {args.episodes} episodes from seed {args.seed}\n")
     print(format_table(table))
     if args.plot:
         plot(table, args.plot, f"{args.env}, {args.object}, {args.episodes} episodes")

@@ -1,14 +1,18 @@
 """Behaviour cloning from an expert into masked PPO's policy, optionally fine-tuned by masked PPO.
 
     python train/train_bc.py --env SingleArmRegrasp-v0 [--expert single|dual|mixed] [--episodes 20]
-                             [--epochs 200] [--finetune N] [--seed S] [--out DIR]
+                             [--epochs 200] [--finetune N] [--object OBJECT] [--execution MODE]
+                             [--seed S] [--out DIR]
 
 The expert (the paper's planner for the environment) plays episodes of seeds seed ..
 seed + episodes - 1; its feasible steps of successful episodes are the demonstrations
 (OUT/demonstrations.npz). The policy is the one masked PPO builds from
 ``train/configs/maskable_ppo.yml``, trained by cross-entropy on the expert's actions under
 the action mask, and saved as OUT/maskable_ppo_bc_<env>.zip. ``--finetune N`` then runs N
-steps of masked PPO from it (``train/train_sb3.py --init``) into OUT/finetune/.
+steps of masked PPO from it (``train/train_sb3.py --init``) into OUT/finetune/. ``--object`` and
+``--execution`` override the configuration's ``env_kwargs`` for both: with ``--execution abstract``
+the expert's episodes and the fine-tuning take the cheapest steps, and ``train/evaluate.py``
+can then play the model in kinematic or physics execution.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from pathlib import Path
 
 from agents import EXPERTS
 from agents.sb3 import ENV_IDS
-from agents.training import check_clone_config, clone, load_config, train
+from agents.training import check_clone_config, clone, load_config, train, with_env_kwargs
+from regrasp_gym.env import EXECUTIONS
 
 CONFIGS = Path(__file__).resolve().parent / "configs"
 
@@ -28,6 +33,8 @@ def main(argv=None) -> Path:
     ap.add_argument("--env", required=True, choices=ENV_IDS)
     ap.add_argument("--expert", choices=tuple(EXPERTS), help="default: single for the single-arm env, else dual")
     ap.add_argument("--object", help="override env_kwargs.object")
+    ap.add_argument("--execution", choices=EXECUTIONS,
+                    help="override env_kwargs.execution for the expert's episodes and any fine-tuning")
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--epochs", type=int, default=200)
     ap.add_argument("--finetune", type=int, default=0, help="steps of masked PPO after cloning")
@@ -40,8 +47,7 @@ def main(argv=None) -> Path:
         ap.exit(2, f"train_bc: the {expert} expert needs DualArmRegrasp-v0\n")
     try:
         config = load_config(CONFIGS / "maskable_ppo.yml", args.env)
-        if args.object:
-            config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
+        config = with_env_kwargs(config, object=args.object, execution=args.execution)
         check_clone_config(config)
     except ValueError as e:
         ap.exit(2, f"train_bc: {e}\n")

@@ -1,13 +1,16 @@
 """Train an SB3 agent on a regrasp environment: masked PPO, PPO or DQN, hyperparameters from YAML.
 
     python train/train_sb3.py --env SingleArmRegrasp-v0 --algo maskable_ppo [--config FILE]
-                              [--timesteps N] [--n-envs N] [--seed S] [--out DIR] [--init MODEL]
+                              [--timesteps N] [--n-envs N] [--object OBJECT] [--execution MODE]
+                              [--seed S] [--out DIR] [--init MODEL]
 
 The hyperparameters are RL Zoo style: ``train/configs/<algo>.yml`` holds one entry per
 environment id (``n_timesteps``, ``n_envs``, ``policy``, ``env_kwargs`` and the
 algorithm's own arguments, and the zoo's ``normalize``, ``frame_stack``, ``env_wrapper``,
 ``callback``, ``lin_<v>`` schedules and ``policy_kwargs`` strings: see ``agents/zoo.py``);
-flags override it. A hyperparameter file the zoo reads works here as it is. The
+flags override it (``--object`` and ``--execution`` its ``env_kwargs``: ``--execution abstract``
+trains on the cheapest steps, and ``train/evaluate.py`` can then play the model in
+kinematic or physics execution). A hyperparameter file the zoo reads works here as it is. The
 environments run in ``n_envs`` processes (``SubprocVecEnv``). Every ``--eval-freq`` steps a separate environment plays
 ``--eval-episodes`` seeded episodes and the success rate is printed and logged (masked
 PPO is evaluated under the mask); the best model and periodic checkpoints are kept.
@@ -26,7 +29,8 @@ import argparse
 from pathlib import Path
 
 from agents.sb3 import ALGOS, ENV_IDS
-from agents.training import check_config, load_config, model_name, train
+from agents.training import check_config, load_config, model_name, train, with_env_kwargs
+from regrasp_gym.env import EXECUTIONS
 
 CONFIGS = Path(__file__).resolve().parent / "configs"
 
@@ -39,6 +43,8 @@ def main(argv=None) -> Path:
     ap.add_argument("--timesteps", type=int, help="override n_timesteps")
     ap.add_argument("--n-envs", type=int, help="override n_envs: environments in parallel processes")
     ap.add_argument("--object", help="override env_kwargs.object (a built-in object or a mesh file)")
+    ap.add_argument("--execution", choices=EXECUTIONS,
+                    help="override env_kwargs.execution (abstract: the cheapest steps, see README)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/sb3")
     ap.add_argument("--init", help="start from this saved model (for example a behaviour-cloned one)")
@@ -53,8 +59,7 @@ def main(argv=None) -> Path:
             config["n_timesteps"] = args.timesteps
         if args.n_envs is not None:
             config["n_envs"] = args.n_envs
-        if args.object:
-            config["env_kwargs"] = {**(config.get("env_kwargs") or {}), "object": args.object}
+        config = with_env_kwargs(config, object=args.object, execution=args.execution)
         check_config(args.algo, config)
     except ValueError as e:
         ap.exit(2, f"train_sb3: {e}\n")
