@@ -53,7 +53,7 @@ def main(argv=None) -> dict:
     print(f"{args.env}, {args.object}{mode}: {args.episodes} episodes from seed {args.seed}\n")
     print(format_table(table))
     if args.plot:
-        plot(table, args.plot, f"{args.env}, {args.object}, {args.episodes} episodes")
+        plot(table, args.plot, f"{args.env}, {args.object}{mode}, {args.episodes} episodes")
     if args.json:
         Path(args.json).write_text(json.dumps(table, indent=2))
     return table
