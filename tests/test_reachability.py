@@ -26,10 +26,10 @@ def test_a_grasp_is_reached_when_ik_holds_and_each_configuration_keeps_its_clear
         T = table_pose(prep.placements.poses[k], 0.4 * k, WORK_SPOT)
         rows = np.asarray(prep.placements.grasps[k], dtype=int)
         arms = np.array([ARMS[i % 2] for i in range(len(rows))])
-        r = reach_grasps(robot, model, arms, T @ g.poses[rows], g.opening[rows], np.random.default_rng(0),
+        tcp = T @ g.poses[rows]
+        r = reach_grasps(robot, model, arms, tcp, g.opening[rows], np.random.default_rng(0),
                          approach=P.approach, lift=P.lift, max_jump=P.max_branch_jump, seeds=P.ik_seeds,
                          margins=margins)
-        tcp = T @ g.poses[rows]
         goals = (tcp, tcp @ make_pose(None, (-P.approach, 0, 0)), make_pose(None, (0, 0, P.lift)) @ tcp)
         for i in range(len(rows)):
             arm = str(arms[i])
