@@ -228,7 +228,12 @@ class ArmCountPredictor:
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"no arm-count model at {path}")
-        blob = torch.load(path, map_location="cpu", weights_only=True)
+        try:
+            blob = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as e:  # noqa: BLE001 - torch raises many kinds on a file that is not its own
+            raise ValueError(f"{path} is not an arm-count model ({type(e).__name__})") from None
+        if not isinstance(blob, dict) or not {"hidden", "mean", "std", "state"} <= set(blob):
+            raise ValueError(f"{path} is not an arm-count model (train one with train/train_arm_count.py)")
         if blob.get("feature_version") != FEATURE_VERSION or blob.get("features") != list(FEATURES):
             raise ValueError(f"{path} was trained on features of version {blob.get('feature_version')}; this code "
                              f"computes version {FEATURE_VERSION}: train it again (train/train_arm_count.py)")

@@ -16,6 +16,10 @@ from planners.objects import MAX_FACES
 from planners.description import ARMS
 from planners.registry import PLANNERS
 
+from . import arguments as arg
+
+VIDEO_SUFFIXES = (".mp4", ".gif", ".webm", ".mkv", ".avi", ".mov")  # what imageio writes, through ffmpeg or pillow
+
 
 def _demo(args: argparse.Namespace) -> int:
     """Run one expert episode in an environment; show it in the GUI or write a video."""
@@ -36,6 +40,10 @@ def _demo(args: argparse.Namespace) -> int:
         except ImportError:
             print("regrasp demo: --video needs imageio (pip install 'regrasp-gym[video]')", file=sys.stderr)
             return 2
+        try:
+            arg.check_output_file(args.video, VIDEO_SUFFIXES)
+        except ValueError as e:
+            return _fail("demo", str(e))
     render_mode = "human" if args.gui else ("rgb_array" if args.video else None)
     size = {"camera_width": args.size[0], "camera_height": args.size[1]} if args.video else {}
     env = gym.make(args.env, object=args.object, scale=args.scale, render_mode=render_mode, **size)
@@ -51,6 +59,9 @@ def _demo(args: argparse.Namespace) -> int:
             imageio.mimsave(args.video, frames, **kw)
     finally:
         env.close()
+    if args.video and frames and not (Path(args.video).is_file() and Path(args.video).stat().st_size):
+        # imageio's ffmpeg writer reports a file it could not open on stderr without raising.
+        return _fail("demo", f"the video {args.video} was not written")
     out = {**record, "expert": expert, "env": args.env, "object": args.object, "plan": steps}
     if args.video:
         out["video"] = args.video
@@ -435,49 +446,6 @@ def _fail(command: str, message: str) -> int:
     return 2
 
 
-def _integer_at_least(low: int, what: str):
-    """An argparse type: an integer of at least ``low``, named ``what`` in its error."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a {what}, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be a {what}, got {value}")
-        return value
-
-    return parse
-
-
-_seed = _integer_at_least(0, "non-negative integer")  # a random seed
-_count = _integer_at_least(1, "positive integer")  # trials, workers, objects, faces
-
-
-def _finite(text: str) -> float:
-    """A finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not np.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _finite(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
-
-
-def _path(text: str) -> str:
-    """An output path: not empty."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("must not be empty")
-    return text
-
-
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (and exit code 2), with where to look."""
 
@@ -491,17 +459,17 @@ def _task_arguments(p: argparse.ArgumentParser, required: bool = True) -> None:
     whole = "" if required else "; without --init and --goal, the whole object's placement grid"
     p.add_argument("--init", type=int, required=required, help=f"initial placement index (see 'regrasp info'){whole}")
     p.add_argument("--goal", type=int, required=required, help="goal placement index")
-    p.add_argument("--init-yaw", type=_finite, default=0.0,
+    p.add_argument("--init-yaw", type=arg.finite, default=0.0,
                    help="initial yaw about the vertical, in degrees (the Python API takes radians; default 0)")
-    p.add_argument("--goal-yaw", type=_finite, default=0.0, help="goal yaw about the vertical, in degrees (default 0)")
+    p.add_argument("--goal-yaw", type=arg.finite, default=0.0, help="goal yaw about the vertical, in degrees (default 0)")
 
 
 def _mesh_arguments(p: argparse.ArgumentParser, faces: bool = True) -> None:
     """How a named mesh is read: its scale and, where the command loads it itself, the face limit."""
-    p.add_argument("--scale", type=_positive, default=1.0,
+    p.add_argument("--scale", type=arg.positive, default=1.0,
                    help="multiply the mesh (default 1: metres; 0.001 for a mesh in millimetres)")
     if faces:
-        p.add_argument("--max-faces", type=_count, default=MAX_FACES,
+        p.add_argument("--max-faces", type=arg.count, default=MAX_FACES,
                        help=f"refuse meshes with more triangles (default {MAX_FACES:,})")
 
 
@@ -532,11 +500,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--object", default="box_part", help="a built-in object or a mesh file")
     demo.add_argument("--expert", choices=PLANNERS,
                       help="default: single on the single-arm env, mixed on the dual-arm env")
-    demo.add_argument("--seed", type=_seed, default=0)
+    demo.add_argument("--seed", type=arg.seed, default=0)
     _mesh_arguments(demo, faces=False)
-    demo.add_argument("--video", help="write the episode to this video file (.mp4, .gif)")
-    demo.add_argument("--fps", type=_positive, default=10.0, help="video frames per second (default 10)")
-    demo.add_argument("--speedup", type=_positive, default=4.0,
+    demo.add_argument("--video", type=arg.output_path, help=f"write the episode to this video file ({', '.join(VIDEO_SUFFIXES)})")
+    demo.add_argument("--fps", type=arg.positive, default=10.0, help="video frames per second (default 10)")
+    demo.add_argument("--speedup", type=arg.positive, default=4.0,
                       help="video time against robot time at the planned joint speeds (default 4: 4x faster)")
     demo.add_argument("--size", type=_size, default=(320, 240), metavar="WxH", help="video size in pixels (default 320x240)")
     demo.add_argument("--json", action="store_true", help="print JSON")
@@ -552,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--planner", choices=PLANNERS, default="single",
                       help="single-arm table regrasp, dual-arm hand-over, or both in one graph")
     plan.add_argument("--arm", choices=ARMS, default="right", help="the single-arm planner's arm")
-    plan.add_argument("--seed", type=_seed, default=0)
+    plan.add_argument("--seed", type=arg.seed, default=0)
     _mesh_arguments(plan)
     plan.add_argument("--validate", action="store_true", help="play the plan back in pybullet")
     plan.add_argument("--gui", action="store_true", help="with --validate: show it in the pybullet GUI")
@@ -562,28 +530,28 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--objects", nargs="+", default=["t_tube", "l_block", "box_part"],
                      help="built-in objects or mesh files")
     cmp.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
-    cmp.add_argument("--trials", type=_count, help="random-yaw trials per cell (default 100, or 10 with --quick)")
+    cmp.add_argument("--trials", type=arg.count, help="random-yaw trials per cell (default 100, or 10 with --quick)")
     cmp.add_argument("--quick", action="store_true", help="the quick preset: 10 trials per cell")
-    cmp.add_argument("--planner-seeds", type=_count, default=1,
+    cmp.add_argument("--planner-seeds", type=arg.count, default=1,
                      help="plan every trial this many times, each with its own planner seed (default 1)")
     cmp.add_argument("--placements", choices=["stable", "all"], default="stable",
                      help="the grid: the most stable placements (up to --max-placements) or every one")
-    cmp.add_argument("--max-placements", type=_count, default=4, help="the grid's size with --placements stable (default 4)")
-    cmp.add_argument("--workers", type=_count, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
+    cmp.add_argument("--max-placements", type=arg.count, default=4, help="the grid's size with --placements stable (default 4)")
+    cmp.add_argument("--workers", type=arg.count, default=max(1, os.cpu_count() or 1), help="parallel processes or actors")
     cmp.add_argument("--backend", choices=["local", "ray"], default="local")
     cmp.add_argument("--ray-address", help="a running Ray cluster (default: start one on this machine)")
-    cmp.add_argument("--seed", type=_seed, default=0)
+    cmp.add_argument("--seed", type=arg.seed, default=0)
     _mesh_arguments(cmp, faces=False)
-    cmp.add_argument("--out", type=_path, default="compare-results", help="results folder; running again resumes it")
+    cmp.add_argument("--out", type=arg.output_path, default="compare-results", help="results folder; running again resumes it")
     cmp.add_argument("--no-validate", action="store_true", help="trust the planners (no pybullet playback)")
     cmp.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmp.add_argument("--json", action="store_true", help="print a JSON summary")
     cmp.set_defaults(func=_compare)
     objs = sub.add_parser("objects", help="write a procedural family of objects (STL) for learning")
-    objs.add_argument("--family", type=_count, default=18, help="how many objects (the kinds in turn)")
+    objs.add_argument("--family", type=arg.count, default=18, help="how many objects (the kinds in turn)")
     objs.add_argument("--kinds", nargs="+", help="only these kinds, --family of each")
-    objs.add_argument("--seed", type=_seed, default=0)
-    objs.add_argument("--out", type=_path, default="objects", help="folder for the STL and convex-piece OBJ files")
+    objs.add_argument("--seed", type=arg.seed, default=0)
+    objs.add_argument("--out", type=arg.output_path, default="objects", help="folder for the STL and convex-piece OBJ files")
     objs.add_argument("--json", action="store_true", help="print JSON")
     objs.add_argument("--cad-part", action="store_true",
                       help="write the CAD-like part instead: cad_box.stl, in millimetres, with draft and fillets")
@@ -592,14 +560,14 @@ def build_parser() -> argparse.ArgumentParser:
                                            "or for a whole object")
     _task_arguments(choose, required=False)
     choose.add_argument("--model", help="a model file (default: the shipped one)")
-    choose.add_argument("--trials", type=_count, default=10,
+    choose.add_argument("--trials", type=arg.count, default=10,
                         help="for a whole object: random yaws per (initial, goal) cell (default 10)")
-    choose.add_argument("--seed", type=_seed, default=0,
+    choose.add_argument("--seed", type=arg.seed, default=0,
                         help="for a whole object: the yaws' seed; with --abstract-plans: the planners'")
     choose.add_argument("--abstract-plans", action="store_true",
                         help="decide the task by planning it with both modes without RRT (it plans: slower) instead of "
                              "the predictor")
-    choose.add_argument("--plot", type=_path, help="for a whole object: draw the per-cell predictions into this "
+    choose.add_argument("--plot", type=arg.output_path, help="for a whole object: draw the per-cell predictions into this "
                                                    "image file (PNG, SVG, PDF)")
     _mesh_arguments(choose)
     choose.add_argument("--json", action="store_true", help="print JSON")
@@ -609,8 +577,8 @@ def build_parser() -> argparse.ArgumentParser:
     _mesh_arguments(prep)
     prep.set_defaults(func=_prepare)
     hmap = sub.add_parser("handover-map", help="the hand-over position by manipulability and approachability")
-    hmap.add_argument("--out", type=_path, help="draw the map into this image file (PNG, SVG, PDF)")
-    hmap.add_argument("--threshold", type=_positive, default=0.01, help="least manipulability sqrt(det(J J^T)) of an IK solution that counts "
+    hmap.add_argument("--out", type=arg.output_path, help="draw the map into this image file (PNG, SVG, PDF)")
+    hmap.add_argument("--threshold", type=arg.positive, default=0.01, help="least manipulability sqrt(det(J J^T)) of an IK solution that counts "
                                                                      "as approaching (default 0.01)")
     hmap.add_argument("--json", action="store_true", help="print JSON")
     hmap.set_defaults(func=_handover_map)
@@ -619,9 +587,9 @@ def build_parser() -> argparse.ArgumentParser:
     mx.add_argument("--object", required=True, help="a built-in object or a mesh file")
     mx.add_argument("--expert", required=True, choices=PLANNERS, help="single on the single-arm env; dual or mixed on "
                                                                       "the dual-arm env")
-    mx.add_argument("--episodes", type=_count, required=True, help="episodes, on reset seeds SEED, SEED + 1, ...")
-    mx.add_argument("--dataset-id", type=_path, required=True, help="the Minari id, such as regrasp/l_block/single-v0")
-    mx.add_argument("--seed", type=_seed, default=0, help="the first episode's reset seed, and the expert's")
+    mx.add_argument("--episodes", type=arg.count, required=True, help="episodes, on reset seeds SEED, SEED + 1, ...")
+    mx.add_argument("--dataset-id", type=arg.output_path, required=True, help="the Minari id, such as regrasp/l_block/single-v0")
+    mx.add_argument("--seed", type=arg.seed, default=0, help="the first episode's reset seed, and the expert's")
     _mesh_arguments(mx, faces=False)
     mx.add_argument("--overwrite", action="store_true", help="replace a dataset of the same id")
     mx.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -134,6 +134,8 @@ def train(env_id: str, algo: str, config: dict, out, seed: int = 0, eval_freq: i
     config = dict(config)
     entry = check_config(algo, config)
     cls = algo_class(algo)
+    if init is not None and not Path(init).is_file():
+        raise FileNotFoundError(f"no model at {init}")
     extra = [resolve(path)(**kwargs) for path, kwargs in entry.callbacks]
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yml").write_text(yaml.safe_dump({env_id: config}, sort_keys=False))  # as given
@@ -143,11 +145,12 @@ def train(env_id: str, algo: str, config: dict, out, seed: int = 0, eval_freq: i
     env = preprocess_vec_env(env, entry, stats=saved_stats(init, env_id) if init is not None else None)
     tb = str(out / "tb") if importlib.util.find_spec("tensorboard") else None
     if init is not None:
-        if not Path(init).exists():
-            env.close()
-            raise FileNotFoundError(f"no model at {init}")
         # Loaded with the new environments: the saved model may have run another number of them.
-        model = cls.load(init, env=env, device="cpu", tensorboard_log=tb)
+        try:
+            model = cls.load(init, env=env, device="cpu", tensorboard_log=tb)
+        except ValueError as e:  # SB3's word for a file that is not one of its zips, or of other spaces
+            env.close()
+            raise ValueError(f"{init} cannot start this run: {e}") from None
     else:
         model = cls(entry.policy, env, seed=seed, device="cpu", verbose=0, tensorboard_log=tb, **entry.algo_kwargs)
     eval_env = _eval_env(env_id, entry, seed + 10_000)  # episodes apart from the training ones

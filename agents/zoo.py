@@ -277,7 +277,14 @@ def read_entry(entry: Mapping) -> ZooEntry:
     env_kwargs = entry.get("env_kwargs") or {}
     if isinstance(env_kwargs, str):
         env_kwargs = _kwargs(env_kwargs, "env_kwargs")
-    return ZooEntry(n_timesteps=int(entry.get("n_timesteps", 10000)), n_envs=int(entry.get("n_envs", 1)),
+    counts = {}
+    for key, default in (("n_timesteps", 10000), ("n_envs", 1)):
+        value = entry.get(key, default)
+        # The zoo writes n_timesteps as a float (1e6); a fraction or a count below 1 means nothing.
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or value < 1:
+            raise ValueError(f"{key} must be a whole number of at least 1, not {value!r}")
+        counts[key] = int(value)
+    return ZooEntry(n_timesteps=counts["n_timesteps"], n_envs=counts["n_envs"],
                     policy=policy, env_kwargs=dict(env_kwargs), algo_kwargs=kwargs,
                     normalize=_normalize(entry.get("normalize"), entry.get("gamma")),
                     frame_stack=frame_stack, env_wrappers=class_specs(entry.get("env_wrapper"), "env_wrapper"),

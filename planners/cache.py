@@ -15,7 +15,6 @@ import json
 import os
 import sys
 import tempfile
-import zipfile
 from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
@@ -93,7 +92,9 @@ def _read(path: Path, key: str) -> dict | None:
             if str(z["__sha__"]) != _checksum(arrays):
                 return None
             return arrays
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+    except Exception:  # noqa: BLE001 - whatever a damaged file makes numpy or zipfile raise
+        # A flipped bit in an array's header reaches numpy's header parser (tokenize and syntax
+        # errors) or zipfile's flags ("encrypted", an unknown version): any of it means recompute.
         return None
 
 

@@ -24,6 +24,7 @@ shared weights can act on objects it has not seen.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -110,9 +111,17 @@ def _check_options(options, n_placements: int | None) -> dict:
         if key in options:
             y = options[key]
             if isinstance(y, (bool, np.bool_)) or not isinstance(y, (int, float, np.integer, np.floating)) \
-                    or not np.isfinite(y):
+                    or not _finite(y):
                 raise ValueError(f"reset option {key} must be a finite angle in radians, got {y!r}")
     return options
+
+
+def _finite(x) -> bool:
+    """Whether a number is finite as a float (a Python int too large for one is not)."""
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:
+        return False
 
 
 def _action_index(action) -> int | None:
@@ -196,6 +205,17 @@ class RegraspEnv(gym.Env):
             raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         if placements not in ("stable", "all"):
             raise ValueError("placements must be 'stable' or 'all'")
+        for name, value in (("yaw_bins", yaw_bins), ("max_placements", max_placements),
+                            ("handover_subdivisions", handover_subdivisions), ("handover_spins", handover_spins),
+                            ("camera_width", camera_width), ("camera_height", camera_height)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name} must be a whole number of at least 1, got {value!r}")
+        # A non-finite penalty would make rewards infinite or NaN (inf * 0 in compute_reward).
+        if not (isinstance(failure_penalty, (int, float, np.number)) and np.isfinite(failure_penalty)
+                and failure_penalty >= 0):
+            raise ValueError(f"failure_penalty must be a finite number of at least 0, got {failure_penalty!r}")
+        if not (isinstance(mass, (int, float, np.number)) and np.isfinite(mass) and mass > 0):
+            raise ValueError(f"mass must be a finite number of kilograms above 0, got {mass!r}")
         self.arms = tuple(arms)
         for a in self.arms:
             check_arm(a)

@@ -60,6 +60,11 @@ def test_an_object_without_placements_is_one_line_everywhere(sphere, capsys, pre
     (["plan", "l_block", "--init", "0", "--goal", "1", "--max-faces", "10"], "more than the limit of 10"),
     (["info", "box_part", "--max-faces", "10"], "raise the limit"),
     (["plan", "l_block", "--planner", "quad", "--init", "0", "--goal", "1"], "invalid choice"),
+    # A video path that cannot be written is refused before the episode, not after (imageio's
+    # ffmpeg writer only reports it on stderr, and the demo used to say it had written it).
+    (["demo", "--object", "l_block", "--video", "/proc/regrasp_demo.mp4"], "cannot be written"),
+    (["demo", "--object", "l_block", "--video", "demo.xyz"], "must end in one of .mp4"),
+    (["demo", "--object", "l_block", "--video", "."], "must end in one of"),
 ])
 def test_bad_arguments_are_one_line_and_exit_2(argv, says, capsys, prepared):
     assert main(argv) == 2
@@ -76,6 +81,72 @@ def test_a_bad_mesh_and_a_file_for_a_folder_are_one_line(tmp_path, capsys, prepa
                  ["objects", "--family", "1", "--out", str(tmp_path / "a_file")]):
         assert main(argv) == 2
         _one_line(capsys)
+
+
+def test_a_file_that_is_not_an_arm_count_model_is_one_line(tmp_path, capsys):
+    import torch
+
+    empty, text, other = tmp_path / "empty.pt", tmp_path / "text.pt", tmp_path / "list.pt"
+    empty.write_bytes(b"")
+    text.write_text("not a model")
+    torch.save([1, 2], other)
+    for path in (empty, text, other, tmp_path):
+        assert main(["choose", "l_block", "--init", "0", "--goal", "1", "--model", str(path)]) == 2, path
+        assert "is not an arm-count model" in _one_line(capsys), path
+
+
+@pytest.mark.parametrize("script,argv,says", [
+    ("train_sb3", ["--env", "SingleArmRegrasp-v0", "--algo", "ppo", "--n-envs", "0"], "--n-envs: must be a positive"),
+    ("train_sb3", ["--env", "SingleArmRegrasp-v0", "--algo", "ppo", "--timesteps", "-5"], "--timesteps: must be a"),
+    ("train_sb3", ["--env", "SingleArmRegrasp-v0", "--algo", "ppo", "--eval-freq", "0"], "--eval-freq: must be a"),
+    ("train_bc", ["--env", "SingleArmRegrasp-v0", "--finetune", "-1"], "--finetune: must be a non-negative"),
+    ("evaluate", ["--env", "SingleArmRegrasp-v0", "--episodes", "-1"], "--episodes: must be a positive"),
+    ("train_multi_object", ["--epochs", "0"], "--epochs: must be a positive"),
+])
+def test_the_training_scripts_refuse_bad_counts(train_script, script, argv, says, capsys):
+    with pytest.raises(SystemExit) as e:
+        train_script(script).main(argv)
+    assert e.value.code == 2 and says in capsys.readouterr().err
+
+
+def test_evaluation_outputs_are_checked_before_the_episodes(train_script, tmp_path, capsys, monkeypatch):
+    import agents.evaluation
+
+    def refuse(*a, **k):
+        raise AssertionError("the episodes ran before the outputs were checked")
+
+    main_ = train_script("evaluate").main
+    # The script's own name for evaluate, as it imported it.
+    monkeypatch.setitem(main_.__globals__, "evaluate", refuse)
+    assert agents.evaluation.evaluate is not refuse
+    for argv, says in ((["--json", "/proc/regrasp_table.json"], "cannot be written"),
+                       (["--plot", str(tmp_path / "table.xyz")], "must end in one of"),
+                       (["--plot", str(tmp_path / "nowhere" / "table.png")], "no folder")):
+        with pytest.raises(SystemExit) as e:
+            main_(["--env", "SingleArmRegrasp-v0", "--episodes", "1", *argv])
+        assert e.value.code == 2 and says in capsys.readouterr().err, argv
+    assert not list(tmp_path.iterdir())  # and nothing was left behind
+
+
+def test_a_model_to_start_from_that_is_not_one_is_one_line_and_writes_nothing(train_script, tmp_path, capsys):
+    for init, says in ((tmp_path / "missing.zip", "no model at"), (tmp_path, "no model at")):
+        with pytest.raises(SystemExit) as e:
+            train_script("train_sb3").main(["--env", "SingleArmRegrasp-v0", "--algo", "ppo", "--object", "l_block",
+                                            "--init", str(init), "--out", str(tmp_path / "run")])
+        assert e.value.code == 2 and says in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("kwargs,says", [
+    ({"failure_penalty": float("inf")}, "failure_penalty"), ({"failure_penalty": float("nan")}, "failure_penalty"),
+    ({"failure_penalty": -1.0}, "failure_penalty"), ({"mass": float("nan")}, "mass"), ({"mass": -1.0}, "mass"),
+    ({"mass": 0}, "mass"), ({"max_placements": 0}, "max_placements"), ({"yaw_bins": 0}, "yaw_bins"),
+    ({"yaw_bins": 2.5}, "yaw_bins"), ({"handover_spins": 0}, "handover_spins"), ({"camera_width": 0}, "camera_width"),
+])
+def test_bad_constructor_arguments_raise_value_error_naming_them(kwargs, says):
+    # A non-finite penalty would make rewards NaN (inf times a zero), a bad count an empty grid deep inside.
+    with pytest.raises(ValueError, match=says):
+        gym.make("SingleArmRegrasp-v0", object="l_block", execution="abstract", **kwargs)
 
 
 def test_the_gui_without_a_display_is_one_line(capsys, monkeypatch, prepared):
@@ -99,6 +170,7 @@ def env(prepared):
     ({"init_placement": 1.7}, "init_placement"), ({"goal_placement": True}, "goal_placement"),
     ({"goal_placement": "1"}, "goal_placement"), ({"init_placement": 99}, "init_placement"),
     ({"init_yaw": "0"}, "init_yaw"), ({"goal": 1}, "goal"),
+    ({"init_yaw": 2 ** 1100}, "init_yaw"),  # an int too large for a float
 ])
 def test_bad_reset_options_raise_value_error_naming_the_key(env, options, key):
     with pytest.raises(ValueError, match=key):

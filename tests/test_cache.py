@@ -138,3 +138,23 @@ def test_an_unwritable_cache_only_costs_the_recomputation(tmp_path, monkeypatch,
     again = prepare_object(obj)
     assert not again.loaded and np.array_equal(again.grasps.poses, prepare_object(obj).grasps.poses)
     assert all(f.read_bytes() == b"corrupt" for f in read_only.glob("*.npz"))
+
+
+def test_every_single_bit_flip_in_an_entry_is_recomputed(tmp_path, monkeypatch):
+    # A flipped bit in a zip or array header reaches numpy's header parser or zipfile's flags,
+    # which raise tokenize, syntax, NotImplemented or runtime errors: each must read as corrupt.
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))
+    arrays = {"x": np.arange(12.0).reshape(3, 4), "names": np.array(["a", "b"])}
+    cached("t", "mesh", {}, lambda: arrays)
+    path = next(tmp_path.glob("t-*.npz"))
+    original = path.read_bytes()
+    for offset in range(len(original)):
+        data = bytearray(original)
+        data[offset] ^= 1 << (offset % 8)  # every byte, each bit position in turn
+        path.write_bytes(bytes(data))
+        got, loaded = cached("t", "mesh", {}, lambda: arrays)
+        # A bit that matters is recomputed and the entry rewritten; one that does not (a
+        # header's padding, a timestamp) loads the same arrays.
+        assert set(got) == set(arrays) and all(np.array_equal(got[k], arrays[k]) for k in arrays), offset
+        if not loaded:
+            assert cached("t", "mesh", {}, lambda: arrays)[1], offset

@@ -25,6 +25,7 @@ import argparse
 import json
 from pathlib import Path
 
+from agents import arguments as arg
 from agents.evaluation import evaluate, format_table, parse_spec, plot
 from agents.sb3 import ALGOS, ENV_IDS
 from regrasp_gym.env import EXECUTIONS
@@ -35,15 +36,20 @@ def main(argv=None) -> dict:
     ap.add_argument("--env", required=True, choices=ENV_IDS)
     ap.add_argument("--object", default="t_tube")
     ap.add_argument("--execution", choices=EXECUTIONS, help="the environment's execution (default: kinematic)")
-    ap.add_argument("--episodes", type=int, default=50)
-    ap.add_argument("--seed", type=int, default=1000, help="first episode seed (training uses 0 up)")
+    ap.add_argument("--episodes", type=arg.count, default=50)
+    ap.add_argument("--seed", type=arg.seed, default=1000, help="first episode seed (training uses 0 up)")
     ap.add_argument("--policies", nargs="+", default=["expert", "random"])
     ap.add_argument("--algo", choices=ALGOS, help="the saved models' algorithm (default: from the file name or zip)")
     ap.add_argument("--sample", action="store_true", help="models sample their actions (default: most probable)")
-    ap.add_argument("--plot")
-    ap.add_argument("--json")
+    ap.add_argument("--plot", type=arg.output_path, help="draw the table into this figure file")
+    ap.add_argument("--json", type=arg.output_path, help="write the table to this JSON file")
     args = ap.parse_args(argv)
     try:
+        # Before the episodes, which a path that cannot be written would waste.
+        if args.plot:
+            arg.check_output_file(args.plot, arg.figure_suffixes())
+        if args.json:
+            arg.check_output_file(args.json)
         env_kwargs = {"object": args.object} | ({"execution": args.execution} if args.execution else {})
         table = evaluate(args.env, args.policies, args.episodes, args.seed, env_kwargs, args.algo,
                          sampled=[parse_spec(p)[0] for p in args.policies] if args.sample else ())

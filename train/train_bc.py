@@ -21,6 +21,7 @@ import argparse
 from pathlib import Path
 
 from agents import EXPERTS
+from agents import arguments as arg
 from agents.sb3 import ENV_IDS
 from agents.training import check_clone_config, clone, load_config, train, with_env_kwargs
 from regrasp_gym.env import EXECUTIONS
@@ -35,10 +36,10 @@ def main(argv=None) -> Path:
     ap.add_argument("--object", help="override env_kwargs.object")
     ap.add_argument("--execution", choices=EXECUTIONS,
                     help="override env_kwargs.execution for the expert's episodes and any fine-tuning")
-    ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--epochs", type=int, default=200)
-    ap.add_argument("--finetune", type=int, default=0, help="steps of masked PPO after cloning")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--episodes", type=arg.count, default=20)
+    ap.add_argument("--epochs", type=arg.count, default=200)
+    ap.add_argument("--finetune", type=arg.natural, default=0, help="steps of masked PPO after cloning")
+    ap.add_argument("--seed", type=arg.seed, default=0)
     ap.add_argument("--out", default="runs/bc")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)

@@ -28,6 +28,7 @@ import sys
 import time
 from pathlib import Path
 
+from agents import arguments as arg
 from agents.evaluation import evaluate, format_table, parse_spec
 from agents.sb3 import ENV_IDS
 from agents.training import check_clone_config, clone, load_config, train
@@ -53,21 +54,19 @@ def slots(paths: list[str]) -> dict:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="SingleArmRegrasp-v0", choices=ENV_IDS)
-    ap.add_argument("--family", type=int, default=44, help="objects in the family, held-out ones included")
-    ap.add_argument("--held-out", type=int, default=11, help="the family's last objects, never trained on")
-    ap.add_argument("--episodes", type=int, default=120, help="expert episodes to clone from")
-    ap.add_argument("--epochs", type=int, default=60)
-    ap.add_argument("--finetune", type=int, default=4000, help="steps of masked PPO after cloning (0: none)")
-    ap.add_argument("--eval-episodes", type=int, default=60)
+    ap.add_argument("--family", type=arg.count, default=44, help="objects in the family, held-out ones included")
+    ap.add_argument("--held-out", type=arg.count, default=11, help="the family's last objects, never trained on")
+    ap.add_argument("--episodes", type=arg.count, default=120, help="expert episodes to clone from")
+    ap.add_argument("--epochs", type=arg.count, default=60)
+    ap.add_argument("--finetune", type=arg.natural, default=4000, help="steps of masked PPO after cloning (0: none)")
+    ap.add_argument("--eval-episodes", type=arg.count, default=60)
     ap.add_argument("--eval-execution", default="kinematic", choices=["abstract", "kinematic", "physics"])
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=arg.seed, default=0)
     ap.add_argument("--out", default="runs/multi-object")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     if not 1 <= args.held_out < args.family:
         ap.error("--held-out must be at least 1 and leave some of --family to train on")
-    if min(args.episodes, args.epochs, args.eval_episodes) < 1 or args.finetune < 0:
-        ap.error("--episodes, --epochs and --eval-episodes must be at least 1, --finetune at least 0")
     out = Path(args.out)
     try:
         (out / "objects").mkdir(parents=True, exist_ok=True)

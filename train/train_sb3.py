@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents import arguments as arg
 from agents.sb3 import ALGOS, ENV_IDS
 from agents.training import check_config, load_config, model_name, train, with_env_kwargs
 from regrasp_gym.env import EXECUTIONS
@@ -40,17 +41,17 @@ def main(argv=None) -> Path:
     ap.add_argument("--env", required=True, choices=ENV_IDS)
     ap.add_argument("--algo", required=True, choices=ALGOS)
     ap.add_argument("--config", help="a YAML of hyperparameters per environment id (default train/configs/<algo>.yml)")
-    ap.add_argument("--timesteps", type=int, help="override n_timesteps")
-    ap.add_argument("--n-envs", type=int, help="override n_envs: environments in parallel processes")
+    ap.add_argument("--timesteps", type=arg.count, help="override n_timesteps")
+    ap.add_argument("--n-envs", type=arg.count, help="override n_envs: environments in parallel processes")
     ap.add_argument("--object", help="override env_kwargs.object (a built-in object or a mesh file)")
     ap.add_argument("--execution", choices=EXECUTIONS,
                     help="override env_kwargs.execution (abstract: the cheapest steps, see README)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=arg.seed, default=0)
     ap.add_argument("--out", default="runs/sb3")
     ap.add_argument("--init", help="start from this saved model (for example a behaviour-cloned one)")
-    ap.add_argument("--eval-freq", type=int, default=2000, help="environment steps between evaluations")
-    ap.add_argument("--eval-episodes", type=int, default=20)
-    ap.add_argument("--checkpoint-freq", type=int, default=10000)
+    ap.add_argument("--eval-freq", type=arg.count, default=2000, help="environment steps between evaluations")
+    ap.add_argument("--eval-episodes", type=arg.count, default=20)
+    ap.add_argument("--checkpoint-freq", type=arg.count, default=10000)
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -63,8 +64,11 @@ def main(argv=None) -> Path:
         check_config(args.algo, config)
     except ValueError as e:
         ap.exit(2, f"train_sb3: {e}\n")
-    train(args.env, args.algo, config, args.out, args.seed, args.eval_freq, args.eval_episodes,
-          args.checkpoint_freq, not args.no_progress, args.init)
+    try:
+        train(args.env, args.algo, config, args.out, args.seed, args.eval_freq, args.eval_episodes,
+              args.checkpoint_freq, not args.no_progress, args.init)
+    except (FileNotFoundError, ValueError) as e:  # a model to start from that is missing or not one
+        ap.exit(2, f"train_sb3: {e}\n")
     path = Path(args.out) / f"{model_name(args.algo, args.env)}.zip"
     print(f"model in {path}")
     return path
