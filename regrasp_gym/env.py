@@ -256,11 +256,8 @@ class RegraspEnv(gym.Env):
             # Headless machines (CI, clusters) still make 'human' envs, as Gymnasium's checker does: no window.
             gym.logger.warn("render_mode='human' needs a display (DISPLAY is not set): running without a window")
             gui = False
-        self.world = World(gui=gui, camera=Camera(width=camera_width, height=camera_height))
-        self._load_body()
-        self.player = Player(self.world, self.prepared.grasps, "object",
-                             physics=execution == "physics", grasp=grasp, friction=friction)
-        self.player.on_waypoint = self._motion_frame
+        self._gui, self._grasp, self._friction = gui, grasp, friction
+        self._new_world(Camera(width=camera_width, height=camera_height))
         self._frames = None  # (sink, period in robot seconds) while frames are recorded
         self._next_frame = 0.0  # robot time (s) of the next frame, kept across steps so that none repeats
         self._robot = self.planner.start_state()
@@ -314,6 +311,16 @@ class RegraspEnv(gym.Env):
             self._load_body()
             self.player.use_object(self.prepared.grasps)
 
+    def _new_world(self, camera: Camera) -> None:
+        """A fresh simulation (the old one closed) with the current object loaded, and its player."""
+        if getattr(self, "world", None) is not None:
+            self.world.close()
+        self.world = World(gui=self._gui, camera=camera)
+        self._load_body()
+        self.player = Player(self.world, self.prepared.grasps, "object", physics=self.execution == "physics",
+                             grasp=self._grasp, friction=self._friction)
+        self.player.on_waypoint = self._motion_frame
+
     def _load_body(self) -> None:
         obj = self.prepared.object
         self.world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
@@ -355,6 +362,12 @@ class RegraspEnv(gym.Env):
             k = k if chosen is None else chosen
             options = _check_options(options, len(self._setups[k].prepared.placements))
             self._setup(k)
+        if seed is not None and self.execution != "abstract" and not self._gui:
+            # Bullet keeps contact points and sleep timers that a teleport does not clear, and the
+            # settles replay them: a seeded episode after others drifted by 1e-5 m from the same
+            # episode in a new environment. A new simulation (a few ms) makes the seed the whole
+            # story; unseeded resets, which go on from the episodes before anyway, keep theirs.
+            self._new_world(self.world.camera)
         self.episode += 1
         self.last_failure = ""
         self._ended = False

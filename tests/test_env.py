@@ -109,6 +109,31 @@ def test_the_task_before_reset_says_to_reset(prepared):
         env.close()
 
 
+def test_a_seeded_episode_is_the_same_after_other_episodes(prepared):
+    # Bullet's contact points and sleep timers outlive a teleport: before a seeded reset made a new
+    # simulation, this episode's settled poses came out 1.6e-5 m apart after another episode.
+    def episode(env, seed):
+        rng = np.random.default_rng(seed)
+        obs, _ = env.reset(seed=seed)
+        trace = [obs]
+        for _ in range(12):
+            obs, _, terminated, truncated, _ = env.step(int(rng.choice(np.flatnonzero(env.unwrapped.action_masks()))))
+            trace.append(obs)
+            if terminated or truncated:
+                break
+        return trace
+
+    fresh, used = (gym.make("SingleArmRegrasp-v0", object="box_part") for _ in range(2))
+    try:
+        episode(used, 3)
+        for a, b in zip(episode(fresh, 2), episode(used, 2), strict=True):
+            for k in a:
+                np.testing.assert_array_equal(a[k], b[k])
+    finally:
+        fresh.close()
+        used.close()
+
+
 @pytest.mark.parametrize("name", ENVS)
 def test_same_seed_same_episode(name, prepared, handovers):
     runs = []
@@ -214,7 +239,7 @@ def test_make_close_cycles_leak_nothing(prepared):
 
     def connections():
         # pybullet hands out increasing client ids; a leak leaves earlier ones connected.
-        return sum(pb.isConnected(physicsClientId=i) for i in range(400))
+        return sum(pb.isConnected(physicsClientId=i) for i in range(2000))
 
     before_conn = connections()
     env = gym.make("SingleArmRegrasp-v0", object="l_block")
