@@ -317,8 +317,9 @@ class RegraspEnv(gym.Env):
             self.world.close()
         self.world = World(gui=self._gui, camera=camera)
         self._load_body()
+        # Every reset settles the object where its task puts it: nothing to settle before.
         self.player = Player(self.world, self.prepared.grasps, "object", physics=self.execution == "physics",
-                             grasp=self._grasp, friction=self._friction)
+                             grasp=self._grasp, friction=self._friction, settle=False)
         self.player.on_waypoint = self._motion_frame
 
     def _load_body(self) -> None:

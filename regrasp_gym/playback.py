@@ -76,7 +76,7 @@ class Player:
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = RESOLUTION, settle_steps: int = 240,
                  physics: bool = False, speed: float = 0.5, grasp: str = "fixed", grip_force: float = GRIP_FORCE,
-                 friction: float = 0.5):
+                 friction: float = 0.5, settle: bool = True):
         if grasp not in GRASPS:
             raise ValueError(f"grasp must be one of {GRASPS}, got {grasp!r}")
         if grasp == "friction" and not physics:
@@ -92,7 +92,7 @@ class Player:
         self.friction = friction
         self.on_waypoint = None  # called after every waypoint (to record frames, say); ``clock`` says when
         self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
-        self.reset()
+        self.reset(settle)  # a caller that resets (and settles) again at once can save the first settle
 
     def use_object(self, grasps) -> None:
         """Play a new object, loaded into the world under the same name, with its grasps (call ``reset`` next)."""
