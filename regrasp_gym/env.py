@@ -211,10 +211,10 @@ class RegraspEnv(gym.Env):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be a whole number of at least 1, got {value!r}")
         # A non-finite penalty would make rewards infinite or NaN (inf * 0 in compute_reward).
-        if not (isinstance(failure_penalty, (int, float, np.number)) and np.isfinite(failure_penalty)
+        if not (isinstance(failure_penalty, (int, float, np.number)) and _finite(failure_penalty)
                 and failure_penalty >= 0):
             raise ValueError(f"failure_penalty must be a finite number of at least 0, got {failure_penalty!r}")
-        if not (isinstance(mass, (int, float, np.number)) and np.isfinite(mass) and mass > 0):
+        if not (isinstance(mass, (int, float, np.number)) and _finite(mass) and mass > 0):
             raise ValueError(f"mass must be a finite number of kilograms above 0, got {mass!r}")
         self.arms = tuple(arms)
         for a in self.arms:
@@ -366,8 +366,8 @@ class RegraspEnv(gym.Env):
         if seed is not None and self.execution != "abstract" and not self._gui:
             # Bullet keeps contact points and sleep timers that a teleport does not clear, and the
             # settles replay them: a seeded episode after others drifted by 1e-5 m from the same
-            # episode in a new environment. A new simulation (a few ms) makes the seed the whole
-            # story; unseeded resets, which go on from the episodes before anyway, keep theirs.
+            # episode in a new environment. A new simulation (a World's making, tens of ms) makes
+            # the seed the whole story; unseeded resets, which go on from the episodes before, keep theirs.
             self._new_world(self.world.camera)
         self.episode += 1
         self.last_failure = ""
