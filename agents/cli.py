@@ -208,6 +208,13 @@ def _handover_map(args: argparse.Namespace) -> int:
     from planners.handover import HandoverParams, handover_map
 
     params = HandoverParams(min_manipulability=args.threshold)
+    if args.out:
+        try:
+            arg.check_output_file(args.out, arg.figure_suffixes())
+        except ImportError:
+            print("regrasp handover-map: --out needs matplotlib, a dependency of regrasp-gym "
+                  "(pip install matplotlib)", file=sys.stderr)
+            return 2
     t = time.perf_counter()
     hmap = handover_map(params=params)
     seconds = time.perf_counter() - t
@@ -217,11 +224,7 @@ def _handover_map(args: argparse.Namespace) -> int:
               "rotations_per_point": int(hmap.manipulability.shape[1] * hmap.manipulability.shape[2]),
               "grid_points": int(nx * nz), "threshold": params.min_manipulability, "seconds": round(seconds, 3)}
     if args.out:
-        try:
-            _draw_handover_map(hmap, args.out)
-        except ImportError:
-            print("regrasp handover-map: --out needs matplotlib, a dependency of regrasp-gym (pip install matplotlib)", file=sys.stderr)
-            return 2
+        _draw_handover_map(hmap, args.out)
         report["figure"] = args.out
     if args.json:
         print(json.dumps(report, indent=2))
@@ -348,6 +351,8 @@ def _choose(args: argparse.Namespace) -> int:
             raise ValueError("--plot draws a whole object's grid: leave out --init and --goal")
         if args.abstract_plans and args.init is None:
             raise ValueError("--abstract-plans decides one task: give --init and --goal")
+        if args.plot:  # before the predictions, which take seconds
+            arg.check_output_file(_figure_path(args.plot), arg.figure_suffixes())
         obj = load_object(args.object, scale=args.scale, max_faces=args.max_faces)
         if args.abstract_plans:  # no predictor: the planners alone
             return _choose_by_abstract_plans(args, obj)
@@ -396,11 +401,8 @@ def _choose_object(args: argparse.Namespace, model, obj) -> int:
     answer = choose_object(model, obj, trials=args.trials, seed=args.seed)
     answer["object"] = args.object
     if args.plot:
-        try:
-            written = choice_figure(answer, model.context(obj).prepared, Path(args.plot).with_suffix(""),
-                                    suffixes=(Path(args.plot).suffix or ".png",))
-        except (OSError, ValueError) as e:
-            raise ValueError(f"cannot draw into {args.plot}: {e}") from None
+        figure = _figure_path(args.plot)
+        written = choice_figure(answer, model.context(obj).prepared, figure.with_suffix(""), suffixes=(figure.suffix,))
         answer["figure"] = str(written[0])
     if args.json:
         print(json.dumps(answer, indent=2))
@@ -410,6 +412,12 @@ def _choose_object(args: argparse.Namespace, model, obj) -> int:
           f"{100 * answer['single']['success_rate']:.0f}%, dual {100 * answer['dual']['success_rate']:.0f}%)"
           + (f"; figure in {answer['figure']}" if args.plot else ""))
     return 0
+
+
+def _figure_path(text: str) -> Path:
+    """A figure's file: the path given, as a PNG if it has no suffix."""
+    path = Path(text)
+    return path if path.suffix else path.with_suffix(".png")
 
 
 def _export_minari(args: argparse.Namespace) -> int:

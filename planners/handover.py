@@ -107,7 +107,14 @@ class HandoverMap:
 
     @property
     def best(self) -> int:
-        return int(np.argmax(self.approachability))
+        """The index of the grid point of highest approachability. Raises ValueError when no point is
+        approached at all (a threshold above every manipulability), where any choice would be arbitrary."""
+        count = self.approachability
+        if not count.any():
+            raise ValueError(f"no grid point is approached by any (arm, rotation) pair with a manipulability "
+                             f"above {self.threshold:g} (the largest is {self.manipulability.max():.3g}): "
+                             "lower the threshold")
+        return int(np.argmax(count))
 
     @property
     def position(self) -> np.ndarray:

@@ -110,6 +110,8 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
                         "first (trimesh's simplify_quadric_decimation, Blender's Decimate) or raise the limit "
                         "(max_faces=, --max-faces)")
     if scale != 1.0:
+        # Checked before scaling: trimesh's normals overflow for a scale far off (1e300).
+        _check_extent(scale * float(np.max(np.ptp(np.asarray(mesh.vertices, dtype=float), axis=0))), label)
         mesh.apply_scale(scale)
         pieces = [p.copy().apply_scale(scale) for p in pieces] if pieces is not None else None
     mesh, repairs = validate_mesh(mesh, label)
@@ -129,6 +131,17 @@ def _read(path: Path) -> trimesh.Trimesh:
     return loaded
 
 
+def _check_extent(extent: float, label: str) -> None:
+    """MeshError unless a mesh ``extent`` metres across (its bounding box's longest side) is of an object's size."""
+    if extent > MAX_EXTENT:
+        hint = " It looks like millimetres: load it with scale=0.001." if 5 <= extent <= 1000 else ""
+        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (more than "
+                        f"{MAX_EXTENT} m).{hint}")
+    if extent < MIN_EXTENT:
+        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (less than {MIN_EXTENT} m)."
+                        f" Is it in another unit?")
+
+
 def validate_mesh(mesh: trimesh.Trimesh, label: str = "mesh") -> tuple[trimesh.Trimesh, list[str]]:
     """A clean copy of the mesh and the repairs made, or MeshError naming what is wrong."""
     v = np.asarray(mesh.vertices, dtype=float)
@@ -137,6 +150,8 @@ def validate_mesh(mesh: trimesh.Trimesh, label: str = "mesh") -> tuple[trimesh.T
     bad = ~np.all(np.isfinite(v), axis=1)
     if bad.any():
         raise MeshError(f"{label}: {int(bad.sum())} vertices are NaN or infinite")
+    # Before any area or normal is computed, which would overflow for a mesh in the wrong unit.
+    _check_extent(float(np.max(np.ptp(v, axis=0))), label)
     mesh = trimesh.Trimesh(v, np.asarray(mesh.faces), process=True)  # merges duplicate vertices
     repairs = []
     areas = mesh.area_faces
@@ -144,14 +159,6 @@ def validate_mesh(mesh: trimesh.Trimesh, label: str = "mesh") -> tuple[trimesh.T
     if degenerate.any():
         raise MeshError(f"{label}: {int(degenerate.sum())} degenerate (zero-area) faces; "
                         f"remove them or re-export the mesh")
-    extent = float(np.max(mesh.extents))
-    if extent > MAX_EXTENT:
-        hint = " It looks like millimetres: load it with scale=0.001." if 5 <= extent <= 1000 else ""
-        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (more than "
-                        f"{MAX_EXTENT} m).{hint}")
-    if extent < MIN_EXTENT:
-        raise MeshError(f"{label}: implausible scale, the mesh is {extent:g} m across (less than {MIN_EXTENT} m)."
-                        f" Is it in another unit?")
     if not mesh.is_watertight:
         fixed = mesh.copy()
         trimesh.repair.fill_holes(fixed)

@@ -251,19 +251,23 @@ def read_results(path: Path) -> list[dict]:
     path = Path(path)
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames is None:
-            return []
-        if tuple(reader.fieldnames) not in (COLUMNS, _SINGLE_SEED_COLUMNS):
-            raise ValueError(f"{path} is not a results table of this version (columns {reader.fieldnames})")
-        single_seed = tuple(reader.fieldnames) == _SINGLE_SEED_COLUMNS
-        rows, seen = [], set()
-        for r in (_parse({**row, "repeat": "0"} if single_seed else row) for row in reader):
-            if r is not None and (key := tuple(r[k] for k in KEY)) not in seen:
-                seen.add(key)
-                rows.append(r)
-        return rows
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames is None:
+                return []
+            if tuple(reader.fieldnames) not in (COLUMNS, _SINGLE_SEED_COLUMNS):
+                raise ValueError(f"{path} is not a results table of this version (columns {reader.fieldnames})")
+            single_seed = tuple(reader.fieldnames) == _SINGLE_SEED_COLUMNS
+            rows, seen = [], set()
+            for r in (_parse({**row, "repeat": "0"} if single_seed else row) for row in reader):
+                if r is not None and (key := tuple(r[k] for k in KEY)) not in seen:
+                    seen.add(key)
+                    rows.append(r)
+            return rows
+    except (csv.Error, UnicodeDecodeError) as e:  # not text, or a field no run writes (hand-made damage)
+        raise ValueError(f"{path} cannot be read as a results table ({e}); use another --out, or delete the "
+                         "folder to start over") from None
 
 
 def wanted_rows(rows: list[dict], config: CompareConfig) -> list[dict]:

@@ -56,7 +56,13 @@ def test_an_object_without_placements_is_one_line_everywhere(sphere, capsys, pre
     (["compare", "--out", ""], "--out: must not be empty"),
     (["objects", "--out", ""], "--out: must not be empty"),
     (["objects", "--out", "/proc/regrasp/objects"], "cannot use"),
-    (["handover-map", "--out", "/proc/regrasp/map.png"], "cannot use"),
+    (["handover-map", "--out", "/proc/regrasp/map.png"], "no folder /proc/regrasp"),
+    # Figures are checked before the work that fills them, not after it.
+    (["handover-map", "--out", "/proc/map.png"], "cannot be written"),
+    (["handover-map", "--out", "map.xyz"], "must end in one of"),
+    (["handover-map", "--threshold", "1e9"], "no grid point is approached"),
+    (["choose", "l_block", "--plot", "/proc/cells.png"], "cannot be written"),
+    (["choose", "l_block", "--plot", "cells.xyz"], "must end in one of"),
     (["plan", "l_block", "--init", "0", "--goal", "1", "--max-faces", "10"], "more than the limit of 10"),
     (["info", "box_part", "--max-faces", "10"], "raise the limit"),
     (["plan", "l_block", "--planner", "quad", "--init", "0", "--goal", "1"], "invalid choice"),
@@ -68,6 +74,13 @@ def test_an_object_without_placements_is_one_line_everywhere(sphere, capsys, pre
 ])
 def test_bad_arguments_are_one_line_and_exit_2(argv, says, capsys, prepared):
     assert main(argv) == 2
+    assert says in _one_line(capsys)
+
+
+@pytest.mark.filterwarnings("error")  # numpy's overflow warnings, which used to come before the message
+@pytest.mark.parametrize("scale,says", [("1e300", "8e+298 m across (more than"), ("1e-300", "8e-302 m across (less than")])
+def test_a_scale_far_off_is_one_line_without_warnings(scale, says, capsys, prepared):
+    assert main(["info", "box_part", "--scale", scale]) == 2
     assert says in _one_line(capsys)
 
 

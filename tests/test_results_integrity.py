@@ -45,6 +45,19 @@ def test_a_table_without_its_configuration_is_refused(tmp_path, capsys, prepared
         assert (tmp_path / RESULTS).read_text() == before
 
 
+def test_a_damaged_table_is_refused_in_one_line_and_kept(tmp_path, capsys, prepared):
+    assert _compare(tmp_path, "--trials", "2") == 0
+    capsys.readouterr()  # the first run's progress, if it filled the cache
+    good = (tmp_path / RESULTS).read_bytes()
+    # Bytes that are not UTF-8, and a field longer than the csv module reads (no run writes either).
+    for damage in (bytes(range(128, 256)), b'"' + b"x" * 200_000 + b'"\n'):
+        (tmp_path / RESULTS).write_bytes(good + damage)
+        assert _compare(tmp_path, "--trials", "3") == 2
+        err = _one_line(capsys)
+        assert str(tmp_path / RESULTS) in err and "cannot be read as a results table" in err, err
+        assert (tmp_path / RESULTS).read_bytes() == good + damage
+
+
 def test_a_second_run_on_a_folder_in_use_is_refused_and_the_table_kept(tmp_path, capsys, prepared):
     assert _compare(tmp_path, "--trials", "2") == 0
     before = (tmp_path / RESULTS).read_text()
