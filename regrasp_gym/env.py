@@ -275,8 +275,9 @@ class RegraspEnv(gym.Env):
         self.last_failure = ""
 
     # -- objects ------------------------------------------------------------------------------
-    def _setup(self, k: int) -> None:
-        """Make object k the current one: its planner (built on first use), sites and candidates."""
+    def _setup(self, k: int, load: bool = True) -> None:
+        """Make object k the current one: its planner (built on first use), sites and candidates, and (if
+        ``load``; not when a new simulation follows, which loads it) its body in the simulation."""
         o = self._setups[k]
         if o.planner is None:
             o.planner = make_planner("dual" if self.dual else "single", o.prepared, arm=self.arms[0],
@@ -306,7 +307,7 @@ class RegraspEnv(gym.Env):
                                          transit="jump" if self.execution == "abstract" else "rrt")
         switched = self._current not in (-1, k)
         self._current = k
-        if switched:
+        if switched and load:
             self.world.remove("object")
             self._load_body()
             self.player.use_object(self.prepared.grasps)
@@ -358,16 +359,17 @@ class RegraspEnv(gym.Env):
         options = _check_options(options, None if known is None else len(self._setups[known].prepared.placements))
         super().reset(seed=seed)
         rng = self.np_random
+        # Bullet keeps contact points and sleep timers that a teleport does not clear, and the
+        # settles replay them: a seeded episode after others drifted by 1e-5 m from the same
+        # episode in a new environment. A new simulation (a World's making, tens of ms) makes
+        # the seed the whole story; unseeded resets, which go on from the episodes before, keep theirs.
+        fresh = seed is not None and self.execution != "abstract" and not self._gui
         if self.multi:
             k = int(rng.integers(len(self._setups)))  # drawn whatever the option, so that a seed gives the same rest
             k = k if chosen is None else chosen
             options = _check_options(options, len(self._setups[k].prepared.placements))
-            self._setup(k)
-        if seed is not None and self.execution != "abstract" and not self._gui:
-            # Bullet keeps contact points and sleep timers that a teleport does not clear, and the
-            # settles replay them: a seeded episode after others drifted by 1e-5 m from the same
-            # episode in a new environment. A new simulation (a World's making, tens of ms) makes
-            # the seed the whole story; unseeded resets, which go on from the episodes before, keep theirs.
+            self._setup(k, load=not fresh)
+        if fresh:
             self._new_world(self.world.camera)
         self.episode += 1
         self.last_failure = ""

@@ -268,9 +268,14 @@ def test_an_object_loaded_in_the_place_of_another_collides_as_itself(handovers):
     # first object's shapes, and the box part then rested 15 mm lower, on the L block's.
     multi = gym.make("SingleArmRegrasp-v0", objects=["l_block", "box_part"], execution="kinematic")
     alone = gym.make("SingleArmRegrasp-v0", objects=["box_part"], execution="kinematic")
-    multi.reset(seed=0, options={"object": "l_block"})
-    multi.reset(seed=0, options={"object": "box_part", "init_placement": 2, "init_yaw": 0.5})
-    alone.reset(seed=0, options={"init_placement": 2, "init_yaw": 0.5})
-    np.testing.assert_allclose(multi.unwrapped.world.pose("object"), alone.unwrapped.world.pose("object"), atol=1e-9)
+    box = {"init_placement": 2, "init_yaw": 0.5}
+    alone.reset(seed=0, options=box)
+    # A seeded reset starts a new simulation with the object in it; an unseeded one swaps the body in
+    # the running one, whose history (contacts, sleep timers) leaves the settled pose some 1e-5 m apart.
+    for seed, atol in ((0, 1e-9), (None, 1e-4)):
+        multi.reset(seed=0, options={"object": "l_block"})
+        multi.reset(seed=seed, options={"object": "box_part", **box})
+        np.testing.assert_allclose(multi.unwrapped.world.pose("object"), alone.unwrapped.world.pose("object"),
+                                   atol=atol)
     for e in (multi, alone):
         e.close()
