@@ -9,8 +9,9 @@ A machine whose speed drifts by tens of percent from one minute to the next (a s
 makes two benchmark runs, one per commit, incomparable. Here each checkout runs in its own
 worker process, built and warmed once (the disk cache as it is); the two then take turns, a
 few seeded episodes each per round, in the order ABBA, so that both meet the same machine.
-Each round times ``reset`` and the executed primitives of ``env.step`` (as
-``bench_env.py`` does) and hashes every action, reward and outcome: the two checkouts are
+Each round times the seeded ``reset`` of each episode, three unseeded ones after them (a
+learner's vectorised environments seed only their first), and the executed primitives of
+``env.step`` (as ``bench_env.py`` does), and hashes every action, reward and outcome: the two checkouts are
 on the same episodes only if the hashes agree, which the last line says. Printed are each
 checkout's median over the rounds and the median and quartiles of the per-round ratios
 (on a shared machine a round's ratio strays by 20% either way; many short rounds tame it).
@@ -69,6 +70,7 @@ def main() -> None:
         raise SystemExit("no round executed a primitive: nothing to time")
     rate = {tag: np.array([rs[k]["steps"] / rs[k]["step_seconds"] for k in timed]) for tag, rs in rows.items()}
     reset = {tag: np.array([1e3 * np.median(x["resets"]) for x in rs]) for tag, rs in rows.items()}
+    unseeded = {tag: np.array([1e3 * np.median(x["unseeded"]) for x in rs]) for tag, rs in rows.items()}
     steps = sum(x["steps"] for x in rows["after"])
     print(f"{args.env}, {args.object}, {args.execution} execution, {args.policy} policy: {args.rounds} rounds of "
           f"{args.episodes} episodes per checkout ({steps} executed primitives each; steps timed in "
@@ -76,7 +78,8 @@ def main() -> None:
     print("| measure | before | after | after vs before: median of the rounds' ratios (quartiles) |")
     print("|---|---:|---:|---:|")
     for name, b, a in (("executed primitives per second", rate["before"], rate["after"]),
-                       ("reset median (ms), as speed", 1 / reset["before"], 1 / reset["after"])):
+                       ("seeded reset median (ms), as speed", 1 / reset["before"], 1 / reset["after"]),
+                       ("unseeded reset median (ms), as speed", 1 / unseeded["before"], 1 / unseeded["after"])):
         q1, q2, q3 = np.percentile(a / b, [25, 50, 75])
         shown = (b, a) if name.startswith("executed") else (1 / b, 1 / a)
         print(f"| {name} | {np.median(shown[0]):.1f} | {np.median(shown[1]):.1f} | {q2:.2f}x ({q1:.2f}-{q3:.2f}) |")
@@ -155,7 +158,12 @@ def _serve(args) -> None:
                     steps += 1
                 digest.update(f"{int(action)} {float(reward)!r} {info['failure']} ".encode())
                 done = terminated or truncated
-        out.write(json.dumps({"steps": steps, "step_seconds": seconds, "resets": resets,
+        unseeded = []
+        for _ in range(3):  # after the hashed episodes: the next round's seeded reset starts afresh
+            t = time.perf_counter()
+            env.reset()
+            unseeded.append(time.perf_counter() - t)
+        out.write(json.dumps({"steps": steps, "step_seconds": seconds, "resets": resets, "unseeded": unseeded,
                               "digest": digest.hexdigest()}) + "\n")
         out.flush()
     env.close()

@@ -3,7 +3,8 @@
     python benchmarks/bench_env.py [--objects box_part ...] [--executions kinematic abstract physics]
                                    [--episodes 10] [--seed 0]
 
-With a warm disk cache (the first construction fills it): ``reset()`` time; an episode's
+With a warm disk cache (the first construction fills it): ``reset()`` time, seeded and
+unseeded (a learner's vectorised environments seed only their first reset); an episode's
 wall time (an expert's planning, then every primitive planned and executed through
 ``env.step``); and primitive steps per second in each execution mode, counting the executed
 (feasible) primitives of ``env.step`` alone, for the experts and for the random masked
@@ -32,9 +33,9 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    print("| object | env | execution | policy | reset median (ms) | episode median (s) | success | "
-          "steps/s (executed primitives) | vs kinematic | step median (ms) |")
-    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|")
+    print("| object | env | execution | policy | seeded reset median (ms) | unseeded reset median (ms) | "
+          "episode median (s) | success | steps/s (executed primitives) | vs kinematic | step median (ms) |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for obj, (env_id, policies) in ((o, e) for o in args.objects for e in (
             ("SingleArmRegrasp-v0", (SingleArmExpert, RandomMaskedPolicy)),
             ("DualArmRegrasp-v0", (DualArmExpert, MixedExpert, RandomMaskedPolicy)))):
@@ -45,26 +46,29 @@ def main() -> None:
             for execution, row in rows.items():
                 r = row["rate"] / rows["kinematic"]["rate"] if "kinematic" in rows else None
                 ratio = "-" if r is None else f"{r:.2f}x" if r < 1 else f"{r:.1f}x"
-                print(f"| {obj} | {env_id} | {execution} | {policy_cls.__name__} | {row['reset']:.1f} | "
+                print(f"| {obj} | {env_id} | {execution} | {policy_cls.__name__} | {row['reset']:.1f} | {row['unseeded']:.1f} | "
                       f"{row['episode']:.2f} | {row['success']:.0%} | {row['rate']:.1f} | {ratio} | "
                       f"{row['step']:.1f} |", flush=True)
 
 
 def _measure(env_id: str, obj: str, execution: str, policy_cls, episodes: int, seed: int) -> dict:
-    """Reset median (ms), episode median (s), success rate, executed steps per second and step median (ms)."""
+    """Seeded and unseeded reset medians (ms), episode median (s), success rate, executed steps per second and step median (ms)."""
     env = gym.make(env_id, object=obj, execution=execution)
     env.reset(seed=seed)  # warm: cache loaded, robot model built
-    resets = []
+    resets, unseeded = [], []
     for k in range(20):
         t = time.perf_counter()
         env.reset(seed=seed + k)
         resets.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        env.reset()
+        unseeded.append(time.perf_counter() - t)
     policy = policy_cls(env, seed=seed)
     step_times: list = []
     time_executed_steps(env, lambda seconds, out, _: step_times.append(seconds))
     records = rollout(env, policy, episodes, seed=seed)
     env.close()
-    return {"reset": 1000 * np.median(resets), "episode": np.median([r["wall_time"] for r in records]),
+    return {"reset": 1000 * np.median(resets), "unseeded": 1000 * np.median(unseeded), "episode": np.median([r["wall_time"] for r in records]),
             "success": np.mean([r["success"] for r in records]), "rate": len(step_times) / sum(step_times),
             "step": 1000 * np.median(step_times)}
 

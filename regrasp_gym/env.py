@@ -308,25 +308,34 @@ class RegraspEnv(gym.Env):
         switched = self._current not in (-1, k)
         self._current = k
         if switched and load:
-            self.world.remove("object")
+            for world in self._worlds:
+                world.remove("object")
             self._load_body()
             self.player.use_object(self.prepared.grasps)
 
     def _new_world(self, camera: Camera) -> None:
         """A fresh simulation (the old one closed) with the current object loaded, and its player."""
-        if getattr(self, "world", None) is not None:
-            self.world.close()
+        self.close()
         self.world = World(gui=self._gui, camera=camera)
+        # Where resets settle the object, without the robot (see Player): abstract execution settles nothing.
+        self._settle_world = None if self.execution == "abstract" else World(robot=False)
         self._load_body()
         # Every reset settles the object where its task puts it: nothing to settle before.
         self.player = Player(self.world, self.prepared.grasps, "object", physics=self.execution == "physics",
-                             grasp=self._grasp, friction=self._friction, settle=False)
+                             grasp=self._grasp, friction=self._friction, settle=False,
+                             settle_world=self._settle_world)
         self.player.on_waypoint = self._motion_frame
+
+    @property
+    def _worlds(self) -> tuple[World, ...]:
+        """The simulation, and the world where resets settle the object if there is one."""
+        return (self.world,) if self._settle_world is None else (self.world, self._settle_world)
 
     def _load_body(self) -> None:
         obj = self.prepared.object
-        self.world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
-                               pieces=obj.pieces, mass=self._mass)
+        for world in self._worlds:
+            world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
+                              pieces=obj.pieces, mass=self._mass)
 
     @property
     def object_names(self) -> list[str]:
@@ -511,9 +520,9 @@ class RegraspEnv(gym.Env):
             self._next_frame += period
 
     def close(self) -> None:
-        world = getattr(self, "world", None)
-        if world is not None:
-            world.close()
+        for world in (getattr(self, "world", None), getattr(self, "_settle_world", None)):
+            if world is not None:
+                world.close()
 
     # -- task and state ---------------------------------------------------------------------
     # -- snapshots ----------------------------------------------------------------------------
@@ -581,9 +590,8 @@ class RegraspEnv(gym.Env):
         self._task = {"init_placement": init, "init_yaw": init_yaw, "goal_placement": goal, "goal_yaw": goal_yaw}
         self._goal = (goal, goal_yaw, table_pose(self.prepared.placements.poses[goal], goal_yaw, WORK_SPOT))
         self._episode_sites = {}
-        self.world.set_pose("object", T)
         # Abstract execution plays no physics: the object stays exactly at its stable placement's pose.
-        self.player.reset(settle=self.execution != "abstract")
+        self.player.reset(settle=self.execution != "abstract", pose=T)
         self._next_frame = 0.0  # the robot's clock starts again
         self._robot = self.planner.start_state()
         self._held = -1

@@ -72,24 +72,30 @@ class Player:
     contacts that should not happen. With ``grasp="friction"`` (physics only) a hand
     closes with ``grip_force`` (N), its pads grip with Coulomb ``friction``, and ``dropped``
     tells whether the object has slipped.
+
+    ``settle_world``, if given, is a world without the robot (``World(robot=False)``) holding the
+    same object under the same name, where ``reset`` settles it. The arms are home then and
+    touch nothing, and Bullet solves bodies that do not touch apart, so the object comes to
+    rest at the same pose to the bit (``tests/test_world.py``), at a tenth of the cost of the
+    robot's every link stepped beside it. Settles with a hand near the object stay beside the robot.
     """
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = RESOLUTION, settle_steps: int = 240,
                  physics: bool = False, speed: float = 0.5, grasp: str = "fixed", grip_force: float = GRIP_FORCE,
-                 friction: float = 0.5, settle: bool = True):
+                 friction: float = 0.5, settle: bool = True, settle_world: World | None = None):
         if grasp not in GRASPS:
             raise ValueError(f"grasp must be one of {GRASPS}, got {grasp!r}")
         if grasp == "friction" and not physics:
             raise ValueError("friction grasps need physics playback (physics=True)")
         self.world, self.grasps, self.object_name = world, grasps, object_name
+        self.settle_world = settle_world
         self.resolution, self.settle_steps = resolution, settle_steps
         # Physics: position-controlled joints stepping the simulation at ``speed`` rad/s, the held
         # object on a fixed constraint or in a friction grip; otherwise joints and the held
         # object are set directly.
         self.physics, self.speed, self.grasp, self.grip_force = physics, speed, grasp, grip_force
-        if grasp == "friction":
-            world.enable_friction_grasps(object_name, friction)
         self.friction = friction
+        self._friction_grasps()
         self.on_waypoint = None  # called after every waypoint (to record frames, say); ``clock`` says when
         self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
         self.reset(settle)  # a caller that resets (and settles) again at once can save the first settle
@@ -97,12 +103,21 @@ class Player:
     def use_object(self, grasps) -> None:
         """Play a new object, loaded into the world under the same name, with its grasps (call ``reset`` next)."""
         self.grasps = grasps
-        if self.grasp == "friction":
-            self.world.enable_friction_grasps(self.object_name, self.friction)
+        self._friction_grasps()
 
-    def reset(self, settle: bool = True) -> None:
-        """Both arms home with open hands, nothing held; the object settles where it is (unless not ``settle``:
-        it stays exactly where it was put)."""
+    def _friction_grasps(self) -> None:
+        """Friction grasps' settings for the object, in every world it settles in (its friction, the solver's
+        iterations), so that it settles alike in both."""
+        if self.grasp == "friction":
+            for world in (self.world, self.settle_world):
+                if world is not None:
+                    world.enable_friction_grasps(self.object_name, self.friction)
+
+    def reset(self, settle: bool = True, pose: np.ndarray | None = None) -> None:
+        """Both arms home with open hands, nothing held; the object, put at ``pose`` (4, 4), world frame, if
+        given, settles where it is (unless not ``settle``: it stays exactly where it was put)."""
+        if pose is not None:
+            self.world.set_pose(self.object_name, pose)
         self.q = self.world.robot.home
         self.jaw = np.array([self.world.gripper(a).stroke for a in ARMS])
         self.gripping: set[str] = set()
@@ -112,7 +127,14 @@ class Player:
         self.world.set_joint_positions(self.q, jaw=self.jaw)
         if self.physics:
             self.world.drive(self.q, self.jaw, steps=0)
-        if settle:
+        if settle and self.settle_world is not None:
+            # Settled apart from the robot, then put at its pose at rest, its old contact points dropped.
+            name = self.object_name
+            self.settle_world.set_pose(name, self.world.pose(name) if pose is None else pose)
+            self._settle(self.settle_world)
+            self.world.set_pose(name, self.settle_world.pose(name))
+            self.world.forget_contacts(name)
+        elif settle:
             self.settle()
 
     def get_state(self) -> dict:
@@ -171,10 +193,13 @@ class Player:
         finds no contacts between two sleeping links, and a robot put to sleep to save the
         steps' cost went on through itself unseen afterwards (``tests/test_world.py``).
         """
-        self.world.forget_contacts(self.object_name)
+        self._settle(self.world)
+
+    def _settle(self, world: World) -> None:
+        world.forget_contacts(self.object_name)
         for done in range(0, self.settle_steps, 12):
-            self.world.step(min(12, self.settle_steps - done))
-            v, w = self.world.velocity(self.object_name)
+            world.step(min(12, self.settle_steps - done))
+            v, w = world.velocity(self.object_name)
             if done >= 12 and np.linalg.norm(v) < 1e-3 and np.linalg.norm(w) < 1e-2:
                 break
 

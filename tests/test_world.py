@@ -156,3 +156,29 @@ def test_kinematic_playback_sees_self_collisions_after_a_settle():
             w.set_joint_positions(qi)
             found.append(any(c.body_b == "robot" for c in w.contacts("robot")))
     assert all(found)
+
+
+@pytest.mark.parametrize("physics,grasp", [(False, "fixed"), (True, "fixed"), (True, "friction")])
+def test_a_reset_settles_the_object_apart_from_the_robot_as_beside_it(prepared, physics, grasp):
+    # Bullet solves bodies that touch nothing apart: with the arms home, the object settles at the
+    # same pose in a world without the robot as beside it, where a settle costs a tenth as much.
+    from planners.tasks import WORK_SPOT, table_pose
+    from regrasp_gym.playback import Player
+
+    rng = np.random.default_rng(0)
+    for name, p in prepared.items():
+        obj = p.object
+        with World() as beside, World() as main, World(robot=False) as apart:
+            for w in (beside, main, apart):
+                w.load_object("object", obj.mesh, pieces=obj.pieces)
+            near = Player(beside, p.grasps, "object", physics=physics, grasp=grasp, settle=False)
+            far = Player(main, p.grasps, "object", physics=physics, grasp=grasp, settle=False, settle_world=apart)
+            for _ in range(4):
+                T = table_pose(p.placements.poses[rng.integers(len(p.placements))], rng.uniform(-np.pi, np.pi),
+                               WORK_SPOT)
+                near.reset(pose=T)
+                far.reset(pose=T)
+                settled = beside.pose("object")
+                assert not np.array_equal(settled, T) and np.abs(settled[:3, 3] - T[:3, 3]).max() < 2e-3, name
+                np.testing.assert_allclose(main.pose("object"), settled, rtol=0, atol=1e-12, err_msg=name)
+                assert np.array_equal(apart.pose("object"), settled), name
