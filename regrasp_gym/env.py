@@ -317,8 +317,10 @@ class RegraspEnv(gym.Env):
         """A fresh simulation (the old one closed) with the current object loaded, and its player."""
         self.close()
         self.world = World(gui=self._gui, camera=camera)
-        # Where resets settle the object, without the robot (see Player): abstract execution settles nothing.
-        self._settle_world = None if self.execution == "abstract" else World(robot=False)
+        # Where kinematic resets settle the object, without the robot (see Player). Not in physics execution,
+        # where the object goes on from its settle's velocities and contacts, which the settled pose alone
+        # does not carry over (the same seeded episodes came out otherwise); abstract execution settles nothing.
+        self._settle_world = World(robot=False) if self.execution == "kinematic" else None
         self._load_body()
         # Every reset settles the object where its task puts it: nothing to settle before.
         self.player = Player(self.world, self.prepared.grasps, "object", physics=self.execution == "physics",
