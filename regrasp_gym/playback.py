@@ -76,8 +76,8 @@ class Player:
     ``settle_world``, if given, is a world without the robot (``World(robot=False)``) holding the
     same object under the same name, where ``reset`` settles it. The arms are home then and
     touch nothing, and Bullet solves bodies that do not touch apart, so the object comes to
-    rest at the same pose to the bit (``tests/test_world.py``), at a tenth of the cost of the
-    robot's every link stepped beside it. Settles with a hand near the object stay beside the robot.
+    rest at the same pose to the bit (``tests/test_world.py``) without every link of the robot
+    stepped beside it. Settles with a hand near the object stay beside the robot.
     """
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = RESOLUTION, settle_steps: int = 240,
@@ -115,7 +115,8 @@ class Player:
 
     def reset(self, settle: bool = True, pose: np.ndarray | None = None) -> None:
         """Both arms home with open hands, nothing held; the object, put at ``pose`` (4, 4), world frame, if
-        given, settles where it is (unless not ``settle``: it stays exactly where it was put)."""
+        given, settles where it is (in ``settle_world`` if there is one; unless not ``settle``: it stays
+        exactly where it was put)."""
         if pose is not None:
             self.world.set_pose(self.object_name, pose)
         self.q = self.world.robot.home
