@@ -212,9 +212,7 @@ def _handover_map(args: argparse.Namespace) -> int:
         try:
             arg.check_output_file(args.out, arg.figure_suffixes())
         except ImportError:
-            print("regrasp handover-map: --out needs matplotlib, a dependency of regrasp-gym "
-                  "(pip install matplotlib)", file=sys.stderr)
-            return 2
+            return _fail("handover-map", "--out needs matplotlib, a dependency of regrasp-gym (pip install matplotlib)")
     t = time.perf_counter()
     hmap = handover_map(params=params)
     seconds = time.perf_counter() - t

@@ -110,14 +110,15 @@ def _check_options(options, n_placements: int | None) -> dict:
     for key in ("init_yaw", "goal_yaw"):
         if key in options:
             y = options[key]
-            if isinstance(y, (bool, np.bool_)) or not isinstance(y, (int, float, np.integer, np.floating)) \
-                    or not _finite(y):
+            if not _finite_number(y):
                 raise ValueError(f"reset option {key} must be a finite angle in radians, got {y!r}")
     return options
 
 
-def _finite(x) -> bool:
-    """Whether a number is finite as a float (a Python int too large for one is not)."""
+def _finite_number(x) -> bool:
+    """Whether ``x`` is a real number (not a bool) that is finite as a float (a Python int too large for one is not)."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+        return False
     try:
         return math.isfinite(float(x))
     except OverflowError:
@@ -211,10 +212,9 @@ class RegraspEnv(gym.Env):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be a whole number of at least 1, got {value!r}")
         # A non-finite penalty would make rewards infinite or NaN (inf * 0 in compute_reward).
-        if not (isinstance(failure_penalty, (int, float, np.number)) and _finite(failure_penalty)
-                and failure_penalty >= 0):
+        if not (_finite_number(failure_penalty) and failure_penalty >= 0):
             raise ValueError(f"failure_penalty must be a finite number of at least 0, got {failure_penalty!r}")
-        if not (isinstance(mass, (int, float, np.number)) and _finite(mass) and mass > 0):
+        if not (_finite_number(mass) and mass > 0):
             raise ValueError(f"mass must be a finite number of kilograms above 0, got {mass!r}")
         self.arms = tuple(arms)
         for a in self.arms:
