@@ -337,7 +337,7 @@ class RegraspEnv(gym.Env):
         obj = self.prepared.object
         for world in self._worlds:
             world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
-                              pieces=obj.pieces, mass=self._mass)
+                              pieces=obj.pieces, mass=self._mass, visual=world is self.world)
 
     @property
     def object_names(self) -> list[str]:

@@ -12,6 +12,7 @@ robot against robot, and robot against object other than the holding gripper.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,9 @@ CLOSE_STEPS = 72  # physics steps (0.3 s) for the fingers to close on the object
 # already keeps every point of the robot 5 mm clear between its waypoints. One resolution
 # for every judge: the environments, `regrasp plan --validate` and `regrasp compare`.
 RESOLUTION = 0.04
+# How far (m) a settle looks for the robot near the object: a settle moves an object by micrometres,
+# and one that moved it farther than the robot's nearest link settles beside the robot.
+APART_SEARCH = 0.05
 
 
 @dataclass
@@ -74,10 +78,16 @@ class Player:
     tells whether the object has slipped.
 
     ``settle_world``, if given, is a world without the robot (``World(robot=False)``) holding the
-    same object under the same name, where ``reset`` settles it. The arms are home then and
-    touch nothing, and Bullet solves bodies that do not touch apart, so the object comes to
-    rest at the same pose to the bit (``tests/test_world.py``) without every link of the robot
-    stepped beside it. Settles with a hand near the object stay beside the robot.
+    same object under the same name, where the object settles whenever the robot cannot touch
+    it meanwhile (see ``settle``), without every link of the robot stepped beside it. At
+    ``reset`` the arms are home, far from the object, and Bullet solves bodies without
+    contact points between them apart, so the object comes to rest at the same pose to the bit
+    (``tests/test_world.py``). A place leaves the open fingers millimetres from the object,
+    near enough for Bullet to keep contact points between them that push nothing but join the
+    robot's joint motors in one solve, whose tolerance then ends it elsewhere: there the settled
+    pose differs within that tolerance (``tests/test_world.py`` bounds it). In physics playback
+    only ``reset`` settles apart: the object goes on from its place settles' velocities and
+    contacts.
     """
 
     def __init__(self, world: World, grasps, object_name: str, resolution: float = RESOLUTION, settle_steps: int = 240,
@@ -97,6 +107,7 @@ class Player:
         self.friction = friction
         self._friction_grasps()
         self.on_waypoint = None  # called after every waypoint (to record frames, say); ``clock`` says when
+        self.apart_settles = 0  # settles made in ``settle_world`` so far
         self.clock = 0.0  # robot time (s) played since reset, at the planned joint speeds
         self.reset(settle)  # a caller that resets (and settles) again at once can save the first settle
 
@@ -115,8 +126,8 @@ class Player:
 
     def reset(self, settle: bool = True, pose: np.ndarray | None = None) -> None:
         """Both arms home with open hands, nothing held; the object, put at ``pose`` (4, 4), world frame, if
-        given, settles where it is (in ``settle_world`` if there is one; unless not ``settle``: it stays
-        exactly where it was put)."""
+        given, settles where it is (see ``settle``; in ``settle_world`` when the robot is clear of it, in
+        physics playback too; unless not ``settle``: it stays exactly where it was put)."""
         if pose is not None:
             self.world.set_pose(self.object_name, pose)
         self.q = self.world.robot.home
@@ -128,15 +139,8 @@ class Player:
         self.world.set_joint_positions(self.q, jaw=self.jaw)
         if self.physics:
             self.world.drive(self.q, self.jaw, steps=0)
-        if settle and self.settle_world is not None:
-            # Settled apart from the robot, then put at its pose at rest, its old contact points dropped.
-            name = self.object_name
-            self.settle_world.set_pose(name, self.world.pose(name) if pose is None else pose)
-            self._settle(self.settle_world)
-            self.world.set_pose(name, self.settle_world.pose(name))
-            self.world.forget_contacts(name)
-        elif settle:
-            self.settle()
+        if settle:
+            self._settle_object(apart=True, start=pose)
 
     def get_state(self) -> dict:
         """What the player keeps between steps: joints (rad), jaws (m), who holds the object with which grasp."""
@@ -190,19 +194,53 @@ class Player:
     def settle(self) -> None:
         """Physics until the released object has settled: at rest (1 mm/s, 0.01 rad/s), or settle_steps.
 
-        The robot stays awake meanwhile, though nothing drives it in kinematic playback: Bullet
-        finds no contacts between two sleeping links, and a robot put to sleep to save the
-        steps' cost went on through itself unseen afterwards (``tests/test_world.py``).
+        In kinematic playback with a ``settle_world`` the object settles there, apart from the
+        robot, if the robot cannot have touched it meanwhile: no point of the object got as far
+        from where it began as the robot's nearest link was from it then. Otherwise it settles
+        beside the robot, which stays awake meanwhile, though nothing drives it in kinematic
+        playback: Bullet finds no contacts between two sleeping links, and a robot put to sleep
+        to save the steps' cost went on through itself unseen afterwards (``tests/test_world.py``).
         """
-        self._settle(self.world)
+        self._settle_object(apart=not self.physics)
 
-    def _settle(self, world: World) -> None:
-        world.forget_contacts(self.object_name)
+    def _settle_object(self, apart: bool, start: np.ndarray | None = None) -> None:
+        if apart and self.settle_world is not None and self._settle_apart(start):
+            return
+        self._settle(self.world)
+        if not self.physics:
+            # Only its joint motors hold a kinematic robot meanwhile, and it sags (by milliradians over a
+            # plan's settles): put it back where the playback has it.
+            self.world.set_joint_positions(self.q, jaw=self.jaw)
+
+    def _settle_apart(self, start: np.ndarray | None = None) -> bool:
+        """Settle the object in ``settle_world`` from its pose here (or ``start``, the pose (4, 4) it was put
+        at, to the bit) and put it into this world at rest, its old contact points dropped, if nothing but
+        the table can have touched it meanwhile; whether it did (if not, this world is as it was)."""
+        name, apart = self.object_name, self.settle_world
+        others = [b for b in self.world.bodies if b not in (name, "table")]
+        gap = min((self.world.distance(b, name, APART_SEARCH) for b in others), default=APART_SEARCH)
+        if gap <= 0.0:
+            return False
+        apart.set_pose(name, self.world.pose(name) if start is None else start)
+        if self._settle(apart, track=True) >= gap:
+            return False
+        self.world.set_pose(name, apart.pose(name))
+        self.world.forget_contacts(name)
+        self.apart_settles += 1
+        return True
+
+    def _settle(self, world: World, track: bool = False) -> float:
+        """Step ``world`` until the object has settled (see ``settle``). With ``track``, also how far (m) a
+        point of the object got from where it began, at most (the sum of each dozen steps' most); else 0."""
+        name = self.object_name
+        world.forget_contacts(name)
+        reach = 0.0
         for done in range(0, self.settle_steps, 12):
-            world.step(min(12, self.settle_steps - done))
-            v, w = world.velocity(self.object_name)
+            reach += world.step(min(12, self.settle_steps - done), track=name if track else None)
+            v, w = world.velocity(name)
             if done >= 12 and np.linalg.norm(v) < 1e-3 and np.linalg.norm(w) < 1e-2:
                 break
+        return reach
 
     def execute(self, step, k: int = 0) -> list:
         """Play one step; the unintended contacts as (k, waypoint index, Contact). A step after a
@@ -299,17 +337,20 @@ def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1, *
     """The judge: play a plan for a task in a fresh world, the object starting at the task's initial pose.
 
     A new world every time (about 25 ms): Bullet keeps contact caches that a saved state does
-    not restore, and they would make a verdict depend on what was played before. Keywords go
-    to the Player (``physics``, ``grasp``...); ``report.failure`` is the verdict."""
+    not restore, and they would make a verdict depend on what was played before. In kinematic
+    playback a second new world, without the robot, is where the object settles when the robot
+    is clear of it (see ``Player.settle``). Keywords go to the Player (``physics``, ``grasp``...);
+    ``report.failure`` is the verdict."""
     from planners.tasks import table_pose
 
     placements = prepared.placements
     init = table_pose(placements.poses[task.init_placement], task.init_yaw, task.spot)
     goal = table_pose(placements.poses[task.goal_placement], task.goal_yaw, task.spot)
-    with World(gui=gui) as world:
-        obj = prepared.object
-        world.load_object("object", obj.mesh, init, pieces=obj.pieces, mass=mass)
-        return play(world, plan, prepared.grasps, "object", goal, **kw)
+    obj = prepared.object
+    with World(gui=gui) as world, nullcontext() if kw.get("physics") else World(robot=False) as apart:
+        for w in (world, apart) if apart is not None else (world,):
+            w.load_object("object", obj.mesh, init, pieces=obj.pieces, mass=mass, visual=w is world)
+        return play(world, plan, prepared.grasps, "object", goal, settle_world=apart, **kw)
 
 
 def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:

@@ -7,9 +7,12 @@ Poses are 4x4 matrices in metres; quaternions exist only inside this module.
 
 from __future__ import annotations
 
+import hashlib
+import math
 import os
 import sys
 import tempfile
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -61,6 +64,7 @@ class Camera:
 class _Body:
     uid: int
     links: dict[str, int] = field(default_factory=dict)  # link name -> pybullet link index (-1: base)
+    radius: float = float("inf")  # an object's farthest collision point from its centre of mass (m)
 
 
 def _inertia(mesh, mass: float):
@@ -73,6 +77,32 @@ def _inertia(mesh, mass: float):
     if np.linalg.det(axes) < 0:
         axes[:, 0] = -axes[:, 0]
     return com, axes, np.maximum(moments, 1e-12)
+
+
+# OBJ texts of the meshes loaded so far, by their content's digest: every new simulation of the same
+# object (a judge's, a seeded reset's) would otherwise format its vertices again (13 ms for the T tube).
+_OBJ_TEXT: OrderedDict[str, str] = OrderedDict()
+_OBJ_TEXT_KEPT = 64
+
+
+def _obj_text(kind: str, meshes, make) -> str:
+    """``make()``, an OBJ text of the meshes, made once per process for the same kind, vertices and faces."""
+    digest = hashlib.sha256(kind.encode())
+    for m in meshes:
+        arrays = [np.ascontiguousarray(m.vertices, dtype=float), np.ascontiguousarray(m.faces, dtype=np.int64)]
+        visual = getattr(m, "visual", None)
+        if getattr(visual, "kind", None) == "vertex":  # the one appearance an OBJ text carries
+            arrays.append(np.ascontiguousarray(visual.vertex_colors))
+        for a in arrays:
+            digest.update(str(a.shape).encode())
+            digest.update(a.tobytes())
+    key = digest.hexdigest()
+    if key not in _OBJ_TEXT:
+        _OBJ_TEXT[key] = make()
+        while len(_OBJ_TEXT) > _OBJ_TEXT_KEPT:
+            _OBJ_TEXT.popitem(last=False)
+    _OBJ_TEXT.move_to_end(key)
+    return _OBJ_TEXT[key]
 
 
 def _pieces_obj(pieces) -> str:
@@ -241,12 +271,13 @@ class World:
         return self._bodies[name].uid
 
     def load_object(self, name: str, mesh, pose=None, pieces=None, mass: float = 0.1,
-                    rgba=(0.9, 0.75, 0.2, 1.0)) -> int:
+                    rgba=(0.9, 0.75, 0.2, 1.0), visual: bool = True) -> int:
         """Add an object from a trimesh mesh at a world pose; returns its pybullet id.
 
         pybullet simulates moving bodies with convex collision shapes only, so the object
         collides as ``pieces`` (a list of convex trimesh meshes in the object frame), or as
-        the mesh's convex hull if no pieces are given. ``mass`` 0 makes it static.
+        the mesh's convex hull if no pieces are given. ``mass`` 0 makes it static. Without
+        ``visual`` it is not drawn (a world that is never rendered saves writing the mesh).
         """
         self._check_open()
         if name in self._bodies:
@@ -258,14 +289,16 @@ class World:
         # same name (another object in its place) must not be given the first one's shapes.
         self._loads += 1
         stem = Path(self._tmp.name) / f"{name}_{self._loads}"
-        visual_file = stem.with_name(stem.name + "_visual.obj")
-        mesh.export(visual_file)
         # pybullet reads each object ('o') of an OBJ file as one convex hull of a compound.
         pieces_file = stem.with_name(stem.name + "_pieces.obj")
-        pieces_file.write_text(_pieces_obj(pieces))
+        pieces_file.write_text(_obj_text("pieces", pieces, lambda: _pieces_obj(pieces)))
         col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(pieces_file), physicsClientId=self._client)
-        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(visual_file), rgbaColor=list(rgba),
-                                   physicsClientId=self._client)
+        vis = -1
+        if visual:
+            visual_file = stem.with_name(stem.name + "_visual.obj")
+            visual_file.write_text(_obj_text("mesh", [mesh], lambda: mesh.export(file_type="obj")))
+            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(visual_file), rgbaColor=list(rgba),
+                                       physicsClientId=self._client)
         # The inertial frame: the mesh's centre of mass and principal axes (uniform density).
         com, axes, moments = _inertia(mesh, mass)
         uid = pb.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
@@ -275,7 +308,8 @@ class World:
         pb.changeDynamics(uid, -1, collisionMargin=0.0, physicsClientId=self._client)
         if mass > 0:
             pb.changeDynamics(uid, -1, localInertiaDiagonal=moments.tolist(), physicsClientId=self._client)
-        self._bodies[name] = _Body(uid, {name: -1})
+        radius = max(float(np.linalg.norm(np.asarray(p.vertices, dtype=float) - com, axis=1).max()) for p in pieces)
+        self._bodies[name] = _Body(uid, {name: -1}, radius)
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
 
@@ -592,6 +626,12 @@ class World:
                 seen[key] = min(d, seen.get(key, np.inf))
         return [Contact(ka[0], ka[1], kb[0], kb[1], d) for (ka, kb), d in sorted(seen.items())]
 
+    def distance(self, body_a: str, body_b: str, max_distance: float = 0.05) -> float:
+        """The smallest signed distance (m) between two bodies' collision shapes (negative: penetration), or
+        ``max_distance`` if no pair of their links is nearer: a lower bound of the gap between them."""
+        pts = pb.getClosestPoints(self.body_id(body_a), self.body_id(body_b), max_distance, physicsClientId=self._client)
+        return min((p[8] for p in pts), default=float(max_distance))
+
     def closest_points(self, body_a: str, link_a: str, body_b: str, link_b: str,
                        max_distance: float = 0.05) -> float:
         """Signed distance (m) between two links, or +inf if farther than max_distance."""
@@ -600,12 +640,27 @@ class World:
                                   physicsClientId=self._client)
         return min((p[8] for p in pts), default=float("inf"))
 
-    def step(self, n: int = 1) -> None:
-        """Advance the physics by n time steps."""
+    def step(self, n: int = 1, track: str | None = None) -> float:
+        """Advance the physics by n time steps. With ``track``, an object loaded by ``load_object``: how far
+        (m), at most, a point of it got from where it was when the call began, after any of the steps; else 0."""
         self._check_open()
+        if track is not None:
+            body = self._bodies[track]
+            if not np.isfinite(body.radius):
+                raise ValueError(f"{track!r} is not an object loaded by load_object")
+            c0, q0 = pb.getBasePositionAndOrientation(body.uid, physicsClientId=self._client)
+            minus_q0 = tuple(-x for x in q0)
+        reach = 0.0
         for _ in range(int(n)):
             self._follow_mimics()
             pb.stepSimulation(physicsClientId=self._client)
+            if track is not None:
+                c, q = pb.getBasePositionAndOrientation(body.uid, physicsClientId=self._client)
+                # A point r from the centre of mass turned by theta moves 2 r sin(theta / 2) <= 2 r |q - q0|
+                # (q0's sign the nearer), the centre's own shift aside.
+                turn = min(math.dist(q, q0), math.dist(q, minus_q0))
+                reach = max(reach, math.dist(c, c0) + 2.0 * body.radius * turn)
+        return reach
 
     # -- rendering ---------------------------------------------------------------------
     def render(self, camera: Camera | None = None) -> np.ndarray:

@@ -182,3 +182,100 @@ def test_a_reset_settles_the_object_apart_from_the_robot_as_beside_it(prepared, 
                 assert not np.array_equal(settled, T) and np.abs(settled[:3, 3] - T[:3, 3]).max() < 2e-3, name
                 np.testing.assert_allclose(main.pose("object"), settled, rtol=0, atol=1e-12, err_msg=name)
                 assert np.array_equal(apart.pose("object"), settled), name
+
+
+def _play_both_ways(p, plan, task):
+    """Kinematic playback of a plan beside the robot only, and with a world apart for the settles: per way,
+    (final object pose, contacts as (step, waypoint, links), the robot's joints left in the world, the
+    player's joints, settles made apart)."""
+    from planners.tasks import table_pose
+    from regrasp_gym.playback import Player
+
+    init = table_pose(p.placements.poses[task.init_placement], task.init_yaw, task.spot)
+    out = []
+    for apart_too in (False, True):
+        with World() as w, World(robot=False) as apart:
+            for x in (w, apart):
+                x.load_object("object", p.object.mesh, init, pieces=p.object.pieces)
+            player = Player(w, p.grasps, "object", settle_world=apart if apart_too else None)
+            found = []
+            for k, step in enumerate(plan.steps):
+                found += player.execute(step, k)
+            player.settle()
+            out.append((w.pose("object"), sorted((k, i, c.link_a, c.body_b, c.link_b) for k, i, c in found),
+                        w.joint_positions(), player.q.copy(), player.apart_settles))
+    return out
+
+
+def test_kinematic_place_settles_apart_from_a_clear_robot_keep_the_verdicts(prepared, handovers):
+    # A place leaves the open fingers millimetres from the object: Bullet keeps contact points there that
+    # push nothing, but they put the robot's joint motors into the object's solve. Apart from the robot
+    # the object settles within that solve's tolerance of where it settles beside it (3.3e-5 m and
+    # 5.7e-4 rad at most over these 12 plans, measured), far inside the judge's 0.01 m and 3 degrees; the
+    # contacts found are the same, and the robot ends where the playback put it, to the bit.
+    from planners.registry import make_planner
+    from planners.tasks import Task
+    from planners.transforms import rotation_angle
+
+    rng = np.random.default_rng(3)
+    played = 0
+    for name, p in prepared.items():
+        for kind in ("single", "dual"):
+            planner = make_planner(kind, p, handovers=handovers[name]) if kind == "dual" else make_planner(kind, p)
+            for _ in range(2):
+                a, b = rng.integers(min(4, len(p.placements)), size=2)
+                task = Task(int(a), int(b), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi))
+                plan = planner.plan(task, np.random.default_rng(played))
+                if not plan.success:
+                    continue
+                played += 1
+                (near, c_near, q_near, _, n_near), (far, c_far, q_far, q_played, n_far) = _play_both_ways(p, plan, task)
+                places = sum(s.kind == "place" for s in plan.steps)
+                assert n_near == 0 and n_far == places + 2, (name, kind)  # reset, every place, the end
+                assert c_far == c_near, (name, kind)
+                assert np.linalg.norm(far[:3, 3] - near[:3, 3]) < 1e-4, (name, kind)
+                assert rotation_angle(far[:3, :3], near[:3, :3]) < 1e-3, (name, kind)
+                # Put back after settles beside it; never stepped with settles apart.
+                np.testing.assert_array_equal(q_far, q_played)
+                np.testing.assert_allclose(q_near, q_played, rtol=0, atol=1e-6)
+    assert played >= 8
+
+
+def test_a_settle_the_robot_may_touch_stays_beside_it(prepared):
+    # An object let go between the open fingers of a hand at home, millimetres from them, falls farther
+    # than that gap, so it cannot settle apart: it settles beside the robot, as without a world apart.
+    from regrasp_gym.playback import Player
+
+    p = prepared["box_part"]
+    poses = []
+    for apart_too in (False, True):
+        with World() as w, World(robot=False) as apart:
+            for x in (w, apart):
+                x.load_object("object", p.object.mesh, pieces=p.object.pieces)
+            player = Player(w, p.grasps, "object", settle=False, settle_world=apart if apart_too else None)
+            T = make_pose(None, w.tcp_pose("right")[:3, 3] - [0.0, 0.0, 0.02])  # between the open fingers
+            w.set_pose("object", T)
+            assert 0.0 < w.distance("robot", "object") < 0.01
+            player.settle()
+            poses.append((w.pose("object"), player.apart_settles))
+    (near, n_near), (far, n_far) = poses
+    assert n_near == 0 and n_far == 0
+    np.testing.assert_array_equal(far, near)
+    assert near[2, 3] < T[2, 3] - 0.01  # it fell
+
+
+def test_a_mesh_changed_in_place_loads_as_it_is_now():
+    # Worlds keep the OBJ texts they write per process, by the meshes' content: a mesh scaled in place
+    # after one load is the scaled mesh at the next, its collision shape and its drawing alike.
+    import pybullet as pb
+
+    mesh = trimesh.creation.box((0.05, 0.05, 0.05))
+    with World(robot=False) as w:
+        w.load_object("before", mesh, make_pose(None, (0.0, 0.0, 1.5)), pieces=[mesh])
+        mesh.apply_scale(2.0)
+        w.load_object("after", mesh, make_pose(None, (0.5, 0.0, 1.5)), pieces=[mesh])
+        widths = [np.subtract(*pb.getAABB(w.body_id(n), physicsClientId=w.client)[::-1])
+                  for n in ("before", "after")]
+        shapes = [pb.getVisualShapeData(w.body_id(n), physicsClientId=w.client)[0][3] for n in ("before", "after")]
+    np.testing.assert_allclose(widths[1] - widths[0], 0.05, atol=1e-6)  # a box's bounds, padded alike
+    assert shapes[0] == shapes[1]  # both meshes drawn at scale 1: the text holds the size
