@@ -1,10 +1,14 @@
 """Whether two `regrasp compare` results folders agree row for row, wall-clock columns aside.
 
-    python benchmarks/same_results.py BEFORE_DIR AFTER_DIR
+    python benchmarks/same_results.py BEFORE_DIR AFTER_DIR [--common]
 
 Rows are matched by (object, cell, trial, planner); every column but the wall-clock times
 must be equal (NaN equal to NaN). Prints the differences per column and exits 1 when there
-are any: the check that a refactoring left the planners' behaviour as it was.
+are any: the check that a refactoring left the planners' behaviour as it was. With
+``--common`` only the rows both folders hold are compared: a ``--quick`` run (trials 0-9)
+against the full table's first trials. The machines and library versions the folders' runs
+recorded (``config.json``) are printed where they differ: on another CPU the last bits of
+the arithmetic, and a few plans with them, may differ (README, the comparison).
 """
 
 from __future__ import annotations
@@ -14,15 +18,16 @@ import math
 import sys
 from pathlib import Path
 
-from regrasp_gym.experiment import KEY, RESULTS, TIMES, read_results
+from regrasp_gym.experiment import KEY, RESULTS, TIMES, read_config, read_results
 
 
-def differences(before: list[dict], after: list[dict]) -> dict[str, list]:
-    """{column: [(row key, before, after), ...]} of every disagreement; '(rows)' for rows only one side has."""
+def differences(before: list[dict], after: list[dict], common: bool = False) -> dict[str, list]:
+    """{column: [(row key, before, after), ...]} of every disagreement; '(rows)' for rows only one side has
+    (unless ``common``: then those rows are left out)."""
     a = {tuple(r[k] for k in KEY): r for r in before}
     b = {tuple(r[k] for k in KEY): r for r in after}
     out: dict[str, list] = {}
-    for key in a.keys() ^ b.keys():
+    for key in () if common else a.keys() ^ b.keys():
         out.setdefault("(rows)", []).append((key, key in a, key in b))
     for key in a.keys() & b.keys():
         for column, x in a[key].items():
@@ -33,18 +38,40 @@ def differences(before: list[dict], after: list[dict]) -> dict[str, list]:
     return out
 
 
+def machines(folder: Path) -> list[dict]:
+    """The distinct machine records of a results folder's runs (``provenance.numerics``; {} for a run from before
+    they were recorded), in run order; [] without a readable config.json."""
+    try:
+        runs = read_config(folder).get("runs", [])
+    except ValueError:
+        return []
+    out: list[dict] = []
+    for run in runs:
+        m = run.get("machine", {}) if isinstance(run, dict) else {}
+        if m not in out:
+            out.append(m)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("before", type=Path)
     ap.add_argument("after", type=Path)
+    ap.add_argument("--common", action="store_true", help="compare only the rows both folders hold")
     args = ap.parse_args(argv)
     rows = []
     for folder in (args.before, args.after):
         if not (folder / RESULTS).is_file():
             ap.exit(2, f"same_results: {folder} holds no {RESULTS}\n")
         rows.append(read_results(folder / RESULTS))
-    diff = differences(*rows)
-    print(f"{len(rows[0])} rows before, {len(rows[1])} after; columns compared: every one but {', '.join(TIMES)}")
+    where = [machines(folder) for folder in (args.before, args.after)]
+    if where[0] != where[1]:
+        for name, m in zip(("before", "after"), where):
+            print(f"{name} ran on: " + ("; ".join(str(x) if x else "(not recorded)" for x in m) or "(no config.json)"))
+    diff = differences(*rows, common=args.common)
+    shared = len({tuple(r[k] for k in KEY) for r in rows[0]} & {tuple(r[k] for k in KEY) for r in rows[1]})
+    print(f"{len(rows[0])} rows before, {len(rows[1])} after, {shared} in both"
+          f"{' (only those compared)' if args.common else ''}; columns compared: every one but {', '.join(TIMES)}")
     for column, items in sorted(diff.items()):
         print(f"  {column}: {len(items)} differ, e.g. {items[:3]}")
         numbers = [(k, x, y) for k, x, y in items if isinstance(x, float) and isinstance(y, float)]

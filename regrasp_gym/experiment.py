@@ -31,6 +31,7 @@ from planners.registry import PLANNERS, make_planner
 from planners.tasks import Plan, Task
 
 from .playback import PlaybackReport, validate
+from .provenance import numerics
 
 RESULTS, CONFIG, LOCK = "results.csv", "config.json", ".lock"
 
@@ -321,7 +322,8 @@ def _previous_rows(out: Path, config: CompareConfig) -> list[dict]:
 
 @dataclass
 class RunLog:
-    """What a run did: trials and plans run now, wall seconds, workers and backend."""
+    """What a run did: trials and plans run now, wall seconds, workers and backend, and where it ran (the
+    machine and library versions of ``provenance.numerics``; with ray, the driver's)."""
 
     started: float = field(default_factory=time.time)
     wall_time: float = 0.0
@@ -329,6 +331,7 @@ class RunLog:
     skipped: int = 0
     workers: int = 1
     backend: str = "local"
+    machine: dict = field(default_factory=numerics)
 
 
 def run_compare(config: CompareConfig, out, workers: int = 1, backend: str = "local", progress: bool = True,

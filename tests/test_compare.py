@@ -190,3 +190,40 @@ def test_validation_does_not_depend_on_pythons_hash_seed():
         assert done.returncode == 0, done.stderr
         out.append(done.stdout.strip().splitlines()[-1])
     assert out[0] == out[1]
+
+
+def test_same_results_compares_a_quick_run_with_the_full_tables_first_trials(small, tmp_path, capsys, monkeypatch):
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import same_results
+
+    lines = (small / RESULTS).read_text().splitlines()
+    header = lines[0].split(",")
+    trial, time = header.index("trial"), header.index("execution_time")
+    first = [lines[0]] + [line for line in lines[1:] if line.split(",")[trial] == "0"]
+    # One planning column changed in one row: the only difference among the rows both tables hold.
+    cells = first[1].split(",")
+    cells[time] = repr(float(cells[time]) + 1.0)
+    first[1] = ",".join(cells)
+    quick = tmp_path / "quick"
+    quick.mkdir()
+    (quick / RESULTS).write_text("\n".join(first) + "\n")
+    full, part = read_results(small / RESULTS), read_results(quick / RESULTS)
+    assert len(part) == len(full) // 2
+    assert set(same_results.differences(full, part, common=True)) == {"execution_time"}
+    assert len(same_results.differences(full, part)["(rows)"]) == len(full) - len(part)
+    assert same_results.main([str(small), str(quick), "--common"]) == 1
+    out = capsys.readouterr().out
+    assert f"{len(part)} in both (only those compared)" in out and "execution_time: 1 differ" in out
+    assert "(rows)" not in out
+    # Where each table was made: the run's record against a folder that has none.
+    import numpy
+
+    ran = json.loads((small / CONFIG).read_text())["runs"][0]["machine"]
+    assert ran["numpy"] == numpy.__version__ and set(ran) >= {"platform", "cpu", "simd", "python", "pybullet"}
+    assert f"'numpy': '{numpy.__version__}'" in out and "after ran on: (no config.json)" in out
+    (quick / RESULTS).write_text("\n".join([lines[0]] + [line for line in lines[1:]
+                                                          if line.split(",")[trial] == "0"]) + "\n")
+    assert same_results.main([str(small), str(quick), "--common"]) == 0
+    assert same_results.main([str(small), str(quick)]) == 1
