@@ -11,6 +11,7 @@ same comparisons on the same values: see ``CollisionModel.FAST_PATH_ROWS``.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from functools import cached_property, lru_cache
 import fcl
 import numpy as np
 
+from .cache import cached
 from .description import ARMS, check_arm
 from .kinematics import RobotModel
 from .resources import TABLE_URDF, asset_path
@@ -128,9 +130,7 @@ def convex_geometry(vertices, faces):
 
 def _mesh_shapes(owner: str, pieces) -> ShapeSet:
     """A ShapeSet of mesh pieces (trimesh objects or (vertices, faces)), each centred on its box."""
-    import trimesh
-
-    entries = []
+    meshes = []
     for piece in pieces:
         v, f = (piece.vertices, piece.faces) if hasattr(piece, "vertices") else piece
         v, f = np.asarray(v, dtype=float), np.asarray(f)
@@ -138,22 +138,48 @@ def _mesh_shapes(owner: str, pieces) -> ShapeSet:
             raise ValueError(f"obstacle {owner!r}: vertices must be a finite (V >= 4, 3) array")
         if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
             raise ValueError(f"obstacle {owner!r}: faces must be an (F >= 4, 3) array of vertex indices")
-        mesh = trimesh.Trimesh(v, f, process=False)
-        # The piece's oriented bounding box frames it: tight boxes keep the cheap tests sharp.
-        box = mesh.bounding_box_oriented.primitive
-        frame = np.asarray(box.transform, dtype=float)
+        meshes.append((v, f.astype(np.int64)))
+    if not meshes:
+        raise ValueError(f"obstacle {owner!r} has no pieces")
+    boxes = _piece_boxes(meshes)
+    entries = []
+    for (v, f), frame, half, convex in zip(meshes, boxes["frame"], boxes["half"], boxes["convex"]):
         local = (v - frame[:3, 3]) @ frame[:3, :3]
-        if mesh.is_convex:
+        if convex:
             geom = convex_geometry(local, f)
         else:
             geom = fcl.BVHModel()
             geom.beginModel(len(v), len(f))
-            geom.addSubModel(local, f.astype(np.int64))
+            geom.addSubModel(local, f)
             geom.endModel()
-        entries.append((owner, "fcl", 0.5 * np.asarray(box.extents, dtype=float), frame, geom))
-    if not entries:
-        raise ValueError(f"obstacle {owner!r} has no pieces")
+        entries.append((owner, "fcl", half, frame, geom))
     return _shape_set(entries)
+
+
+def _piece_boxes(meshes: list[tuple[np.ndarray, np.ndarray]]) -> dict:
+    """Each piece's oriented bounding box, its frame (P, 4, 4) and half extents (P, 3) in metres in the pieces'
+    frame, and whether the piece is convex (P,): trimesh's, worked out once per set of pieces and kept in the
+    disk cache (a T tube's 80 pieces took 0.5 s, in every process that built a collision model)."""
+    import trimesh
+
+    def compute() -> dict:
+        frames, halves, convex = [], [], []
+        for v, f in meshes:
+            mesh = trimesh.Trimesh(v, f, process=False)
+            # The piece's oriented bounding box frames it: tight boxes keep the cheap tests sharp.
+            box = mesh.bounding_box_oriented.primitive
+            frames.append(np.asarray(box.transform, dtype=float))
+            halves.append(0.5 * np.asarray(box.extents, dtype=float))
+            convex.append(bool(mesh.is_convex))
+        return {"frame": np.array(frames), "half": np.array(halves), "convex": np.array(convex)}
+
+    h = hashlib.sha256()
+    for v, f in meshes:
+        for a in (v, f):
+            h.update(str(a.shape).encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+    # trimesh's own algorithm makes the boxes: another version may frame them otherwise.
+    return cached("piece_boxes", h.hexdigest(), {"trimesh": trimesh.__version__}, compute)[0]
 
 
 def _shape_set(entries) -> ShapeSet:

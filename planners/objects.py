@@ -117,7 +117,7 @@ def load_object(source, *, scale: float = 1.0, name: str | None = None, pieces=N
     mesh, repairs = validate_mesh(mesh, label)
     if pieces is None:
         pieces = [mesh] if _is_convex(mesh) else decompose(mesh, label=label)
-    pieces = tuple(_check_piece(p, label, i) for i, p in enumerate(pieces))
+    pieces = _check_pieces(pieces, label)
     return ObjectModel(label, mesh, pieces, tuple(repairs))
 
 
@@ -182,11 +182,23 @@ def _is_convex(mesh: trimesh.Trimesh) -> bool:
     return abs(mesh.convex_hull.volume - mesh.volume) <= 1e-6 * mesh.volume + 1e-15
 
 
-def _check_piece(piece, label: str, i: int) -> trimesh.Trimesh:
-    piece = piece if isinstance(piece, trimesh.Trimesh) else trimesh.Trimesh(*piece, process=False)
-    if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
-        raise MeshError(f"{label}: convex piece {i} is not a finite solid")
-    return piece.convex_hull if not _is_convex(piece) else piece
+def _check_pieces(pieces, label: str) -> tuple[trimesh.Trimesh, ...]:
+    """The convex pieces as trimesh objects, each one that is not convex replaced by its hull; MeshError for
+    a piece that is no finite solid. Which pieces are convex is kept in the disk cache: the hulls of a T
+    tube's 80 pieces took 0.3 s in every process that loaded it."""
+    pieces = [p if isinstance(p, trimesh.Trimesh) else trimesh.Trimesh(*p, process=False) for p in pieces]
+    h = hashlib.sha256()
+    for i, piece in enumerate(pieces):
+        if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
+            raise MeshError(f"{label}: convex piece {i} is not a finite solid")
+        for a in (np.asarray(piece.vertices, dtype=float), np.asarray(piece.faces, dtype=np.int64)):
+            h.update(str(a.shape).encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+    from .cache import cached
+
+    convex = cached("convex_pieces", h.hexdigest(), {"trimesh": trimesh.__version__},
+                    lambda: {"convex": np.array([_is_convex(p) for p in pieces], dtype=bool)})[0]["convex"]
+    return tuple(p if ok else p.convex_hull for p, ok in zip(pieces, convex))
 
 
 def write_pieces(pieces, path) -> None:

@@ -20,7 +20,8 @@ def test_second_call_loads_and_corruption_is_recomputed(tmp_path, monkeypatch):
     obj = load_object(trimesh.creation.box((0.06, 0.04, 0.03)))
     first = prepare_object(obj)
     assert not first.loaded
-    files = sorted(tmp_path.glob("*.npz"))
+    # Its grasps and placements (beside the pieces' convexity and boxes, kept for loading and collision models).
+    files = sorted(f for f in tmp_path.glob("*.npz") if f.name.startswith(("grasps-", "placements-")))
     assert len(files) == 2
     second = prepare_object(obj)
     assert second.loaded

@@ -437,3 +437,33 @@ def test_importing_planners_compiles_nothing():
     code = ("import sys, planners, planners.collision, planners.kinematics, planners.motion; "
             "assert 'numba' not in sys.modules and 'planners.collision_kernels' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_pieces_boxes_kept_on_disk_are_the_ones_worked_out(robot, tmp_path, monkeypatch):
+    # The T tube's 80 pieces (a metre away) and a concave bin: worked out, then loaded, then without a cache,
+    # the same shapes to the bit, and the same answers.
+    from planners.collision import _mesh_shapes
+    from planners.objects import load_object
+
+    far = [p.copy().apply_translation((0.0, 0.0, 1.0)) for p in load_object("t_tube").pieces]
+    pieces = far + [_open_box(0.4, 0.02)]
+    tcp = robot.arm("right").fk(HOME[shared_robot().columns("right")])
+    made, answers = [], []
+    for where in (tmp_path, tmp_path, "off"):
+        monkeypatch.setenv("REGRASP_GYM_CACHE", str(where))
+        made.append(_mesh_shapes("object", pieces))
+        model = CollisionModel(robot, table=False)
+        model.add_obstacle("object", pieces, tcp @ make_pose(None, (-0.11, 0.0, 0.0)))
+        answers.append([bool(model.gripper_collides(tcp @ make_pose(None, (0.0, dy, 0.0)), 0.085, "object"))
+                        for dy in np.linspace(-0.25, 0.25, 21)])
+        assert len(list(tmp_path.glob("piece_boxes-*.npz"))) == 1
+    for other in made[1:]:
+        np.testing.assert_array_equal(other.origin, made[0].origin)
+        np.testing.assert_array_equal(other.half, made[0].half)
+    assert [type(g).__name__ for g in made[0].geometry] == ["Convex"] * len(far) + ["BVHModel"]
+    assert answers[0] == answers[1] == answers[2] and any(answers[0]) and not all(answers[0])
+    # Another piece set (one piece moved) is another entry.
+    monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))
+    moved = _mesh_shapes("object", pieces[:-1] + [pieces[-1].copy().apply_translation((0.001, 0.0, 0.0))])
+    assert len(list(tmp_path.glob("piece_boxes-*.npz"))) == 2
+    np.testing.assert_allclose(moved.origin[-1, :3, 3], made[0].origin[-1, :3, 3] + [0.001, 0.0, 0.0], atol=1e-12)

@@ -102,3 +102,19 @@ def test_unreadable_and_missing_files(tmp_path):
         load_object(tmp_path / "missing.stl")
     with pytest.raises(MeshError, match="scale"):
         load_object("l_block", scale=-1.0)
+
+
+def test_a_piece_that_is_not_convex_becomes_its_hull_with_or_without_the_cache(tmp_path, monkeypatch):
+    box = trimesh.creation.box((0.08, 0.05, 0.03))
+    bent = trimesh.util.concatenate([trimesh.creation.box((0.04, 0.01, 0.03)),
+                                     trimesh.creation.box((0.01, 0.04, 0.03))])  # an L: not convex
+    assert not bent.is_convex
+    for where in (tmp_path, tmp_path, "off"):
+        monkeypatch.setenv("REGRASP_GYM_CACHE", str(where))
+        obj = load_object(box, name="box", pieces=[box, bent])
+        assert all(p.is_convex for p in obj.pieces)
+        assert obj.pieces[0] is not None and obj.pieces[0].volume == pytest.approx(box.volume)
+        assert obj.pieces[1].volume == pytest.approx(bent.convex_hull.volume)
+    assert len(list(tmp_path.glob("convex_pieces-*.npz"))) == 1
+    with pytest.raises(MeshError, match="convex piece 1 is not a finite solid"):
+        load_object(box, name="box", pieces=[box, (np.zeros((3, 3)), np.array([[0, 1, 2]]))])
