@@ -33,6 +33,17 @@ def cache_dir() -> Path | None:
     return Path(where).expanduser() if where else Path.home() / ".cache" / "regrasp-gym"
 
 
+def array_digest(arrays, prefix: str = "") -> str:
+    """A SHA-256 hex digest of a prefix and arrays, each by its shape and bytes (C order; cast them to a fixed
+    dtype first, so that equal values give equal digests)."""
+    h = hashlib.sha256(prefix.encode())
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def cache_key(kind: str, digest: str, params: dict) -> str:
     """The key of one entry: what it is, the object's mesh digest, its parameters, the format."""
     blob = json.dumps({"kind": kind, "mesh": digest, "params": params, "version": FORMAT_VERSION},

@@ -11,7 +11,6 @@ same comparisons on the same values: see ``CollisionModel.FAST_PATH_ROWS``.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 from dataclasses import dataclass, field
@@ -20,7 +19,7 @@ from functools import cached_property, lru_cache
 import fcl
 import numpy as np
 
-from .cache import cached
+from .cache import array_digest, cached
 from .description import ARMS, check_arm
 from .kinematics import RobotModel
 from .resources import TABLE_URDF, asset_path
@@ -173,13 +172,9 @@ def _piece_boxes(meshes: list[tuple[np.ndarray, np.ndarray]]) -> dict:
             convex.append(bool(mesh.is_convex))
         return {"frame": np.array(frames), "half": np.array(halves), "convex": np.array(convex)}
 
-    h = hashlib.sha256()
-    for v, f in meshes:
-        for a in (v, f):
-            h.update(str(a.shape).encode())
-            h.update(np.ascontiguousarray(a).tobytes())
+    digest = array_digest(a for piece in meshes for a in piece)
     # trimesh's own algorithm makes the boxes: another version may frame them otherwise.
-    return cached("piece_boxes", h.hexdigest(), {"trimesh": trimesh.__version__}, compute)[0]
+    return cached("piece_boxes", digest, {"trimesh": trimesh.__version__}, compute)[0]
 
 
 def _shape_set(entries) -> ShapeSet:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .cache import array_digest, cached
 from .resources import asset_path
 
 BUILTIN_OBJECTS = ("t_tube", "l_block", "box_part")
@@ -187,16 +188,12 @@ def _check_pieces(pieces, label: str) -> tuple[trimesh.Trimesh, ...]:
     a piece that is no finite solid. Which pieces are convex is kept in the disk cache: the hulls of a T
     tube's 80 pieces took 0.3 s in every process that loaded it."""
     pieces = [p if isinstance(p, trimesh.Trimesh) else trimesh.Trimesh(*p, process=False) for p in pieces]
-    h = hashlib.sha256()
     for i, piece in enumerate(pieces):
         if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
             raise MeshError(f"{label}: convex piece {i} is not a finite solid")
-        for a in (np.asarray(piece.vertices, dtype=float), np.asarray(piece.faces, dtype=np.int64)):
-            h.update(str(a.shape).encode())
-            h.update(np.ascontiguousarray(a).tobytes())
-    from .cache import cached
-
-    convex = cached("convex_pieces", h.hexdigest(), {"trimesh": trimesh.__version__},
+    digest = array_digest(a for p in pieces for a in (np.asarray(p.vertices, dtype=float),
+                                                      np.asarray(p.faces, dtype=np.int64)))
+    convex = cached("convex_pieces", digest, {"trimesh": trimesh.__version__},
                     lambda: {"convex": np.array([_is_convex(p) for p in pieces], dtype=bool)})[0]["convex"]
     return tuple(p if ok else p.convex_hull for p, ok in zip(pieces, convex))
 

@@ -7,7 +7,6 @@ Poses are 4x4 matrices in metres; quaternions exist only inside this module.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import sys
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
+from planners.cache import array_digest
 from planners.gripper import Gripper
 from planners.description import ARMS
 from planners.kinematics import shared_robot
@@ -87,16 +87,13 @@ _OBJ_TEXT_KEPT = 64
 
 def _obj_text(kind: str, meshes, make) -> str:
     """``make()``, an OBJ text of the meshes, made once per process for the same kind, vertices and faces."""
-    digest = hashlib.sha256(kind.encode())
+    arrays = []
     for m in meshes:
-        arrays = [np.ascontiguousarray(m.vertices, dtype=float), np.ascontiguousarray(m.faces, dtype=np.int64)]
+        arrays += [np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)]
         visual = getattr(m, "visual", None)
         if getattr(visual, "kind", None) == "vertex":  # the one appearance an OBJ text carries
-            arrays.append(np.ascontiguousarray(visual.vertex_colors))
-        for a in arrays:
-            digest.update(str(a.shape).encode())
-            digest.update(a.tobytes())
-    key = digest.hexdigest()
+            arrays.append(np.asarray(visual.vertex_colors))
+    key = array_digest(arrays, prefix=kind)
     if key not in _OBJ_TEXT:
         _OBJ_TEXT[key] = make()
         while len(_OBJ_TEXT) > _OBJ_TEXT_KEPT:
