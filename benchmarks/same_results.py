@@ -40,13 +40,13 @@ def differences(before: list[dict], after: list[dict], common: bool = False) -> 
 
 def machines(folder: Path) -> list[dict]:
     """The distinct machine records of a results folder's runs (``provenance.numerics``; {} for a run from before
-    they were recorded), in run order; [] without a readable config.json."""
+    they were recorded), in run order; [] without a readable config.json or without runs."""
     try:
         runs = read_config(folder).get("runs", [])
     except ValueError:
         return []
     out: list[dict] = []
-    for run in runs:
+    for run in runs if isinstance(runs, list) else []:
         m = run.get("machine", {}) if isinstance(run, dict) else {}
         if m not in out:
             out.append(m)
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     where = [machines(folder) for folder in (args.before, args.after)]
     if where[0] != where[1]:
         for name, m in zip(("before", "after"), where):
-            print(f"{name} ran on: " + ("; ".join(str(x) if x else "(not recorded)" for x in m) or "(no config.json)"))
+            print(f"{name} ran on: " + ("; ".join(str(x) if x else "(not recorded)" for x in m) or "(no readable config.json with runs)"))
     diff = differences(*rows, common=args.common)
     shared = len({tuple(r[k] for k in KEY) for r in rows[0]} & {tuple(r[k] for k in KEY) for r in rows[1]})
     print(f"{len(rows[0])} rows before, {len(rows[1])} after, {shared} in both"

@@ -15,7 +15,7 @@ import json
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -33,15 +33,27 @@ def cache_dir() -> Path | None:
     return Path(where).expanduser() if where else Path.home() / ".cache" / "regrasp-gym"
 
 
-def array_digest(arrays, prefix: str = "") -> str:
-    """A SHA-256 hex digest of a prefix and arrays, each by its shape and bytes (C order; cast them to a fixed
-    dtype first, so that equal values give equal digests)."""
+def array_digest(arrays: Iterable[np.ndarray], prefix: str = "") -> str:
+    """A SHA-256 hex digest of a prefix and arrays, each by its dtype, shape and bytes (C order)."""
     h = hashlib.sha256(prefix.encode())
     for a in arrays:
         a = np.ascontiguousarray(a)
-        h.update(str(a.shape).encode())
+        h.update(f"{a.dtype}{a.shape}".encode())
         h.update(a.tobytes())
     return h.hexdigest()
+
+
+def pieces_digest(pieces: Iterable[tuple[np.ndarray, np.ndarray]]) -> str:
+    """``array_digest`` of mesh pieces (vertices (V, 3) m, faces (F, 3)), as float64 vertices and int64 faces."""
+    return array_digest(a for v, f in pieces for a in (np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)))
+
+
+def library_versions() -> dict:
+    """The versions of the libraries whose geometry an entry holds (trimesh, and scipy's qhull and numpy under it):
+    part of the key of entries that keep their results, so that a cached value is what this install computes."""
+    from importlib import metadata
+
+    return {name: metadata.version(name) for name in ("trimesh", "scipy", "numpy")}
 
 
 def cache_key(kind: str, digest: str, params: dict) -> str:

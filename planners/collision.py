@@ -19,7 +19,7 @@ from functools import cached_property, lru_cache
 import fcl
 import numpy as np
 
-from .cache import array_digest, cached
+from .cache import cached, library_versions, pieces_digest
 from .description import ARMS, check_arm
 from .kinematics import RobotModel
 from .resources import TABLE_URDF, asset_path
@@ -172,9 +172,9 @@ def _piece_boxes(meshes: list[tuple[np.ndarray, np.ndarray]]) -> dict:
             convex.append(bool(mesh.is_convex))
         return {"frame": np.array(frames), "half": np.array(halves), "convex": np.array(convex)}
 
-    digest = array_digest(a for piece in meshes for a in piece)
-    # trimesh's own algorithm makes the boxes: another version may frame them otherwise.
-    return cached("piece_boxes", digest, {"trimesh": trimesh.__version__}, compute)[0]
+    # trimesh's algorithm makes the boxes and scipy's qhull the hulls under them: other versions may frame them
+    # otherwise.
+    return cached("piece_boxes", pieces_digest(meshes), library_versions(), compute)[0]
 
 
 def _shape_set(entries) -> ShapeSet:

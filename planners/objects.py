@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .cache import array_digest, cached
+from .cache import cached, library_versions, pieces_digest
 from .resources import asset_path
 
 BUILTIN_OBJECTS = ("t_tube", "l_block", "box_part")
@@ -187,15 +187,15 @@ def _check_pieces(pieces, label: str) -> tuple[trimesh.Trimesh, ...]:
     """The convex pieces as trimesh objects, each one that is not convex replaced by its hull; MeshError for
     a piece that is no finite solid. Which pieces are convex is kept in the disk cache: the hulls of a T
     tube's 80 pieces took 0.3 s in every process that loaded it."""
-    pieces = [p if isinstance(p, trimesh.Trimesh) else trimesh.Trimesh(*p, process=False) for p in pieces]
+    checked = []
     for i, piece in enumerate(pieces):
+        piece = piece if isinstance(piece, trimesh.Trimesh) else trimesh.Trimesh(*piece, process=False)
         if not np.all(np.isfinite(piece.vertices)) or len(piece.vertices) < 4:
             raise MeshError(f"{label}: convex piece {i} is not a finite solid")
-    digest = array_digest(a for p in pieces for a in (np.asarray(p.vertices, dtype=float),
-                                                      np.asarray(p.faces, dtype=np.int64)))
-    convex = cached("convex_pieces", digest, {"trimesh": trimesh.__version__},
-                    lambda: {"convex": np.array([_is_convex(p) for p in pieces], dtype=bool)})[0]["convex"]
-    return tuple(p if ok else p.convex_hull for p, ok in zip(pieces, convex))
+        checked.append(piece)
+    convex = cached("convex_pieces", pieces_digest((p.vertices, p.faces) for p in checked), library_versions(),
+                    lambda: {"convex": np.array([_is_convex(p) for p in checked], dtype=bool)})[0]["convex"]
+    return tuple(p if ok else p.convex_hull for p, ok in zip(checked, convex))
 
 
 def write_pieces(pieces, path) -> None:

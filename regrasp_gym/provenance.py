@@ -1,8 +1,9 @@
 """Where a result was computed: the machine and the numerical libraries, as a plain dict.
 
 The same code and seed give the same table on one machine to the bit, but not always on
-another: numpy picks its SIMD kernels (sums, and sin, cos, arctan2 on AVX-512) by the CPU it
-finds, and so do numba's compiled kernels, so the last bits of a joint value can differ, and a
+another: numpy picks its SIMD kernels by the CPU it finds (on AVX-512 some float64 functions
+run Intel's SVML, whose last bits differ from other CPUs': numpy issue #23523), and numba
+compiles its kernels for the CPU, so the last bits of a joint value can differ, and a
 tolerance or a collision check decided on those bits with them. `regrasp compare` records this
 with every run (``config.json``), and ``benchmarks/same_results.py`` shows it beside the
 differences it finds.

@@ -49,9 +49,10 @@ def robot() -> RobotModel:
     return RobotModel()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="session", autouse=True)
 def cache(tmp_path_factory):
-    """A fresh disk cache for the whole session, so that nothing is read from the user's.
+    """A fresh disk cache for the whole session, every test's, so that nothing is read from the user's or
+    written there (loading a mesh and building a collision model use it too).
 
     Parallel workers (pytest-xdist) share one, so that what one computes the others load
     (the cache writes each entry atomically).

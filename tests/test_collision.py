@@ -451,16 +451,19 @@ def test_the_pieces_boxes_kept_on_disk_are_the_ones_worked_out(robot, tmp_path, 
     made, answers = [], []
     for where in (tmp_path, tmp_path, "off"):
         monkeypatch.setenv("REGRASP_GYM_CACHE", str(where))
-        made.append(_mesh_shapes("object", pieces))
+        with monkeypatch.context() as m:
+            if len(made) == 1:  # the second time the boxes come from disk: working them out again fails
+                m.setattr("trimesh.Trimesh.bounding_box_oriented", property(lambda self: 1 / 0))
+            made.append(_mesh_shapes("object", pieces))
         model = CollisionModel(robot, table=False)
         model.add_obstacle("object", pieces, tcp @ make_pose(None, (-0.11, 0.0, 0.0)))
         answers.append([bool(model.gripper_collides(tcp @ make_pose(None, (0.0, dy, 0.0)), 0.085, "object"))
                         for dy in np.linspace(-0.25, 0.25, 21)])
         assert len(list(tmp_path.glob("piece_boxes-*.npz"))) == 1
-    for other in made[1:]:
+    for other in made:
         np.testing.assert_array_equal(other.origin, made[0].origin)
         np.testing.assert_array_equal(other.half, made[0].half)
-    assert [type(g).__name__ for g in made[0].geometry] == ["Convex"] * len(far) + ["BVHModel"]
+        assert [type(g).__name__ for g in other.geometry] == ["Convex"] * len(far) + ["BVHModel"]
     assert answers[0] == answers[1] == answers[2] and any(answers[0]) and not all(answers[0])
     # Another piece set (one piece moved) is another entry.
     monkeypatch.setenv("REGRASP_GYM_CACHE", str(tmp_path))

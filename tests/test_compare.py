@@ -222,7 +222,7 @@ def test_same_results_compares_a_quick_run_with_the_full_tables_first_trials(sma
 
     ran = json.loads((small / CONFIG).read_text())["runs"][0]["machine"]
     assert ran["numpy"] == numpy.__version__ and set(ran) >= {"platform", "cpu", "simd", "python", "pybullet"}
-    assert f"'numpy': '{numpy.__version__}'" in out and "after ran on: (no config.json)" in out
+    assert f"'numpy': '{numpy.__version__}'" in out and "after ran on: (no readable config.json with runs)" in out
     (quick / RESULTS).write_text("\n".join([lines[0]] + [line for line in lines[1:]
                                                           if line.split(",")[trial] == "0"]) + "\n")
     assert same_results.main([str(small), str(quick), "--common"]) == 0

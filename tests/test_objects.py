@@ -109,12 +109,17 @@ def test_a_piece_that_is_not_convex_becomes_its_hull_with_or_without_the_cache(t
     bent = trimesh.util.concatenate([trimesh.creation.box((0.04, 0.01, 0.03)),
                                      trimesh.creation.box((0.01, 0.04, 0.03))])  # an L: not convex
     assert not bent.is_convex
-    for where in (tmp_path, tmp_path, "off"):
+    import planners.objects as objects
+
+    for k, where in enumerate((tmp_path, tmp_path, "off")):
         monkeypatch.setenv("REGRASP_GYM_CACHE", str(where))
-        obj = load_object(box, name="box", pieces=[box, bent])
+        with monkeypatch.context() as m:
+            if k == 1:  # the second time the flags come from disk: checking the pieces again fails
+                m.setattr(objects, "_is_convex", lambda mesh: 1 / 0)
+            obj = load_object(box, name="box", pieces=[box, bent])
         assert all(p.is_convex for p in obj.pieces)
-        assert obj.pieces[0] is not None and obj.pieces[0].volume == pytest.approx(box.volume)
-        assert obj.pieces[1].volume == pytest.approx(bent.convex_hull.volume)
+        assert obj.pieces[0] is box  # convex: kept as it is
+        assert obj.pieces[1] is not bent and obj.pieces[1].volume == pytest.approx(bent.convex_hull.volume)
     assert len(list(tmp_path.glob("convex_pieces-*.npz"))) == 1
     with pytest.raises(MeshError, match="convex piece 1 is not a finite solid"):
         load_object(box, name="box", pieces=[box, (np.zeros((3, 3)), np.array([[0, 1, 2]]))])
