@@ -24,8 +24,7 @@ from regrasp_gym.experiment import KEY, RESULTS, TIMES, read_config, read_result
 def differences(before: list[dict], after: list[dict], common: bool = False) -> dict[str, list]:
     """{column: [(row key, before, after), ...]} of every disagreement; '(rows)' for rows only one side has
     (unless ``common``: then those rows are left out)."""
-    a = {tuple(r[k] for k in KEY): r for r in before}
-    b = {tuple(r[k] for k in KEY): r for r in after}
+    a, b = by_key(before), by_key(after)
     out: dict[str, list] = {}
     for key in () if common else a.keys() ^ b.keys():
         out.setdefault("(rows)", []).append((key, key in a, key in b))
@@ -36,6 +35,11 @@ def differences(before: list[dict], after: list[dict], common: bool = False) -> 
                 continue
             out.setdefault(column, []).append((key, x, y))
     return out
+
+
+def by_key(rows: list[dict]) -> dict[tuple, dict]:
+    """The rows by their key (object, cell, trial, planner)."""
+    return {tuple(r[k] for k in KEY): r for r in rows}
 
 
 def machines(folder: Path) -> list[dict]:
@@ -69,7 +73,7 @@ def main(argv=None) -> int:
         for name, m in zip(("before", "after"), where):
             print(f"{name} ran on: " + ("; ".join(str(x) if x else "(not recorded)" for x in m) or "(no readable config.json with runs)"))
     diff = differences(*rows, common=args.common)
-    shared = len({tuple(r[k] for k in KEY) for r in rows[0]} & {tuple(r[k] for k in KEY) for r in rows[1]})
+    shared = len(by_key(rows[0]).keys() & by_key(rows[1]).keys())
     print(f"{len(rows[0])} rows before, {len(rows[1])} after, {shared} in both"
           f"{' (only those compared)' if args.common else ''}; columns compared: every one but {', '.join(TIMES)}")
     for column, items in sorted(diff.items()):

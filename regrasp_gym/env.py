@@ -45,7 +45,7 @@ from planners.tasks import TABLE_TOP, WORK_SPOT, table_pose
 
 from .actions import ActionSet, Primitive
 from .candidates import GoalReach, candidate_features, candidate_spaces
-from .playback import GRASPS, Player
+from .playback import GRASPS, Player, load_played_object
 from .world import Camera, World, display_available
 
 POSITION_TOLERANCE = 0.01  # m
@@ -334,10 +334,8 @@ class RegraspEnv(gym.Env):
         return (self.world,) if self._settle_world is None else (self.world, self._settle_world)
 
     def _load_body(self) -> None:
-        obj = self.prepared.object
-        for world in self._worlds:
-            world.load_object("object", obj.mesh, table_pose(self.prepared.placements.poses[0], 0.0),
-                              pieces=obj.pieces, mass=self._mass, visual=world is self.world)
+        load_played_object(self._worlds, self.prepared.object, table_pose(self.prepared.placements.poses[0], 0.0),
+                           self._mass)
 
     @property
     def object_names(self) -> list[str]:

@@ -348,9 +348,15 @@ def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1, *
     goal = table_pose(placements.poses[task.goal_placement], task.goal_yaw, task.spot)
     obj = prepared.object
     with World(gui=gui) as world, nullcontext() if kw.get("physics") else World(robot=False) as apart:
-        for w in (world, apart) if apart is not None else (world,):
-            w.load_object("object", obj.mesh, init, pieces=obj.pieces, mass=mass, visual=w is world)
+        load_played_object((world,) if apart is None else (world, apart), obj, init, mass)
         return play(world, plan, prepared.grasps, "object", goal, settle_world=apart, **kw)
+
+
+def load_played_object(worlds, obj, pose: np.ndarray, mass: float) -> None:
+    """Load an object model (``planners.objects.ObjectModel``) as "object" at a world pose (4, 4) into a
+    playback's worlds: the first one, the simulation, drawn; the others (a ``settle_world``) not."""
+    for k, world in enumerate(worlds):
+        world.load_object("object", obj.mesh, pose, pieces=obj.pieces, mass=mass, visual=k == 0)
 
 
 def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:

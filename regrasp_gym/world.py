@@ -626,16 +626,21 @@ class World:
     def distance(self, body_a: str, body_b: str, max_distance: float = 0.05) -> float:
         """The smallest signed distance (m) between two bodies' collision shapes (negative: penetration), or
         ``max_distance`` if no pair of their links is nearer: a lower bound of the gap between them."""
-        pts = pb.getClosestPoints(self.body_id(body_a), self.body_id(body_b), max_distance, physicsClientId=self._client)
-        return min((p[8] for p in pts), default=float(max_distance))
+        return min(self._closest(body_a, body_b, max_distance), default=float(max_distance))
 
     def closest_points(self, body_a: str, link_a: str, body_b: str, link_b: str,
                        max_distance: float = 0.05) -> float:
         """Signed distance (m) between two links, or +inf if farther than max_distance."""
         ba, bb = self._bodies[body_a], self._bodies[body_b]
-        pts = pb.getClosestPoints(ba.uid, bb.uid, max_distance, ba.links[link_a], bb.links[link_b],
+        return min(self._closest(body_a, body_b, max_distance, ba.links[link_a], bb.links[link_b]),
+                   default=float("inf"))
+
+    def _closest(self, body_a: str, body_b: str, max_distance: float, *links: int) -> list[float]:
+        """pybullet's signed distances (m) of the pairs of two bodies' shapes (of two links, if given) within
+        max_distance."""
+        pts = pb.getClosestPoints(self.body_id(body_a), self.body_id(body_b), max_distance, *links,
                                   physicsClientId=self._client)
-        return min((p[8] for p in pts), default=float("inf"))
+        return [p[8] for p in pts]
 
     def step(self, n: int = 1, track: str | None = None) -> float:
         """Advance the physics by n time steps. With ``track``, an object loaded by ``load_object``: how far
