@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -279,7 +279,6 @@ def _sweep_radii(model: CollisionModel, arm: str) -> np.ndarray:
     corner of the link's shapes (fingers fully open); held objects count as part of the
     link holding them. It does not depend on the configuration.
     """
-    urdf = model.robot.urdf
     shapes = model.robot_shapes
     corners = np.abs(shapes.origin[:, :3, 3]) + np.einsum("sij,sj->si", np.abs(shapes.origin[:, :3, :3]), shapes.half)
     size = {}
@@ -289,17 +288,25 @@ def _sweep_radii(model: CollisionModel, arm: str) -> np.ndarray:
         far = np.abs(T[:3, :3] @ s.origin[:, :3, 3].T + T[:3, 3:4]).T + np.einsum(
             "ij,sjk,sk->si", np.abs(T[:3, :3]), np.abs(s.origin[:, :3, :3]), s.half)
         size[link] = max(size.get(link, 0.0), float(np.linalg.norm(far, axis=1).max()))
+    return np.array([max(length + size.get(link, 0.0) for link, length in below)
+                     for below in _links_below(model.robot, arm)])
+
+
+@lru_cache(maxsize=16)
+def _links_below(robot, arm: str) -> tuple:
+    """For each of an arm's joints, every link below it with the length (m) of the joint offsets down to it:
+    the robot's tree, walked once per robot and arm (the motion planner asks at every free motion)."""
+    urdf = robot.urdf
     out = []
-    for name in model.robot.description.arm(arm).joints:
-        joint = urdf.joints[name]
-        best, stack = 0.0, [(joint.child, 0.0)]
-        while stack:  # every link below the joint, with the length of the offsets to it
+    for name in robot.description.arm(arm).joints:
+        below, stack = [], [(urdf.joints[name].child, 0.0)]
+        while stack:
             link, length = stack.pop()
-            best = max(best, length + size.get(link, 0.0))
+            below.append((link, length))
             for j in urdf.joints.values():
                 if j.parent == link:
                     # A revolute joint keeps its child's offset length; a prismatic one adds its travel.
                     extra = max(abs(j.lower), abs(j.upper)) if j.type == "prismatic" else 0.0
                     stack.append((j.child, length + float(np.linalg.norm(j.origin[:3, 3])) + extra))
-        out.append(best)
-    return np.array(out)
+        out.append(tuple(below))
+    return tuple(out)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -89,7 +91,10 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
 
 def quaternion_to_matrix(q) -> np.ndarray:
     """3x3 rotation from a quaternion in pybullet's (x, y, z, w) order."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    q = np.asarray(q, dtype=float)
+    # Python floats: the same IEEE operations as on numpy scalars, without numpy's cost per scalar
+    # (the playback converts a pose at every waypoint).
+    x, y, z, w = (q / np.linalg.norm(q)).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -100,17 +105,18 @@ def quaternion_to_matrix(q) -> np.ndarray:
 def matrix_to_quaternion(R) -> np.ndarray:
     """Quaternion in pybullet's (x, y, z, w) order of a 3x3 rotation."""
     R = np.asarray(R, dtype=float)
-    t = np.trace(R)
+    t = float(np.trace(R))  # numpy's sum, whose order of additions is its own
+    m = R.tolist()  # Python floats, as in quaternion_to_matrix
     if t > 0:
-        s = 2.0 * np.sqrt(t + 1.0)
-        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
+        s = 2.0 * math.sqrt(t + 1.0)
+        q = [(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s]
     else:
         i = int(np.argmax(np.diag(R)))
         j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = [0.0, 0.0, 0.0, (R[k, j] - R[j, k]) / s]
+        s = 2.0 * math.sqrt(1.0 + m[i][i] - m[j][j] - m[k][k])
+        q = [0.0, 0.0, 0.0, (m[k][j] - m[j][k]) / s]
         q[i] = 0.25 * s
-        q[j] = (R[j, i] + R[i, j]) / s
-        q[k] = (R[k, i] + R[i, k]) / s
+        q[j] = (m[j][i] + m[i][j]) / s
+        q[k] = (m[k][i] + m[i][k]) / s
     q = np.array(q)
     return q / np.linalg.norm(q)

@@ -313,14 +313,18 @@ class RegraspEnv(gym.Env):
             self._load_body()
             self.player.use_object(self.prepared.grasps)
 
-    def _new_world(self, camera: Camera) -> None:
-        """A fresh simulation (the old one closed) with the current object loaded, and its player."""
-        self.close()
-        self.world = World(gui=self._gui, camera=camera)
-        # Where kinematic resets settle the object, without the robot (see Player). Not in physics execution,
-        # where the object goes on from its settle's velocities and contacts, which the settled pose alone
-        # does not carry over (the same seeded episodes came out otherwise); abstract execution settles nothing.
-        self._settle_world = World(robot=False) if self.execution == "kinematic" else None
+    def _new_world(self, camera: Camera | None = None) -> None:
+        """A new simulation with the current object loaded, and its player: the worlds made (with ``camera``)
+        or, if there are some, made over on their connections (``World.renew``)."""
+        if getattr(self, "world", None) is None or self.world.closed:
+            self.world = World(gui=self._gui, camera=camera or self.world.camera)
+            # Where kinematic resets settle the object, without the robot (see Player). Not in physics execution,
+            # where the object goes on from its settle's velocities and contacts, which the settled pose alone
+            # does not carry over (the same seeded episodes came out otherwise); abstract execution settles nothing.
+            self._settle_world = World(robot=False) if self.execution == "kinematic" else None
+        else:
+            for world in self._worlds:
+                world.renew()
         self._load_body()
         # Every reset settles the object where its task puts it: nothing to settle before.
         self.player = Player(self.world, self.prepared.grasps, "object", physics=self.execution == "physics",
@@ -370,8 +374,9 @@ class RegraspEnv(gym.Env):
         rng = self.np_random
         # Bullet keeps contact points and sleep timers that a teleport does not clear, and the
         # settles replay them: a seeded episode after others drifted by 1e-5 m from the same
-        # episode in a new environment. A new simulation (a World's making, tens of ms) makes
-        # the seed the whole story; unseeded resets, which go on from the episodes before, keep theirs.
+        # episode in a new environment. A new simulation (``World.renew``: a new dynamics world on the
+        # same connection) makes the seed the whole story; unseeded resets, which go on from the
+        # episodes before, keep theirs.
         fresh = seed is not None and self.execution != "abstract" and not self._gui
         if self.multi:
             k = int(rng.integers(len(self._setups)))  # drawn whatever the option, so that a seed gives the same rest
@@ -379,7 +384,7 @@ class RegraspEnv(gym.Env):
             options = _check_options(options, len(self._setups[k].prepared.placements))
             self._setup(k, load=not fresh)
         if fresh:
-            self._new_world(self.world.camera)
+            self._new_world()
         self.episode += 1
         self.last_failure = ""
         self._ended = False

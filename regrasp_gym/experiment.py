@@ -30,7 +30,7 @@ from planners.prepare import prepare_object
 from planners.registry import PLANNERS, make_planner
 from planners.tasks import Plan, Task
 
-from .playback import PlaybackReport, validate
+from .playback import Judge, PlaybackReport
 from .provenance import numerics
 
 RESULTS, CONFIG, LOCK = "results.csv", "config.json", ".lock"
@@ -199,6 +199,11 @@ class TrialRunner:
     def __init__(self, planners=PLANNERS, validate: bool = True, arm: str = "right", scale: float = 1.0):
         self.planners, self.validate, self.arm, self.scale = tuple(planners), bool(validate), arm, float(scale)
         self._objects: dict = {}
+        self._judge = Judge()  # its worlds live as long as the runner, renewed for every plan
+
+    def close(self) -> None:
+        """Disconnect the judge's worlds (a worker's runner lives as long as its process)."""
+        self._judge.close()
 
     def _context(self, obj: str):
         if obj not in self._objects:
@@ -224,7 +229,7 @@ class TrialRunner:
         record = PlanRecord.of(trial, planner, plan, time.perf_counter() - t)
         if plan.success and self.validate:
             t = time.perf_counter()
-            record.judged(validate(prepared, trial.task, plan), time.perf_counter() - t)
+            record.judged(self._judge(prepared, trial.task, plan), time.perf_counter() - t)
         return asdict(record)
 
 # -- storage ----------------------------------------------------------------------------------
@@ -468,8 +473,11 @@ def _run_local(chunks, config: CompareConfig, workers: int) -> Iterator[list[dic
     """Chunks of trials in this process (one worker) or a pool of processes, rows as they finish."""
     if workers == 1:
         runner = TrialRunner(config.planners, config.validate, config.arm, config.scale)
-        for c in chunks:
-            yield runner.run(c)
+        try:
+            for c in chunks:
+                yield runner.run(c)
+        finally:
+            runner.close()
         return
     import multiprocessing as mp
 

@@ -12,7 +12,6 @@ robot against robot, and robot against object other than the holding gripper.
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -334,22 +333,59 @@ def play(world: World, plan: Plan, grasps, object_name: str, goal_pose: np.ndarr
 
 
 def validate(prepared, task, plan: Plan, gui: bool = False, mass: float = 0.1, **kw) -> PlaybackReport:
-    """The judge: play a plan for a task in a fresh world, the object starting at the task's initial pose.
+    """The judge: play a plan for a task in a new world, the object starting at the task's initial pose.
 
-    A new world every time (about 25 ms): Bullet keeps contact caches that a saved state does
-    not restore, and they would make a verdict depend on what was played before. In kinematic
-    playback a second new world, without the robot, is where the object settles when the robot
-    is clear of it (see ``Player.settle``). Keywords go to the Player (``physics``, ``grasp``...);
-    ``report.failure`` is the verdict."""
-    from planners.tasks import table_pose
+    Keywords go to the Player (``physics``, ``grasp``...); ``report.failure`` is the verdict.
+    ``Judge`` does the same for many plans, its worlds made once and renewed for each."""
+    with Judge(gui=gui) as judge:
+        return judge(prepared, task, plan, mass=mass, **kw)
 
-    placements = prepared.placements
-    init = table_pose(placements.poses[task.init_placement], task.init_yaw, task.spot)
-    goal = table_pose(placements.poses[task.goal_placement], task.goal_yaw, task.spot)
-    obj = prepared.object
-    with World(gui=gui) as world, nullcontext() if kw.get("physics") else World(robot=False) as apart:
-        load_played_object((world,) if apart is None else (world, apart), obj, init, mass)
+
+class Judge:
+    """Plays plans back, each in a world as new: the judge of the environments' plans and the experiment's.
+
+    A new world for every plan: Bullet keeps contact caches that a saved state does not restore,
+    and they would make a verdict depend on what was played before. The judge's worlds are
+    made on its first plan and renewed (``World.renew``: a new dynamics world on the same
+    connection) for each one after. In kinematic playback a second world, without the robot, is
+    where the object settles when the robot is clear of it (see ``Player.settle``). Close it
+    (or use it as a context manager) to disconnect them.
+    """
+
+    def __init__(self, gui: bool = False):
+        self.gui = gui
+        self._worlds: dict[bool, World] = {}  # with the robot or not -> the world
+
+    def _world(self, robot: bool) -> World:
+        world = self._worlds.get(robot)
+        if world is None:
+            world = self._worlds[robot] = World(gui=self.gui and robot, robot=robot)
+        else:
+            world.renew()
+        return world
+
+    def __call__(self, prepared, task, plan: Plan, mass: float = 0.1, **kw) -> PlaybackReport:
+        """The report of a plan for a task (see ``validate``), played from the task's initial pose."""
+        from planners.tasks import table_pose
+
+        placements = prepared.placements
+        init = table_pose(placements.poses[task.init_placement], task.init_yaw, task.spot)
+        goal = table_pose(placements.poses[task.goal_placement], task.goal_yaw, task.spot)
+        world = self._world(robot=True)
+        apart = None if kw.get("physics") else self._world(robot=False)
+        load_played_object((world,) if apart is None else (world, apart), prepared.object, init, mass)
         return play(world, plan, prepared.grasps, "object", goal, settle_world=apart, **kw)
+
+    def close(self) -> None:
+        for world in self._worlds.values():
+            world.close()
+        self._worlds.clear()
+
+    def __enter__(self) -> Judge:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def load_played_object(worlds, obj, pose: np.ndarray, mass: float) -> None:

@@ -20,7 +20,7 @@ import pybullet as pb
 
 from planners.cache import array_digest
 from planners.gripper import Gripper
-from planners.description import ARMS
+from planners.description import ARMS, check_arm
 from planners.kinematics import shared_robot
 from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path
 from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
@@ -65,6 +65,10 @@ class _Body:
     uid: int
     links: dict[str, int] = field(default_factory=dict)  # link name -> pybullet link index (-1: base)
     radius: float = float("inf")  # an object's farthest collision point from its centre of mass (m)
+    names: dict[int, str] = field(init=False)  # pybullet link index -> link name (contacts name every point)
+
+    def __post_init__(self):
+        self.names = {i: n for n, i in self.links.items()}
 
 
 def _inertia(mesh, mass: float):
@@ -125,6 +129,7 @@ FRICTION_SOLVER_ITERATIONS = 150
 # collision margin: pybullet's default pads convex meshes by 1 mm, so that an object put down
 # exactly on the table started inside it, was pushed up and slid by millimetres.
 CONTACT_TOLERANCE = 2e-4
+_STILL_ARM = [[0.0]] * 6  # an arm's joint velocities when it is teleported
 
 
 def display_available() -> bool:
@@ -149,6 +154,13 @@ class World:
             raise RuntimeError("could not connect to pybullet" + (" GUI (is there a display?)" if gui else ""))
         self._closed = False
         self.robot = shared_robot()  # the description the simulated robot is loaded from (read-only)
+        self._layout = (table, time_step, robot)
+        self._tmp = None
+        self._build()
+
+    def _build(self) -> None:
+        """Everything of a new world after the connection: settings, the robot and the table (``__init__``'s)."""
+        table, time_step, robot = self._layout
         self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
         self._loads = 0  # bodies loaded from files so far: each load writes files of its own
         self._bodies: dict[str, _Body] = {}
@@ -163,11 +175,25 @@ class World:
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
         self._joint_index: dict[str, int] = {}
+        self._arm_joints: dict[str, list[int]] = {}  # arm -> its six joints' pybullet indices
         if robot:
             self._load_robot()
         if table:
             tid = pb.loadURDF(str(asset_path(*TABLE_URDF)), useFixedBase=True, physicsClientId=self._client)
             self._bodies["table"] = _Body(tid, self._link_map(tid))
+
+    def renew(self) -> None:
+        """Make this world over as it was made (robot, table, settings), on the same pybullet connection.
+
+        pybullet's ``resetSimulation`` drops every body, constraint and setting with the whole
+        dynamics world, contact caches included, and builds a new one: what follows plays as in
+        a new World (``tests/test_world.py`` compares them), without a new connection's cost
+        (a few to tens of milliseconds: pybullet zero-fills its buffers for every one).
+        """
+        self._check_open()
+        pb.resetSimulation(physicsClientId=self._client)
+        self._tmp.cleanup()
+        self._build()
 
     def _load_robot(self) -> None:
         base = self.robot.base_pose
@@ -178,6 +204,7 @@ class World:
         for i in range(pb.getNumJoints(uid, physicsClientId=self._client)):
             info = pb.getJointInfo(uid, i, physicsClientId=self._client)
             self._joint_index[info[1].decode()] = i
+        self._arm_joints = {arm: [self._joint_index[n] for n in self.robot.description.arm(arm).joints] for arm in ARMS}
         # The same allowed pairs as the planners' collision model (SRDF), and the same grippers.
         model = self.robot
         robot = self._bodies["robot"]
@@ -519,8 +546,10 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.isfinite(q).all():
             raise ValueError("q must be 6 finite joint values")
-        names = self.robot.description.arm(arm).joints  # validates the arm
-        self._reset_joints("robot", {self._joint_index[n]: float(v) for n, v in zip(names, q)})
+        uid = self.body_id("robot")
+        # Once per playback waypoint: the indices are kept, the values given as Python floats at once.
+        pb.resetJointStatesMultiDof(uid, self._arm_joints[check_arm(arm)], targetValues=[[v] for v in q.tolist()],
+                                    targetVelocities=_STILL_ARM, physicsClientId=self._client)
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
         """Drive the joints towards q (J,) (and jaws (2,), m; NaN: leave that gripper) by position control
@@ -588,10 +617,8 @@ class World:
     # -- contacts ----------------------------------------------------------------------
     def _name_of(self, uid: int, link: int) -> tuple[str, str]:
         for name, b in self._bodies.items():
-            if b.uid == uid:
-                for ln, li in b.links.items():
-                    if li == link:
-                        return name, ln
+            if b.uid == uid and link in b.names:
+                return name, b.names[link]
         return str(uid), str(link)
 
     def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0) -> list[Contact]:
@@ -602,12 +629,10 @@ class World:
         closest-point query, which also sees two fixed bodies; a body's contacts with
         itself (the robot's self-collisions) honour the same allowed pairs as the planners.
         """
-        self._check_open()
         a = self.body_id(body_a)
-        others = [body_b] if body_b is not None else list(self._bodies)
+        others = [self.body_id(body_b)] if body_b is not None else [b.uid for b in self._bodies.values()]
         seen: dict = {}
-        for other in others:
-            b = self.body_id(other)
+        for b in others:
             if b == a:
                 pb.performCollisionDetection(physicsClientId=self._client)
                 pts = pb.getContactPoints(bodyA=a, bodyB=a, physicsClientId=self._client)

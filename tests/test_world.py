@@ -279,3 +279,50 @@ def test_a_mesh_changed_in_place_loads_as_it_is_now():
         shapes = [pb.getVisualShapeData(w.body_id(n), physicsClientId=w.client)[0][3] for n in ("before", "after")]
     np.testing.assert_allclose(widths[1] - widths[0], 0.05, atol=1e-6)  # a box's bounds, padded alike
     assert shapes[0] == shapes[1]  # both meshes drawn at scale 1: the text holds the size
+
+
+def test_a_renewed_world_is_a_new_one():
+    # World.renew keeps the connection and makes everything else over: the bodies, the settings a
+    # world had changed (friction grasps' solver iterations), the files it wrote.
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    with World() as used, World() as new:
+        used.load_object("object", box, make_pose(None, (0.45, 0.0, 0.95)))
+        used.enable_friction_grasps("object", 0.9)
+        used.set_joint_positions(np.where(np.arange(len(HOME)) == 3, 0.5, HOME))
+        used.step(30)
+        client = used.client
+        assert pb.getPhysicsEngineParameters(physicsClientId=client) != pb.getPhysicsEngineParameters(
+            physicsClientId=new.client)
+        used.renew()
+        assert used.client == client and used.bodies == new.bodies == ["robot", "table"]
+        assert pb.getPhysicsEngineParameters(physicsClientId=client) == pb.getPhysicsEngineParameters(
+            physicsClientId=new.client)
+        np.testing.assert_array_equal(used.joint_positions(), new.joint_positions())
+        # The same drop onto the table and the same contacts, to the bit.
+        for w in (used, new):
+            w.load_object("object", box, make_pose(None, (0.45, 0.0, 0.93)))
+            w.step(120)
+        np.testing.assert_array_equal(used.pose("object"), new.pose("object"))
+        assert used.contacts("object") == new.contacts("object") and used.contacts("object")
+    with pytest.raises(RuntimeError, match="closed"):
+        used.renew()
+
+
+@pytest.mark.slow
+def test_a_judge_that_played_other_plans_gives_a_new_worlds_verdicts(prepared, handovers):
+    # The judge renews its worlds for every plan: after physics with friction grasps and other plans, a
+    # plan's report is the one of worlds made for it alone (validate), to the bit.
+    from planners.registry import make_planner
+    from planners.tasks import Task
+    from regrasp_gym.playback import Judge, validate
+
+    p = prepared["box_part"]
+    plans = [(kind, task, make_planner(kind, p, handovers=handovers["box_part"]).plan(task, np.random.default_rng(1)))
+             for kind, task in (("single", Task(0, 2, 0.4, -1.0)), ("dual", Task(1, 3, 2.0, 0.3)))]
+    assert all(plan.success for _, _, plan in plans)
+    runs = [({"physics": True, "grasp": "friction"}, plans[0]), ({}, plans[1]), ({}, plans[0])]
+    with Judge() as judge:
+        for kw, (kind, task, plan) in runs:
+            a, b = judge(p, task, plan, **kw), validate(p, task, plan, **kw)
+            np.testing.assert_array_equal(a.final_pose, b.final_pose, err_msg=f"{kind} {kw}")
+            assert a.contacts == b.contacts and a.dropped == b.dropped and a.failure == b.failure, (kind, kw)
