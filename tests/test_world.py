@@ -304,6 +304,19 @@ def test_a_renewed_world_is_a_new_one():
             w.step(120)
         np.testing.assert_array_equal(used.pose("object"), new.pose("object"))
         assert used.contacts("object") == new.contacts("object") and used.contacts("object")
+        # The SRDF's allowed pairs are filtered out again: the same self-contacts at random configurations.
+        robot, rng = shared_robot(), np.random.default_rng(5)
+        q = np.tile(HOME, (40, 1))
+        for arm in ("right", "left"):
+            q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
+        touching = 0
+        for qi in q:
+            for w in (used, new):
+                w.set_joint_positions(qi)
+            found = used.contacts("robot")
+            assert found == new.contacts("robot")
+            touching += any(c.body_b == "robot" for c in found)
+        assert touching >= 5
     with pytest.raises(RuntimeError, match="closed"):
         used.renew()
 
