@@ -68,6 +68,7 @@ def main() -> None:
     args = ap.parse_args()
     if min(args.worlds, args.plans, args.rounds) < 1:
         ap.error("--worlds, --plans and --rounds must be at least 1")
+    print(f"timing {args.worlds} new and {args.worlds} renewed worlds, with the robot and without ...", file=sys.stderr)
     print("| world | new connection (ms) | renewed (ms) | new / renewed | page faults per world, new / renewed |")
     print("|---|---:|---:|---:|---:|")
     for robot in (True, False):

@@ -16,46 +16,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from collections import defaultdict
 
 import numpy as np
-import pybullet as pb
 
 from arguments import object_source
 from planners.objects import BUILTIN_OBJECTS, load_object
 from planners.prepare import prepare_object
-from planners.registry import PLANNERS
 from regrasp_gym.experiment import CompareConfig, TrialRunner, make_trials
+from step_timing import PybulletTimer
 
 FULL_TRIALS = 100  # the full experiment's trials per cell
-
-
-class _TimedPybullet:
-    """Times every pybullet function while installed (module attributes wrapped, put back on ``remove``)."""
-
-    def __init__(self):
-        self.seconds, self.calls = 0.0, 0
-        self._saved = {n: f for n in dir(pb) if not n.startswith("_") and callable(f := getattr(pb, n))
-                       and type(f).__name__ == "builtin_function_or_method"}
-
-    def _wrap(self, f):
-        def timed(*args, **kwargs):
-            t = time.perf_counter()
-            try:
-                return f(*args, **kwargs)
-            finally:
-                self.seconds += time.perf_counter() - t
-                self.calls += 1
-        return timed
-
-    def install(self) -> None:
-        for name, f in self._saved.items():
-            setattr(pb, name, self._wrap(f))
-
-    def remove(self) -> None:
-        for name, f in self._saved.items():
-            setattr(pb, name, f)
 
 
 def main() -> None:
@@ -69,7 +40,7 @@ def main() -> None:
         ap.error("--trials and --workers must be at least 1")
     config = CompareConfig(objects=tuple(args.objects), trials=args.trials, seed=args.seed)
     runner = TrialRunner(config.planners)
-    timer = _TimedPybullet()
+    timer = PybulletTimer()
     rows = defaultdict(list)  # (object, planner) -> (planning s, judge s, pybullet s, pybullet calls)
     try:
         for obj in config.objects:

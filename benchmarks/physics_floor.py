@@ -15,30 +15,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 import gymnasium as gym
 import numpy as np
-import pybullet as pb
 
 import regrasp_gym  # noqa: F401
 from agents import DualArmExpert, SingleArmExpert, rollout
-from step_timing import time_executed_steps
+from step_timing import PybulletTimer, time_executed_steps
 from arguments import object_source
-
-
-class _Counted:
-    """Counts and times pybullet.stepSimulation while installed."""
-
-    def __init__(self):
-        self.calls, self.seconds, self._inner = 0, 0.0, pb.stepSimulation
-
-    def __call__(self, *args, **kwargs):
-        t = time.perf_counter()
-        out = self._inner(*args, **kwargs)
-        self.seconds += time.perf_counter() - t
-        self.calls += 1
-        return out
 
 
 def main() -> None:
@@ -57,7 +41,7 @@ def main() -> None:
             print(f"{obj}, {env_id}: {args.episodes} physics episodes of the expert ...", file=sys.stderr, flush=True)
             env = gym.make(env_id, object=obj, execution="physics")
             env.reset(seed=args.seed)  # warm: cache loaded, robot model built
-            counter = _Counted()
+            counter = PybulletTimer(("stepSimulation",))
             stats = {"steps": 0, "wall": 0.0, "sim": 0, "sim_s": 0.0, "robot": 0.0}
 
             def record(seconds, out, before, counter=counter, stats=stats):
@@ -68,11 +52,11 @@ def main() -> None:
                 stats["robot"] += out[4]["duration"]
 
             time_executed_steps(env, record, before=lambda counter=counter: (counter.calls, counter.seconds))
-            pb.stepSimulation = counter
+            counter.install()
             try:
                 rollout(env, expert(env, seed=args.seed), args.episodes, seed=args.seed)
             finally:
-                pb.stepSimulation = counter._inner
+                counter.remove()
                 env.close()
             n = max(stats["steps"], 1)
             per_step = stats["sim_s"] / max(stats["sim"], 1)

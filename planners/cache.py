@@ -48,12 +48,23 @@ def pieces_digest(pieces: Iterable[tuple[np.ndarray, np.ndarray]]) -> str:
     return array_digest(a for v, f in pieces for a in (np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)))
 
 
+def package_versions(names: Iterable[str]) -> dict:
+    """Each installed distribution's version by name (None for one that is not installed)."""
+    from importlib import metadata
+
+    out = {}
+    for name in names:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def library_versions() -> dict:
     """The versions of the libraries whose geometry an entry holds (trimesh, and scipy's qhull and numpy under it):
     part of the key of entries that keep their results, so that a cached value is what this install computes."""
-    from importlib import metadata
-
-    return {name: metadata.version(name) for name in ("trimesh", "scipy", "numpy")}
+    return package_versions(("trimesh", "scipy", "numpy"))
 
 
 def cache_key(kind: str, digest: str, params: dict) -> str:

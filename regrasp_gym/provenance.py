@@ -12,7 +12,8 @@ differences it finds.
 from __future__ import annotations
 
 import platform
-from importlib import metadata
+
+from planners.cache import package_versions
 
 # The libraries whose arithmetic a plan's numbers depend on.
 LIBRARIES = ("numpy", "scipy", "numba", "pybullet", "trimesh")
@@ -45,11 +46,5 @@ def _simd() -> list[str]:
 def numerics() -> dict:
     """The machine (platform, CPU model, numpy's SIMD extensions) and the versions of Python and of the
     numerical libraries (None for one not installed)."""
-    versions = {}
-    for name in LIBRARIES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
     return {"platform": platform.platform(), "cpu": _cpu_model(), "simd": _simd(),
-            "python": platform.python_version(), **versions}
+            "python": platform.python_version(), **package_versions(LIBRARIES)}

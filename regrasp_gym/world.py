@@ -129,7 +129,6 @@ FRICTION_SOLVER_ITERATIONS = 150
 # collision margin: pybullet's default pads convex meshes by 1 mm, so that an object put down
 # exactly on the table started inside it, was pushed up and slid by millimetres.
 CONTACT_TOLERANCE = 2e-4
-_STILL_ARM = [[0.0]] * 6  # an arm's joint velocities when it is teleported
 
 
 def display_available() -> bool:
@@ -546,10 +545,8 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.isfinite(q).all():
             raise ValueError("q must be 6 finite joint values")
-        uid = self.body_id("robot")
-        # Once per playback waypoint: the indices are kept, the values given as Python floats at once.
-        pb.resetJointStatesMultiDof(uid, self._arm_joints[check_arm(arm)], targetValues=[[v] for v in q.tolist()],
-                                    targetVelocities=_STILL_ARM, physicsClientId=self._client)
+        # Once per playback waypoint: the indices are kept, the values taken as Python floats at once.
+        self._reset_joints("robot", dict(zip(self._arm_joints[check_arm(arm)], q.tolist())))
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
         """Drive the joints towards q (J,) (and jaws (2,), m; NaN: leave that gripper) by position control
