@@ -20,8 +20,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from heapq import heappop, heappush
-from itertools import count
 
 import numpy as np
 
@@ -77,10 +75,11 @@ class RegraspGraph:
     """The regrasp graph over sites, its edges implied by the sites rather than stored one by one.
 
     A grasp held at a site has a transfer to every other site where the same arm reaches the
-    same grasp: cliques of thousands of edges, most never looked at. So a graph keeps, per
-    (arm, grasp), the sites that have it, and the search asks for a node's neighbours only
-    when it reaches the node. Nodes and edges are those of the module docstring; ``edges``
-    lists them, and ``to_networkx`` builds the same graph in networkx to draw or inspect.
+    same grasp: cliques of thousands of edges, most never looked at. So a graph keeps its
+    sites, numbers their nodes when first asked (``_Numbered``: per (arm, grasp), the nodes
+    that have it), and a search looks at a node's neighbours only when it reaches the node.
+    Nodes and edges are those of the module docstring; ``edges`` lists them, and
+    ``to_networkx`` builds the same graph in networkx to draw or inspect.
 
     Neighbours come in the order networkx's adjacency would hold them had the sites been
     added one by one, in increasing index, as edges: the hub; the transfers to earlier
@@ -91,10 +90,9 @@ class RegraspGraph:
 
     def __init__(self, sites: list[Site] | None = None):
         self.sites: dict[int, Site] = {}
-        self._where: dict[tuple, list[int]] = {}  # (arm, grasp) -> the recorded sites that have it, in order
-        self._linked: dict[int, dict[tuple, list[int]]] = {}  # site -> its transfers' sites when not recorded
-        self._partners: dict[tuple, list[tuple]] = {}  # grasp node -> its hand-over partners, in order
+        self._unrecorded: int | None = None  # the site added without being recorded, if any
         self._removed: dict[tuple, set] = {}  # node -> neighbours whose edge was removed
+        self._numbering: _Numbered | None = None  # the nodes numbered, until a site is added or removed
         for i, site in enumerate(sites or []):
             self.add_site(i, site)
 
@@ -103,40 +101,28 @@ class RegraspGraph:
         and transfers to the sites already recorded. A site added with ``record`` False is not
         recorded for others and must stay the last until removed (the mixed planner tries
         hand-over sites one at a time at one index)."""
-        if self.sites and i <= max(self.sites):
+        if self.sites and i <= next(reversed(self.sites)):
             raise ValueError(f"site {i} does not come after the sites already in the graph")
-        if self._linked:
+        if self._unrecorded is not None:
             raise ValueError("a site added with record=False must be the last one (remove it first)")
         self.sites[i] = site
-        keys = [(arm, int(g)) for arm, grasps in site.grasps.items() for g in grasps]
-        if record:
-            for key in keys:
-                self._where.setdefault(key, []).append(i)
-        else:
-            self._linked[i] = {key: list(self._where.get(key, ())) for key in keys}
-        if site.blocked is not None:
-            r, l = site.grasps["right"], site.grasps["left"]
-            for x, y in zip(*np.nonzero(~site.blocked)):
-                a, b = ("grasp", i, "right", int(r[x])), ("grasp", i, "left", int(l[y]))
-                self._partners.setdefault(a, []).append(b)
-                self._partners.setdefault(b, []).append(a)
+        if not record:
+            self._unrecorded = i
+        self._numbering = None
 
     def sites_with(self, arm: str, grasp: int) -> list[int]:
         """The recorded sites where the arm reaches the grasp, in increasing index."""
-        return list(self._where.get((arm, int(grasp)), ()))
+        return self._numbered().sites_with(arm, int(grasp))
 
     def remove_site(self, i: int) -> None:
         """Remove site i, its nodes and every edge to them (only a site added with ``record`` False)."""
-        if i not in self._linked:
+        if i != self._unrecorded:
             raise ValueError(f"site {i} was recorded: only a site added with record=False can be removed")
-        site = self.sites.pop(i)
-        del self._linked[i]
-        for arm, grasps in site.grasps.items():
-            for g in grasps:
-                node = ("grasp", i, arm, int(g))
-                self._partners.pop(node, None)
-                for other in self._removed.pop(node, ()):
-                    self._removed.get(other, set()).discard(node)
+        del self.sites[i]
+        self._unrecorded, self._numbering = None, None
+        for node in [u for u in self._removed if u[1] == i]:
+            for other in self._removed.pop(node):
+                self._removed.get(other, set()).discard(node)
 
     def remove_edge(self, u: tuple, v: tuple) -> None:
         """Remove the edge u-v (it is not checked to exist)."""
@@ -153,50 +139,18 @@ class RegraspGraph:
             return len(node) == 2 and site.on_table
         return len(node) == 4 and node[2] in site.grasps and bool(np.any(site.grasps[node[2]] == node[3]))
 
-    def neighbours(self, node: tuple):
+    def neighbours(self, node: tuple) -> list[tuple]:
         """(neighbour, weight, kind) of a node, in networkx's adjacency order (see the class)."""
-        gone = self._removed.get(node, ())
-        if node[0] == "hub":
-            site = self.sites[node[1]]
-            for arm, grasps in site.grasps.items():
-                for g in grasps:
-                    u = ("grasp", node[1], arm, int(g))
-                    if u not in gone:
-                        yield u, 0.5, "transit"
-            return
-        _, i, arm, g = node
-        site = self.sites[i]
-        if site.on_table and ("hub", i) not in gone:
-            yield ("hub", i), 0.5, "transit"
-        linked = self._linked.get(i)
-        sites = linked[(arm, g)] if linked is not None else self._where[(arm, g)]
-        later = []
-        for j in sites:
-            if j == i:
-                continue
-            u = ("grasp", j, arm, g)
-            if j > i:
-                later.append(u)
-            elif u not in gone:
-                yield u, 1.0, "transfer"
-        for u in self._partners.get(node, ()):
-            if u not in gone:
-                yield u, 1.0, "handover"
-        if linked is None:
-            # Sites added without being recorded come after every recorded one.
-            later += [("grasp", h, arm, g) for h, at in self._linked.items() if (arm, g) in at]
-        for u in later:
-            if u not in gone:
-                yield u, 1.0, "transfer"
+        ix = self._numbered()
+        us, ws = ix.neighbours(ix.node_id(node), *self._removed_codes(ix))
+        # A hub's edges weigh 0.5; a grasp's other edges go to its own site (hand-overs) or another (transfers).
+        return [(ix.node(u), w, "transit" if w == 0.5 else "handover" if int(ix.node_site[u]) == node[1] else "transfer")
+                for u, w in zip(us.tolist(), ws.tolist())]
 
-    def nodes(self):
+    def nodes(self) -> list[tuple]:
         """Every node: each tabletop site's hub, then its grasp nodes, site by site."""
-        for i, site in self.sites.items():
-            if site.on_table:
-                yield ("hub", i)
-            for arm, grasps in site.grasps.items():
-                for g in grasps:
-                    yield ("grasp", i, arm, int(g))
+        ix = self._numbered()
+        return [ix.node(k) for k in range(ix.n)]
 
     def edges(self, data: bool = False):
         """Every edge once, as (u, v) or with ``data`` (u, v, {"weight": w, "kind": k})."""
@@ -221,47 +175,132 @@ class RegraspGraph:
 
         Bidirectional Dijkstra, step for step as ``networkx.shortest_path`` runs it (the
         forward and backward searches take turns; ties go to the node pushed first), so the
-        path among equally light ones is networkx's.
+        path among equally light ones is networkx's. It runs compiled, over the nodes numbered
+        (``planners.graph_search``).
         """
         if source not in self or target not in self:
             return None
         if source == target:
             return [source]
-        dists: list[dict] = [{}, {}]
-        preds: list[dict] = [{source: None}, {target: None}]
-        seen: list[dict] = [{source: 0.0}, {target: 0.0}]
-        c = count()
-        fringe: list[list] = [[(0.0, next(c), source)], [(0.0, next(c), target)]]
-        final, meet, direction = None, None, 1
-        while fringe[0] and fringe[1]:
-            direction = 1 - direction
-            d, _, v = heappop(fringe[direction])
-            if v in dists[direction]:
-                continue
-            dists[direction][v] = d
-            if v in dists[1 - direction]:
-                forward, node = [], meet
-                while node is not None:
-                    forward.append(node)
-                    node = preds[0][node]
-                node = preds[1][meet]
-                backward = []
-                while node is not None:
-                    backward.append(node)
-                    node = preds[1][node]
-                return forward[::-1] + backward
-            mine, theirs = seen[direction], seen[1 - direction]
-            for u, w, _ in self.neighbours(v):
-                du = d + w
-                if u in dists[direction]:
-                    continue
-                if u not in mine or du < mine[u]:
-                    mine[u] = du
-                    heappush(fringe[direction], (du, next(c), u))
-                    preds[direction][u] = v
-                    if u in theirs and (final is None or final > du + theirs[u]):
-                        final, meet = du + theirs[u], u
-        return None
+        ix = self._numbered()
+        path = ix.search(ix.node_id(source), ix.node_id(target), *self._removed_codes(ix))
+        return [ix.node(k) for k in path.tolist()] if len(path) else None
+
+    def _numbered(self) -> _Numbered:
+        if self._numbering is None:
+            self._numbering = _Numbered(self.sites, self._unrecorded)
+        return self._numbering
+
+    def _removed_codes(self, ix: _Numbered) -> tuple[np.ndarray, np.ndarray]:
+        return ix.removed_codes((u, v) for u, vs in self._removed.items() if u in self for v in vs if v in self)
+
+
+class _Numbered:
+    """A graph's nodes numbered, and its edges as the arrays ``planners.graph_search`` reads (see there).
+
+    Nodes are numbered in ``RegraspGraph.nodes``' order: per site (increasing index) its hub, if
+    it is on the table, then its grasp nodes arm by arm in the site's order. Keys number (arm,
+    grasp) pairs: arm index times ``width`` (the largest grasp + 1) plus the grasp.
+    """
+
+    def __init__(self, sites: dict, unrecorded: int | None):
+        from . import graph_search
+
+        self._kernels = graph_search
+        self._sites = sites
+        self.arms: list[str] = []
+        self.first: dict[int, int] = {}  # site -> its first node
+        self.arm_first: dict[tuple, int] = {}  # (site, arm) -> its first grasp node
+        n, n_recorded = 0, None
+        chunks = [np.zeros((4, 0), np.int64)]  # rows: site, arm index (-1: hub), grasp, the site's hub
+        hubs = []
+        for i, site in sites.items():
+            if i == unrecorded:
+                n_recorded = n
+            self.first[i] = n
+            hub = n if site.on_table else -1
+            if site.on_table:
+                chunks.append(np.array([[i], [-1], [-1], [-1]]))
+                n += 1
+            for arm, grasps in site.grasps.items():
+                if arm not in self.arms:
+                    self.arms.append(arm)
+                self.arm_first[(i, arm)] = n
+                grasps = np.asarray(grasps, dtype=np.int64)
+                chunks.append(np.stack([np.full(len(grasps), i), np.full(len(grasps), self.arms.index(arm)),
+                                        grasps, np.full(len(grasps), hub)]))
+                n += len(grasps)
+            hubs.append((hub, n - hub - 1))
+        self.n = n
+        self.n_recorded = n if n_recorded is None else n_recorded
+        self.node_site, self.node_arm, self.node_grasp, site_hub = np.concatenate(chunks, axis=1).astype(np.int64)
+        hub_count = np.zeros(n, np.int64)
+        for hub, count in hubs:
+            if hub >= 0:
+                hub_count[hub] = count
+        self.width = int(self.node_grasp.max()) + 1 if n else 1
+        keys = max(len(self.arms), 1) * self.width
+        grasp_nodes = self.node_arm >= 0
+        node_key = np.where(grasp_nodes, self.node_arm * self.width + self.node_grasp, -1)
+        recorded = np.flatnonzero(grasp_nodes[:self.n_recorded])
+        key_nodes = recorded[np.argsort(node_key[recorded], kind="stable")]
+        self.key_sites = self.node_site[key_nodes]
+        self.key_start = np.concatenate([[0], np.cumsum(np.bincount(node_key[recorded], minlength=keys))])
+        extra_of_key = np.full(keys, -1, np.int64)
+        extra = np.flatnonzero(grasp_nodes[self.n_recorded:]) + self.n_recorded
+        extra_of_key[node_key[extra]] = extra
+        # Hand-over partners: a right grasp's in the left's order, a left grasp's in the right's (as networkx
+        # adds the edges, row by row of the site's blocked pairs).
+        pairs = [np.zeros((2, 0), np.int64)]
+        for i, site in sites.items():
+            if site.blocked is not None:
+                x, y = np.nonzero(~site.blocked)
+                r, l = self.arm_first[(i, "right")] + x, self.arm_first[(i, "left")] + y
+                pairs += [np.stack([r, l]), np.stack([l, r])]
+        pairs = np.concatenate(pairs, axis=1)
+        partner_nodes = np.ascontiguousarray(pairs[1][np.argsort(pairs[0], kind="stable")])
+        partner_start = np.concatenate([[0], np.cumsum(np.bincount(pairs[0], minlength=n))])
+        self.arrays = (self.node_site, node_key, site_hub, hub_count, self.key_start, key_nodes, self.key_sites,
+                       extra_of_key, self.n_recorded, partner_start, partner_nodes)
+
+    def search(self, source: int, target: int, removed: np.ndarray, has_removed: np.ndarray) -> np.ndarray:
+        """The lightest path between two nodes (numbers), empty if there is none."""
+        return self._kernels.bidirectional_dijkstra(source, target, *self.arrays, removed, has_removed)
+
+    def neighbours(self, v: int, removed: np.ndarray, has_removed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Node v's neighbours (numbers) and the edges' weights, in the search's order."""
+        out_u, out_w = np.empty(self.n, np.int64), np.empty(self.n)
+        k = self._kernels.neighbours(v, *self.arrays, removed, has_removed, out_u, out_w)
+        return out_u[:k], out_w[:k]
+
+    def sites_with(self, arm: str, grasp: int) -> list[int]:
+        """The recorded sites where the arm reaches the grasp, in increasing index."""
+        if arm not in self.arms or not 0 <= grasp < self.width:
+            return []
+        key = self.arms.index(arm) * self.width + grasp
+        return self.key_sites[self.key_start[key]:self.key_start[key + 1]].tolist()
+
+    def node_id(self, node: tuple) -> int:
+        """The number of a node of the graph."""
+        if node[0] == "hub":
+            return self.first[node[1]]
+        _, i, arm, g = node
+        return self.arm_first[(i, arm)] + self._sites[i].slot(arm, g)
+
+    def node(self, k: int) -> tuple:
+        """The node numbered k."""
+        i = int(self.node_site[k])
+        if self.node_arm[k] < 0:
+            return ("hub", i)
+        return ("grasp", i, self.arms[int(self.node_arm[k])], int(self.node_grasp[k]))
+
+    def removed_codes(self, pairs) -> tuple[np.ndarray, np.ndarray]:
+        """Removed edges (pairs of nodes of the graph, both directions) as sorted codes u * n + v, and which
+        nodes have any (n,)."""
+        codes = np.array(sorted(self.node_id(u) * self.n + self.node_id(v) for u, v in pairs), dtype=np.int64)
+        has = np.zeros(self.n, np.bool_)
+        has[codes // max(self.n, 1)] = True
+        return codes, has
 
 
 def build_graph(sites: list[Site]) -> RegraspGraph:

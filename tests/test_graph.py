@@ -111,11 +111,11 @@ def _random_sites(rng, n_table: int, n_air: int, n_grasps: int = 12) -> list:
     return sites
 
 
-@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("seed", range(40))
 def test_the_implicit_graph_is_networkx_graph_and_finds_its_paths(seed):
     nx = pytest.importorskip("networkx")
     rng = np.random.default_rng(seed)
-    sites = _random_sites(rng, int(rng.integers(2, 7)), int(rng.integers(0, 3)))
+    sites = _random_sites(rng, int(rng.integers(2, 7)), int(rng.integers(0, 3)), n_grasps=int(rng.integers(3, 25)))
     extra = _random_sites(rng, 0, 1)[0] if seed % 2 else None  # the mixed planner's unrecorded hand-over
     ours = build_graph(sites)
     if extra is not None:
@@ -126,7 +126,13 @@ def test_the_implicit_graph_is_networkx_graph_and_finds_its_paths(seed):
         return frozenset((u, v)), d["kind"], d["weight"]
 
     assert {edge(*e) for e in ours.edges(data=True)} == {edge(*e) for e in theirs.edges(data=True)}
-    assert set(ours.nodes()) == set(theirs.nodes) and all(n in ours for n in theirs.nodes)
+    assert ours.nodes() == list(theirs.nodes) and all(n in ours for n in theirs.nodes)
+    # Neighbours in networkx's adjacency order: the order its search breaks ties in.
+    for node in theirs.nodes:
+        assert [u for u, _, _ in ours.neighbours(node)] == list(theirs.adj[node])
+    for arm in ("right", "left"):
+        for g in range(-1, 26):
+            assert ours.sites_with(arm, g) == [i for i in range(len(sites)) if ("grasp", i, arm, g) in theirs]
     # Search and trim: the same path every time (ties included), until both have none.
     for _ in range(40):
         try:
@@ -143,3 +149,27 @@ def test_the_implicit_graph_is_networkx_graph_and_finds_its_paths(seed):
         ours.remove_site(len(sites))
         theirs.remove_nodes_from([n for n in list(theirs.nodes) if n[1] == len(sites)])
         assert {edge(*e) for e in ours.edges(data=True)} == {edge(*e) for e in theirs.edges(data=True)}
+
+
+def test_the_search_runs_as_python_where_numba_is_missing(monkeypatch):
+    """The compiled search's own Python (what runs without numba) finds the same paths."""
+    from planners import graph_search
+
+    compiled = {}
+    for seed in range(6):
+        G = build_graph(_random_sites(np.random.default_rng(seed), 5, 2))
+        compiled[seed] = []
+        while (path := G.shortest_path()) is not None:
+            compiled[seed].append(path)
+            G.remove_edge(path[1], path[2])
+    for name in ("bidirectional_dijkstra", "neighbours", "_gone"):
+        kernel = getattr(graph_search, name)
+        monkeypatch.setattr(graph_search, name, getattr(kernel, "py_func", kernel))
+    for seed, paths in compiled.items():
+        G = build_graph(_random_sites(np.random.default_rng(seed), 5, 2))
+        python = []
+        while (path := G.shortest_path()) is not None:
+            python.append(path)
+            G.remove_edge(path[1], path[2])
+        assert python == paths
+    assert sum(len(p) for p in compiled.values()) >= 6
