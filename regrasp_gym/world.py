@@ -13,6 +13,7 @@ import sys
 import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -136,6 +137,53 @@ def display_available() -> bool:
     return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY"))
 
 
+
+# Group bits that bodies other than the robot keep: pybullet's defaults for dynamic bodies (the object, free
+# grippers: group 1, every bit in their mask) and for static ones (the table: group 2, every bit but 2).
+_DYNAMIC, _STATIC = 1, 2
+
+
+@lru_cache(maxsize=8)
+def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple | None:
+    """A robot's self-collision filter as pybullet collision groups and masks: (link, group, mask) for each
+    link with a collision shape, or None if it needs more than the 30 free group bits.
+
+    ``shaped`` are the link indices with collision shapes (-1 the fixed base), ``parents[j]`` link j's
+    parent, ``allowed`` the pairs of links (frozensets of indices) that may touch (the SRDF's). A pair
+    collides when each link's group is in the other's mask. Links that collide with the same others
+    (and alike among themselves) share a bit: the robot's 34 links make 19 such classes, where one bit
+    per link would not fit. Parent and child never collide (``URDF_USE_SELF_COLLISION_EXCLUDE_PARENT``).
+    One pybullet call per link, where a pair filter costs one call per allowed pair, each about 20 times
+    dearer: pybullet refreshes every link of both bodies for it.
+    """
+    n = len(shaped)
+
+    def parent(i: int) -> int | None:
+        return parents[i] if i >= 0 else None
+
+    C = np.array([[i != j and frozenset((i, j)) not in allowed and parent(i) != j and parent(j) != i
+                   for j in shaped] for i in shaped], dtype=bool)
+    classes: list[list[int]] = []
+    for x in range(n):
+        for members in classes:
+            alike = all(np.array_equal(np.delete(C[x], [x, y]), np.delete(C[y], [x, y])) for y in members)
+            if alike and len({bool(C[a, b]) for a in members + [x] for b in members + [x] if a != b}) <= 1:
+                members.append(x)
+                break
+        else:
+            classes.append([x])
+    if len(classes) > 30:
+        return None
+    bit = {x: 1 << (k + 2) for k, members in enumerate(classes) for x in members}
+    out = []
+    for x, link in enumerate(shaped):
+        # A fixed base stays clear of static bodies, as pybullet's default static mask keeps it.
+        mask = _DYNAMIC | (0 if link < 0 else _STATIC)
+        for y in np.flatnonzero(C[x]):
+            mask |= bit[int(y)]
+        out.append((link, bit[x], mask))
+    return tuple(out)
+
 class World:
     """A pybullet simulation of the HiroNX at its table, with optional objects.
 
@@ -207,10 +255,20 @@ class World:
         # The same allowed pairs as the planners' collision model (SRDF), and the same grippers.
         model = self.robot
         robot = self._bodies["robot"]
-        # In a fixed order: the order of the filters changes Bullet's contact order, and so the last
-        # bits of a simulation (a set's order changes with Python's hash seed, process to process).
-        for a, b in sorted(tuple(sorted(pair)) for pair in model.allowed):
-            pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=self._client)
+        c = self._client
+        joints = pb.getNumJoints(uid, physicsClientId=c)
+        shaped = tuple(i for i in range(-1, joints) if pb.getCollisionShapeData(uid, i, physicsClientId=c))
+        parents = tuple(pb.getJointInfo(uid, i, physicsClientId=c)[16] for i in range(joints))
+        allowed = frozenset(frozenset((robot.links[a], robot.links[b])) for a, b in model.allowed)
+        groups = collision_groups(shaped, parents, allowed)
+        if groups is not None:
+            for link, group, mask in groups:
+                pb.setCollisionFilterGroupMask(uid, link, group, mask, physicsClientId=c)
+        else:
+            # In a fixed order: the order of the filters changes Bullet's contact order, and so the last
+            # bits of a simulation (a set's order changes with Python's hash seed, process to process).
+            for a, b in sorted(tuple(sorted(pair)) for pair in model.allowed):
+                pb.setCollisionFilterPair(uid, uid, robot.links[a], robot.links[b], 0, physicsClientId=c)
         for arm in ARMS:
             self._link_gripper("robot", arm, model.gripper(arm))
         self.set_joint_positions(model.home, jaw=model.open_jaws)

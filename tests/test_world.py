@@ -11,7 +11,7 @@ import trimesh
 
 from planners.kinematics import shared_robot
 from planners.transforms import make_pose
-from regrasp_gym.world import Camera, World
+from regrasp_gym.world import Camera, World, collision_groups
 
 HOME = shared_robot().home
 
@@ -279,6 +279,56 @@ def test_a_mesh_changed_in_place_loads_as_it_is_now():
         shapes = [pb.getVisualShapeData(w.body_id(n), physicsClientId=w.client)[0][3] for n in ("before", "after")]
     np.testing.assert_allclose(widths[1] - widths[0], 0.05, atol=1e-6)  # a box's bounds, padded alike
     assert shapes[0] == shapes[1]  # both meshes drawn at scale 1: the text holds the size
+
+
+def test_collision_groups_encode_the_allowed_pairs_exactly():
+    # A chain 0-1-2-3 under a fixed base -1, links 4 and 5 on link 1; allowed: (0, 2) and (3, 4).
+    parents = (-1, 0, 1, 2, 1, 1)
+    shaped = (-1, 0, 1, 2, 3, 4, 5)
+    allowed = frozenset({frozenset((0, 2)), frozenset((3, 4))})
+    groups = {link: (g, m) for link, g, m in collision_groups(shaped, parents, allowed)}
+
+    def parent(i):
+        return parents[i] if i >= 0 else None
+
+    for i in shaped:
+        for j in shaped:
+            if i < j:
+                expected = frozenset((i, j)) not in allowed and parent(i) != j and parent(j) != i
+                (gi, mi), (gj, mj) = groups[i], groups[j]
+                assert (bool(gi & mj) and bool(gj & mi)) == expected, (i, j)
+        g, m = groups[i]
+        assert m & 1 and g & 3 == 0  # every link meets dynamic bodies; no link takes their groups
+        assert bool(m & 2) == (i >= 0)  # links meet static bodies (the table); the fixed base does not
+    # 40 links whose relations all differ need more than the 30 free bits: no encoding.
+    rng = np.random.default_rng(0)
+    pairs = frozenset(frozenset((i, j)) for i in range(40) for j in range(i + 1, 40) if rng.random() < 0.5)
+    assert collision_groups(tuple(range(40)), (-1,) * 40, pairs) is None
+
+
+def test_the_robots_groups_filter_what_its_pair_filters_did(monkeypatch):
+    """The world's robot filters its self-collisions by groups and masks; the SRDF's pairs filtered one by
+    one (the fallback) give the same contacts with itself and the table at 200 random configurations."""
+    robot = shared_robot()
+    grouped = World()
+    monkeypatch.setattr("regrasp_gym.world.collision_groups", lambda *a: None)
+    paired = World()
+    rng = np.random.default_rng(7)
+    q = np.tile(robot.home, (200, 1))
+    for arm in ("right", "left"):
+        q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
+    touching = 0
+    try:
+        for qi in q:
+            for w in (grouped, paired):
+                w.set_joint_positions(qi)
+            contacts = grouped.contacts("robot")
+            assert contacts == paired.contacts("robot")
+            touching += any(c.body_b == "robot" for c in contacts)
+    finally:
+        grouped.close()
+        paired.close()
+    assert touching > 100  # most random configurations fold an arm into the body
 
 
 def test_a_renewed_world_is_a_new_one():
