@@ -137,7 +137,6 @@ def display_available() -> bool:
     return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY"))
 
 
-
 # Group bits that bodies other than the robot keep: pybullet's defaults for dynamic bodies (the object, free
 # grippers: group 1, every bit in their mask) and for static ones (the table: group 2, every bit but 2).
 _DYNAMIC, _STATIC = 1, 2
@@ -183,6 +182,7 @@ def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple
             mask |= bit[int(y)]
         out.append((link, bit[x], mask))
     return tuple(out)
+
 
 class World:
     """A pybullet simulation of the HiroNX at its table, with optional objects.

@@ -281,6 +281,23 @@ def test_a_mesh_changed_in_place_loads_as_it_is_now():
     assert shapes[0] == shapes[1]  # both meshes drawn at scale 1: the text holds the size
 
 
+def _same_robot_contacts(a: World, b: World, n: int, seed: int) -> int:
+    """Assert two worlds' robots touch the same (themselves, the table, ...) at n random configurations of both
+    arms; how many of them touch the robot itself."""
+    robot, rng = shared_robot(), np.random.default_rng(seed)
+    q = np.tile(robot.home, (n, 1))
+    for arm in ("right", "left"):
+        q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, n)
+    touching = 0
+    for qi in q:
+        for w in (a, b):
+            w.set_joint_positions(qi)
+        found = a.contacts("robot")
+        assert found == b.contacts("robot")
+        touching += any(c.body_b == "robot" for c in found)
+    return touching
+
+
 def test_collision_groups_encode_the_allowed_pairs_exactly():
     # A chain 0-1-2-3 under a fixed base -1, links 4 and 5 on link 1; allowed: (0, 2) and (3, 4).
     parents = (-1, 0, 1, 2, 1, 1)
@@ -309,22 +326,11 @@ def test_collision_groups_encode_the_allowed_pairs_exactly():
 def test_the_robots_groups_filter_what_its_pair_filters_did(monkeypatch):
     """The world's robot filters its self-collisions by groups and masks; the SRDF's pairs filtered one by
     one (the fallback) give the same contacts with itself and the table at 200 random configurations."""
-    robot = shared_robot()
     grouped = World()
     monkeypatch.setattr("regrasp_gym.world.collision_groups", lambda *a: None)
     paired = World()
-    rng = np.random.default_rng(7)
-    q = np.tile(robot.home, (200, 1))
-    for arm in ("right", "left"):
-        q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
-    touching = 0
     try:
-        for qi in q:
-            for w in (grouped, paired):
-                w.set_joint_positions(qi)
-            contacts = grouped.contacts("robot")
-            assert contacts == paired.contacts("robot")
-            touching += any(c.body_b == "robot" for c in contacts)
+        touching = _same_robot_contacts(grouped, paired, 200, seed=7)
     finally:
         grouped.close()
         paired.close()
@@ -355,18 +361,7 @@ def test_a_renewed_world_is_a_new_one():
         np.testing.assert_array_equal(used.pose("object"), new.pose("object"))
         assert used.contacts("object") == new.contacts("object") and used.contacts("object")
         # The SRDF's allowed pairs are filtered out again: the same self-contacts at random configurations.
-        robot, rng = shared_robot(), np.random.default_rng(5)
-        q = np.tile(HOME, (40, 1))
-        for arm in ("right", "left"):
-            q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
-        touching = 0
-        for qi in q:
-            for w in (used, new):
-                w.set_joint_positions(qi)
-            found = used.contacts("robot")
-            assert found == new.contacts("robot")
-            touching += any(c.body_b == "robot" for c in found)
-        assert touching >= 5
+        assert _same_robot_contacts(used, new, 40, seed=5) >= 5
     with pytest.raises(RuntimeError, match="closed"):
         used.renew()
 
