@@ -152,8 +152,8 @@ def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple
     collides when each link's group is in the other's mask. Links that collide with the same others
     (and alike among themselves) share a bit: the robot's 34 links make 19 such classes, where one bit
     per link would not fit. Parent and child never collide (``URDF_USE_SELF_COLLISION_EXCLUDE_PARENT``).
-    One pybullet call per link, where pair filters cost one call per allowed pair, each about 20 times
-    dearer (83 against 3.5 us a call, measured in a world with the robot and the table).
+    One pybullet call per link, where pair filters cost one call per allowed pair, each far dearer
+    (``benchmarks/bench_world.py`` times the renewed worlds that pay them).
     """
     n = len(shaped)
 
