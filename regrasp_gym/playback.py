@@ -401,10 +401,10 @@ def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:
     A penetration within CONTACT_TOLERANCE is numerical noise.
     """
     out = []
-    for c in world.contacts("robot"):
+    for c in world.contacts("robot", ignore=[(link, object_name) for link in holding]):
         other = c.body_b
         if other == "robot" or other == "table":
             out.append(c)
-        elif other == object_name and c.link_a not in holding and c.distance < -CONTACT_TOLERANCE:
+        elif other == object_name and c.distance < -CONTACT_TOLERANCE:
             out.append(c)
     return out

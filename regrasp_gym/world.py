@@ -12,6 +12,7 @@ import os
 import sys
 import tempfile
 from collections import OrderedDict
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -66,6 +67,8 @@ class _Body:
     uid: int
     links: dict[str, int] = field(default_factory=dict)  # link name -> pybullet link index (-1: base)
     radius: float = float("inf")  # an object's farthest collision point from its centre of mass (m)
+    # link index -> its broadphase (collision group, mask), where this world knows them (else None)
+    filters: dict[int, tuple[int, int]] | None = None
     names: dict[int, str] = field(init=False)  # pybullet link index -> link name (contacts name every point)
 
     def __post_init__(self):
@@ -138,8 +141,17 @@ def display_available() -> bool:
 
 
 # Group bits that bodies other than the robot keep: pybullet's defaults for dynamic bodies (the object, free
-# grippers: group 1, every bit in their mask) and for static ones (the table: group 2, every bit but 2).
+# grippers: group 1, every bit in their mask) and for static ones (the table, a fixed base: group 2, every
+# bit but 2).
 _DYNAMIC, _STATIC = 1, 2
+_ALL = -1
+_DEFAULT_FILTER = {False: (_DYNAMIC, _ALL), True: (_STATIC, _ALL ^ _STATIC)}  # static -> (group, mask)
+
+
+def _broadphase_pair(a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Whether pybullet's broadphase pairs two shapes of these (group, mask) filters: either's group in the
+    other's mask (its default filter mode; ``tests/test_world.py`` checks it)."""
+    return bool(a[0] & b[1]) or bool(b[0] & a[1])
 
 
 @lru_cache(maxsize=8)
@@ -148,12 +160,16 @@ def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple
     link with a collision shape, or None if it needs more than the 30 free group bits.
 
     ``shaped`` are the link indices with collision shapes (-1 the fixed base), ``parents[j]`` link j's
-    parent, ``allowed`` the pairs of links (frozensets of indices) that may touch (the SRDF's). A pair
-    collides when each link's group is in the other's mask. Links that collide with the same others
-    (and alike among themselves) share a bit: the robot's 34 links make 19 such classes, where one bit
-    per link would not fit. Parent and child never collide (``URDF_USE_SELF_COLLISION_EXCLUDE_PARENT``).
-    One pybullet call per link, where pair filters cost one call per allowed pair, each far dearer
-    (``benchmarks/bench_world.py`` times the renewed worlds that pay them).
+    parent, ``allowed`` the pairs of links (frozensets of indices) that may touch (the SRDF's). pybullet
+    pairs two shapes when either's group is in the other's mask, so every mask holds the groups of the
+    links it collides with, both ways alike. Links that collide with the same others (and alike among
+    themselves) share a bit: the robot's 34 links make 19 such classes, where one bit per link would not
+    fit. The fixed base keeps pybullet's static group, as by default, and no static bit in its mask, so
+    that it pairs with no static body (the table); the other links' masks hold the static bit where they
+    collide with the base, and their groups meet the static bodies' masks. Parent and child never collide
+    (``URDF_USE_SELF_COLLISION_EXCLUDE_PARENT``). One pybullet call per link, where pair filters cost one
+    call per allowed pair, each far dearer (``benchmarks/bench_world.py`` times the renewed worlds that
+    pay them).
     """
     n = len(shaped)
 
@@ -164,6 +180,8 @@ def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple
                    for j in shaped] for i in shaped], dtype=bool)
     classes: list[list[int]] = []
     for x in range(n):
+        if shaped[x] < 0:
+            continue  # the fixed base has the static group
         for members in classes:
             alike = all(np.array_equal(np.delete(C[x], [x, y]), np.delete(C[y], [x, y])) for y in members)
             if alike and len({bool(C[a, b]) for a in members + [x] for b in members + [x] if a != b}) <= 1:
@@ -174,10 +192,10 @@ def collision_groups(shaped: tuple, parents: tuple, allowed: frozenset) -> tuple
     if len(classes) > 30:
         return None
     bit = {x: 1 << (k + 2) for k, members in enumerate(classes) for x in members}
+    bit.update({x: _STATIC for x in range(n) if shaped[x] < 0})
     out = []
     for x, link in enumerate(shaped):
-        # A fixed base stays clear of static bodies, as pybullet's default static mask keeps it.
-        mask = _DYNAMIC | (0 if link < 0 else _STATIC)
+        mask = _DYNAMIC
         for y in np.flatnonzero(C[x]):
             mask |= bit[int(y)]
         out.append((link, bit[x], mask))
@@ -219,6 +237,9 @@ class World:
         self._mimic: dict[tuple[str, str], tuple[int, np.ndarray]] = {}  # (body, arm) -> uid, (joint, source, mult, offset)
         self._constraints: dict[str, int] = {}
         self._inertial: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # uid -> its inertial frame and inverse
+        # (uid, uid) -> the link pairs the broadphase never pairs (None: unknown), and their closest points
+        self._unpaired: dict[tuple[int, int], tuple | None] = {}
+        self._fixed: dict[tuple[int, int, float], list] = {}  # (uid, uid, max_distance) -> closest points
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(time_step, physicsClientId=self._client)
         self._joint_index: dict[str, int] = {}
@@ -227,7 +248,7 @@ class World:
             self._load_robot()
         if table:
             tid = pb.loadURDF(str(asset_path(*TABLE_URDF)), useFixedBase=True, physicsClientId=self._client)
-            self._bodies["table"] = _Body(tid, self._link_map(tid))
+            self._bodies["table"] = _Body(tid, self._link_map(tid), filters={-1: _DEFAULT_FILTER[True]})
 
     def renew(self) -> None:
         """Make this world over as it was made (robot, table, settings), on the same pybullet connection.
@@ -264,6 +285,7 @@ class World:
         if groups is not None:
             for link, group, mask in groups:
                 pb.setCollisionFilterGroupMask(uid, link, group, mask, physicsClientId=c)
+            robot.filters = {link: (group, mask) for link, group, mask in groups}
         else:
             # In a fixed order: the order of the filters changes Bullet's contact order, and so the last
             # bits of a simulation (a set's order changes with Python's hash seed, process to process).
@@ -390,7 +412,7 @@ class World:
         if mass > 0:
             pb.changeDynamics(uid, -1, localInertiaDiagonal=moments.tolist(), physicsClientId=self._client)
         radius = max(float(np.linalg.norm(np.asarray(p.vertices, dtype=float) - com, axis=1).max()) for p in pieces)
-        self._bodies[name] = _Body(uid, {name: -1}, radius)
+        self._bodies[name] = _Body(uid, {name: -1}, radius, filters={-1: _DEFAULT_FILTER[mass <= 0]})
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
 
@@ -528,6 +550,8 @@ class World:
         pb.removeBody(uid, physicsClientId=self._client)
         del self._bodies[name]
         self._inertial.pop(uid, None)  # pybullet hands a removed body's id to the next one
+        self._forget_fixed(uid)
+        self._unpaired = {k: v for k, v in self._unpaired.items() if uid not in k}
         self._hands = {k: v for k, v in self._hands.items() if k[0] != name}
         self._drive_limits = {k: v for k, v in self._drive_limits.items() if k[0] != name}
         self._mimic = {k: v for k, v in self._mimic.items() if k[0] != name}
@@ -543,8 +567,14 @@ class World:
         inertial = pose @ self._inertial_frame(uid)[0]
         pb.resetBasePositionAndOrientation(uid, inertial[:3, 3].tolist(), matrix_to_quaternion(inertial[:3, :3]).tolist(),
                                            physicsClientId=self._client)
+        self._forget_fixed(uid)
         # A reset keeps the old velocity; zero it so that runs stay deterministic.
         pb.resetBaseVelocity(uid, [0, 0, 0], [0, 0, 0], physicsClientId=self._client)
+
+    def _forget_fixed(self, uid: int) -> None:
+        """Drop the kept closest points of a body that moved (``_fixed_points``)."""
+        if self._fixed:
+            self._fixed = {k: v for k, v in self._fixed.items() if uid not in k[:2]}
 
     def velocity(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """A body's linear (m/s) and angular (rad/s) velocity, world frame."""
@@ -676,23 +706,41 @@ class World:
                 return name, b.names[link]
         return str(uid), str(link)
 
-    def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0) -> list[Contact]:
+    def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0,
+                 ignore: Collection[tuple[str, str]] = ()) -> list[Contact]:
         """Contacts of body_a with body_b (or with every body, itself included), within max_distance m.
 
         With ``max_distance`` 0 this lists touching and penetrating link pairs of the
         current state (no simulation step). Pairs between bodies come from pybullet's
         closest-point query, which also sees two fixed bodies; a body's contacts with
         itself (the robot's self-collisions) honour the same allowed pairs as the planners.
+        ``ignore`` holds (link of body_a, other body) pairs that are not asked about (a hand
+        holding the object, say).
         """
         a = self.body_id(body_a)
         others = [self.body_id(body_b)] if body_b is not None else [b.uid for b in self._bodies.values()]
+        skip = {(self._bodies[n].uid, self._bodies[body_a].links[link]) for link, n in ignore}
+        c = self._client
+        near: dict[int, set] | None = None  # other body -> its link pairs with body_a that have contact points
+        if a in others:
+            pb.performCollisionDetection(physicsClientId=c)
+            near = {}
+            for pt in pb.getContactPoints(bodyA=a, physicsClientId=c):
+                if pt[2] != a:
+                    near.setdefault(pt[2], set()).add((pt[3], pt[4]))
         seen: dict = {}
         for b in others:
             if b == a:
-                pb.performCollisionDetection(physicsClientId=self._client)
-                pts = pb.getContactPoints(bodyA=a, bodyB=a, physicsClientId=self._client)
+                pts = pb.getContactPoints(bodyA=a, bodyB=a, physicsClientId=c)
             else:
-                pts = pb.getClosestPoints(a, b, max_distance, physicsClientId=self._client)
+                fixed = None if near is None else self._fixed_points(a, b, max_distance)
+                if fixed is None:  # every pair, as pybullet asks
+                    pts = [p for p in pb.getClosestPoints(a, b, max_distance, physicsClientId=c) if (b, p[3]) not in skip]
+                else:
+                    pts = [p for la, lb in sorted(near.get(b, ())) if (b, la) not in skip
+                           for p in pb.getClosestPoints(a, b, max_distance, linkIndexA=la, linkIndexB=lb,
+                                                        physicsClientId=c)]
+                    pts += [p for p in fixed if (b, p[3]) not in skip]
             for pt in pts:
                 d = pt[8]
                 if d > max_distance:
@@ -702,6 +750,31 @@ class World:
                     key = tuple(sorted(key))
                 seen[key] = min(d, seen.get(key, np.inf))
         return [Contact(ka[0], ka[1], kb[0], kb[1], d) for (ka, kb), d in sorted(seen.items())]
+
+    def _fixed_points(self, a: int, b: int, max_distance: float) -> list | None:
+        """Closest points within max_distance (<= 0) of the link pairs of bodies a and b that Bullet's broadphase
+        never pairs (a fixed base and a static body: they cannot move, so the points are kept until one is
+        teleported); None when the distance goes beyond touching or either body's filters are unknown.
+
+        The broadphase pairs every two other shapes whose bounds, widened by its contact threshold, overlap,
+        and a collision detection gives such a pair contact points when the shapes are nearer than that
+        threshold. So just after one, closest points of the pairs with contact points and of these fixed
+        pairs are what a query of every pair of links finds (``tests/test_world.py`` compares them), where
+        most of the robot's 36 links are far from the table and the object."""
+        if max_distance > 0:
+            return None
+        if (a, b) not in self._unpaired:
+            fa, fb = (next(x.filters for x in self._bodies.values() if x.uid == u) for u in (a, b))
+            self._unpaired[(a, b)] = None if fa is None or fb is None else tuple(
+                (la, lb) for la, ga in sorted(fa.items()) for lb, gb in sorted(fb.items()) if not _broadphase_pair(ga, gb))
+        pairs = self._unpaired[(a, b)]
+        if not pairs:
+            return None if pairs is None else []
+        key = (a, b, max_distance)
+        if key not in self._fixed:
+            self._fixed[key] = [p for la, lb in pairs for p in pb.getClosestPoints(
+                a, b, max_distance, linkIndexA=la, linkIndexB=lb, physicsClientId=self._client)]
+        return self._fixed[key]
 
     def distance(self, body_a: str, body_b: str, max_distance: float = 0.05) -> float:
         """The smallest signed distance (m) between two bodies' collision shapes (negative: penetration), or

@@ -11,7 +11,7 @@ import trimesh
 
 from planners.kinematics import shared_robot
 from planners.transforms import make_pose
-from regrasp_gym.world import Camera, World, collision_groups
+from regrasp_gym.world import Camera, World, _broadphase_pair, collision_groups
 
 HOME = shared_robot().home
 
@@ -308,19 +308,38 @@ def test_collision_groups_encode_the_allowed_pairs_exactly():
     def parent(i):
         return parents[i] if i >= 0 else None
 
+    dynamic, static = (1, -1), (2, -1 ^ 2)  # pybullet's default filters of other bodies
     for i in shaped:
         for j in shaped:
             if i < j:
                 expected = frozenset((i, j)) not in allowed and parent(i) != j and parent(j) != i
                 (gi, mi), (gj, mj) = groups[i], groups[j]
-                assert (bool(gi & mj) and bool(gj & mi)) == expected, (i, j)
-        g, m = groups[i]
-        assert m & 1 and g & 3 == 0  # every link meets dynamic bodies; no link takes their groups
-        assert bool(m & 2) == (i >= 0)  # links meet static bodies (the table); the fixed base does not
+                assert bool(gi & mj) == bool(gj & mi) == expected, (i, j)  # both ways alike
+        assert _broadphase_pair(groups[i], dynamic)  # every link meets moving bodies
+        # Links meet static bodies (the table); the fixed base does not, as by default (static group).
+        assert _broadphase_pair(groups[i], static) == (i >= 0)
+        assert (groups[i][0] == 2) == (i < 0) and groups[i][0] & 1 == 0
     # 40 links whose relations all differ need more than the 30 free bits: no encoding.
     rng = np.random.default_rng(0)
     pairs = frozenset(frozenset((i, j)) for i in range(40) for j in range(i + 1, 40) if rng.random() < 0.5)
     assert collision_groups(tuple(range(40)), (-1,) * 40, pairs) is None
+
+
+def test_pybullet_pairs_shapes_when_either_group_is_in_the_others_mask():
+    # The filter rule the groups above and the contacts' shortcut stand on: a pair has contact points
+    # after a collision detection just when _broadphase_pair says so.
+    for ga, ma, gb, mb in [(4, 8, 8, 4), (4, 8, 8, 0), (4, 0, 8, 0), (4, 8, 16, 4), (4, 4, 8, 8), (2, 1, 2, -3)]:
+        client = pb.connect(pb.DIRECT)
+        try:
+            box = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.1] * 3, physicsClientId=client)
+            a, b = (pb.createMultiBody(1.0, box, basePosition=[x, 0, 0], physicsClientId=client) for x in (0, 0.15))
+            pb.setCollisionFilterGroupMask(a, -1, ga, ma, physicsClientId=client)
+            pb.setCollisionFilterGroupMask(b, -1, gb, mb, physicsClientId=client)
+            pb.performCollisionDetection(physicsClientId=client)
+            touching = bool(pb.getContactPoints(a, b, physicsClientId=client))
+        finally:
+            pb.disconnect(client)
+        assert touching == _broadphase_pair((ga, ma), (gb, mb)), (ga, ma, gb, mb)
 
 
 def test_the_robots_groups_filter_what_its_pair_filters_did(monkeypatch):
@@ -335,6 +354,36 @@ def test_the_robots_groups_filter_what_its_pair_filters_did(monkeypatch):
         grouped.close()
         paired.close()
     assert touching > 100  # most random configurations fold an arm into the body
+
+
+def test_contacts_with_other_bodies_are_those_of_every_link_pair():
+    """``contacts("robot")`` asks pybullet for the closest points of the link pairs that have contact points
+    after a collision detection, and of the fixed pairs the broadphase never pairs (the robot's base and static
+    bodies); asked of one other body it asks every link pair. Both give the same contacts with the table, a
+    moving object and a static one, at random configurations, and ``ignore`` leaves out just its pairs."""
+    robot, rng = shared_robot(), np.random.default_rng(11)
+    part = trimesh.creation.annulus(0.02, 0.05, 0.08)
+    with World() as w:
+        w.load_object("object", part, make_pose(None, (0.42, -0.12, 0.96)), mass=0.1)
+        w.load_object("fixture", trimesh.creation.box((0.1, 0.1, 0.1)), make_pose(None, (0.35, 0.15, 1.0)), mass=0.0)
+        # A static post against the robot's fixed base for the first half, then moved away.
+        w.load_object("post", trimesh.creation.box((0.1, 0.1, 0.3)), make_pose(None, (0.05, 0.0, 0.5)), mass=0.0)
+        hand = w.gripper("right").links
+        hits = dict.fromkeys(("table", "object", "fixture", "post"), 0)
+        for k in range(400):
+            if k == 200:
+                w.set_pose("post", make_pose(None, (0.05, 0.0, -1.0)))
+            q = robot.home.copy()
+            for arm in ("right", "left"):
+                q[robot.columns(arm)] = robot.arm(arm).random_configurations(rng, 1)[0]
+            w.set_joint_positions(q)
+            ignore = [(link, "object") for link in hand] if k % 2 else []
+            found = w.contacts("robot", ignore=ignore)
+            for other in hits:
+                every = [c for c in w.contacts("robot", other) if (c.link_a, other) not in ignore]
+                assert [c for c in found if c.body_b == other] == every
+                hits[other] += bool(every)
+    assert min(hits.values()) >= 5 and hits["post"] == 200, hits
 
 
 def test_a_renewed_world_is_a_new_one():
