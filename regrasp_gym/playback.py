@@ -292,19 +292,22 @@ class Player:
         found = []
         steps = max(1, int(round(self.resolution / self.speed * 240)))
         points = interpolate(a, b, self.resolution)[1:]
-        # Who holds the object does not change within a move.
-        hand = set() if self.holder is None else set(self.world.gripper(self.holder).links)
-        tcp_to_object = None if self.holder is None else invert_pose(self.grasps.poses[self.held_grasp])
+        # Who holds the object does not change within a move; its hand touches it as it should.
+        hand = () if self.holder is None else self.world.gripper(self.holder).links
+        ignore = [(link, self.object_name) for link in hand]
+        if not self.physics:
+            held = self.holder is not None  # in the moving hand or the other one: set in it at every waypoint
+            moves = self.world.follow(arm, points, self.object_name if held else None,
+                                      invert_pose(self.grasps.poses[self.held_grasp]) if held else None,
+                                      held_by=self.holder)
         for j, qa in enumerate(points, 1):
             self.clock = float(ta + (tb - ta) * j / len(points))
             self.q[cols] = qa
             if self.physics:
                 self.world.drive(self.q, self._targets(), steps=steps)
             else:
-                self.world.set_arm_positions(arm, qa)
-                if tcp_to_object is not None:
-                    self.world.set_pose(self.object_name, self.world.tcp_pose(self.holder) @ tcp_to_object)
-            found.extend((k, i, c) for c in _unintended(self.world, self.object_name, hand))
+                next(moves)
+            found.extend((k, i, c) for c in _unintended(self.world, self.object_name, ignore))
             if self.on_waypoint is not None:
                 self.on_waypoint()
             if self.holder in self.gripping and self._slipped():
@@ -395,16 +398,11 @@ def load_played_object(worlds, obj, pose: np.ndarray, mass: float) -> None:
         world.load_object("object", obj.mesh, pose, pieces=obj.pieces, mass=mass, visual=k == 0)
 
 
-def _unintended(world: World, object_name: str, holding: set) -> list[Contact]:
-    """Contacts of the robot with itself, the table, or the object outside the holding hand.
+def _unintended(world: World, object_name: str, ignore: list) -> list[Contact]:
+    """Contacts of the robot with itself, the table, or the object, but for the ``ignore`` pairs (the holding
+    hand's links with the object; see ``World.contacts``).
 
-    A penetration within CONTACT_TOLERANCE is numerical noise.
+    A penetration of the object within CONTACT_TOLERANCE is numerical noise.
     """
-    out = []
-    for c in world.contacts("robot", ignore=[(link, object_name) for link in holding]):
-        other = c.body_b
-        if other == "robot" or other == "table":
-            out.append(c)
-        elif other == object_name and c.distance < -CONTACT_TOLERANCE:
-            out.append(c)
-    return out
+    return [c for c in world.contacts("robot", ignore=ignore) if c.body_b in ("robot", "table")
+            or (c.body_b == object_name and c.distance < -CONTACT_TOLERANCE)]

@@ -12,7 +12,7 @@ import os
 import sys
 import tempfile
 from collections import OrderedDict
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -563,8 +563,12 @@ class World:
         if pose.shape != (4, 4) or not np.isfinite(pose).all():
             raise ValueError("pose must be a finite 4x4 matrix")
         uid = self.body_id(name)
+        self._place(uid, pose, self._inertial_frame(uid)[0])
+
+    def _place(self, uid: int, pose: np.ndarray, inertial_frame: np.ndarray) -> None:
+        """Teleport a body to a world pose (4, 4) of its frame, its inertial frame given in it, and stop it."""
         # pybullet places a body by its inertial frame; convert from the body frame.
-        inertial = pose @ self._inertial_frame(uid)[0]
+        inertial = pose @ inertial_frame
         pb.resetBasePositionAndOrientation(uid, inertial[:3, 3].tolist(), matrix_to_quaternion(inertial[:3, :3]).tolist(),
                                            physicsClientId=self._client)
         self._forget_fixed(uid)
@@ -633,8 +637,33 @@ class World:
         q = np.asarray(q, dtype=float)
         if q.shape != (6,) or not np.isfinite(q).all():
             raise ValueError("q must be 6 finite joint values")
-        # Once per playback waypoint: the indices are kept, the values taken as Python floats at once.
         self._reset_joints("robot", dict(zip(self._arm_joints[check_arm(arm)], q.tolist())))
+
+    def follow(self, arm: str, points, name: str | None = None, tcp_to_body=None,
+               held_by: str | None = None) -> Iterator[int]:
+        """Teleport one arm through joint waypoints ``points`` (N, 6), radians, one per iteration (each yields
+        its index once the world is there), and the body ``name`` with them to ``tcp_to_body`` (4, 4) in the
+        TCP frame of the arm that holds it (``held_by``, by default the moving one): a kinematic playback's
+        motion, checked once, not at every waypoint."""
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 6 or not np.isfinite(points).all():
+            raise ValueError("points must be finite joint values (N, 6)")
+        uid, joints = self.body_id("robot"), self._arm_joints[check_arm(arm)]
+        zeros, c = [[0.0]] * len(joints), self._client
+        if name is not None:
+            tcp_to_body = np.asarray(tcp_to_body, dtype=float)
+            if tcp_to_body.shape != (4, 4) or not np.isfinite(tcp_to_body).all():
+                raise ValueError("tcp_to_body must be a finite 4x4 matrix")
+            body = self.body_id(name)
+            tcp = self._bodies["robot"].links[self.robot.tcp_link(arm if held_by is None else held_by)]
+            frame = self._inertial_frame(body)[0]
+        for k, q in enumerate(points.tolist()):
+            pb.resetJointStatesMultiDof(uid, joints, targetValues=[[v] for v in q], targetVelocities=zeros,
+                                        physicsClientId=c)
+            if name is not None:
+                s = pb.getLinkState(uid, tcp, computeForwardKinematics=True, physicsClientId=c)
+                self._place(body, make_pose(quaternion_to_matrix(s[5]), s[4]) @ tcp_to_body, frame)
+            yield k
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
         """Drive the joints towards q (J,) (and jaws (2,), m; NaN: leave that gripper) by position control

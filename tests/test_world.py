@@ -386,6 +386,31 @@ def test_contacts_with_other_bodies_are_those_of_every_link_pair():
     assert min(hits.values()) >= 5 and hits["post"] == 200, hits
 
 
+def test_follow_moves_an_arm_and_carries_the_held_body_as_set_pose_would():
+    # One waypoint per iteration: the arm at it, and the body where set_pose puts it from the holding
+    # hand's TCP (the moving one or the other), to the bit.
+    robot, rng = shared_robot(), np.random.default_rng(3)
+    box = trimesh.creation.box((0.04, 0.03, 0.02))
+    held = make_pose(None, (0.05, 0.0, 0.01))
+    with World() as w, World() as ref:
+        for world in (w, ref):
+            world.load_object("object", box, make_pose(None, (0.45, 0.0, 0.95)))
+        for arm, holder in (("right", "right"), ("right", "left"), ("left", None)):
+            points = robot.arm(arm).random_configurations(rng, 4)
+            for k in w.follow(arm, points, None if holder is None else "object", held, held_by=holder):
+                ref.set_arm_positions(arm, points[k])
+                if holder is not None:
+                    ref.set_pose("object", ref.tcp_pose(holder) @ held)
+                np.testing.assert_array_equal(w.joint_positions(), ref.joint_positions())
+                np.testing.assert_array_equal(w.pose("object"), ref.pose("object"))
+            assert k == len(points) - 1
+        for bad in (np.zeros((2, 5)), np.full((2, 6), np.nan)):
+            with pytest.raises(ValueError, match="points"):
+                next(w.follow("right", bad))
+        with pytest.raises(ValueError, match="tcp_to_body"):
+            next(w.follow("right", np.zeros((1, 6)), "object", np.eye(3)))
+
+
 def test_a_renewed_world_is_a_new_one():
     # World.renew keeps the connection and makes everything else over: the bodies, the settings a
     # world had changed (friction grasps' solver iterations), the files it wrote.
