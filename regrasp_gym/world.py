@@ -748,7 +748,11 @@ class World:
         """
         a = self.body_id(body_a)
         others = [self.body_id(body_b)] if body_b is not None else [b.uid for b in self._bodies.values()]
-        skip = {(self._bodies[n].uid, self._bodies[body_a].links[link]) for link, n in ignore}
+        links = self._bodies[body_a].links
+        unknown = sorted({link for link, _ in ignore} - set(links))
+        if unknown:
+            raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
+        skip = {(self.body_id(n), links[link]) for link, n in ignore}
         c = self._client
         near: dict[int, set] | None = None  # other body -> its link pairs with body_a that have contact points
         if a in others:
@@ -764,7 +768,8 @@ class World:
             else:
                 fixed = None if near is None else self._fixed_points(a, b, max_distance)
                 if fixed is None:  # every pair, as pybullet asks
-                    pts = [p for p in pb.getClosestPoints(a, b, max_distance, physicsClientId=c) if (b, p[3]) not in skip]
+                    pts = [p for p in pb.getClosestPoints(a, b, max_distance, physicsClientId=c)
+                           if (b, p[3]) not in skip]
                 else:
                     pts = [p for la, lb in sorted(near.get(b, ())) if (b, la) not in skip
                            for p in pb.getClosestPoints(a, b, max_distance, linkIndexA=la, linkIndexB=lb,
@@ -795,7 +800,8 @@ class World:
         if (a, b) not in self._unpaired:
             fa, fb = (next(x.filters for x in self._bodies.values() if x.uid == u) for u in (a, b))
             self._unpaired[(a, b)] = None if fa is None or fb is None else tuple(
-                (la, lb) for la, ga in sorted(fa.items()) for lb, gb in sorted(fb.items()) if not _broadphase_pair(ga, gb))
+                (la, lb) for la, ga in sorted(fa.items()) for lb, gb in sorted(fb.items())
+                if not _broadphase_pair(ga, gb))
         pairs = self._unpaired[(a, b)]
         if not pairs:
             return None if pairs is None else []

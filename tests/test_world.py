@@ -383,6 +383,8 @@ def test_contacts_with_other_bodies_are_those_of_every_link_pair():
                 every = [c for c in w.contacts("robot", other) if (c.link_a, other) not in ignore]
                 assert [c for c in found if c.body_b == other] == every
                 hits[other] += bool(every)
+        with pytest.raises(KeyError, match="ignore names links"):
+            w.contacts("robot", ignore=[("no_such_link", "object")])
     assert min(hits.values()) >= 5 and hits["post"] == 200, hits
 
 
