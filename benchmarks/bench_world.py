@@ -1,6 +1,7 @@
 """A judge's worlds: made on a new pybullet connection, or renewed on the same one, side by side.
 
-    python benchmarks/bench_world.py [--object box_part] [--worlds 30] [--plans 12] [--rounds 3] [--seed 0]
+    python benchmarks/bench_world.py [--object box_part] [--worlds 30] [--plans 12] [--rounds 3]
+                                     [--renews 300] [--seed 0]
 
 First the worlds alone, alternating in one process: ``World()`` made and closed (a new
 pybullet connection, as pybullet's examples and most projects make a simulation) against
@@ -9,7 +10,10 @@ it (the settle world); per way the median milliseconds and the page faults per w
 the judge: ``--plans`` seeded single-arm plans of the object, each played back by
 ``validate`` (new worlds for every plan) and by one ``Judge`` (its worlds renewed), in
 ``--rounds`` alternating rounds; the median seconds per plan of each, and whether every
-report agrees to the bit. A warm cache is assumed (the plans are made first, untimed).
+report agrees to the bit. First of all, ``--renews`` renewals of a world without the robot,
+the object loaded again into each as the judge and seeded resets do, and the process's resident
+memory before and after them: what every renewal leaves behind. A warm cache is assumed (the plans
+are made first, untimed).
 """
 
 from __future__ import annotations
@@ -32,6 +36,15 @@ from regrasp_gym.world import World
 
 def _faults() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+
+
+def _resident_mb() -> float:
+    """This process's resident memory now (MB), from /proc (Linux); elsewhere its peak so far."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+    except OSError:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _time_worlds(n: int, robot: bool) -> dict[str, tuple[float, float]]:
@@ -64,10 +77,23 @@ def main() -> None:
     ap.add_argument("--worlds", type=int, default=30)
     ap.add_argument("--plans", type=int, default=12)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--renews", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    if min(args.worlds, args.plans, args.rounds) < 1:
-        ap.error("--worlds, --plans and --rounds must be at least 1")
+    if min(args.worlds, args.plans, args.rounds, args.renews) < 1:
+        ap.error("--worlds, --plans, --rounds and --renews must be at least 1")
+    # First, while the process is young: memory freed by later parts would hide what renewals keep.
+    obj = load_object(args.object)
+    print(f"renewing a world {args.renews} times, the object loaded into each ...", file=sys.stderr)
+    with World(robot=False) as world:
+        world.load_object("object", obj.mesh, pieces=obj.pieces)
+        before = _resident_mb()
+        for _ in range(args.renews):
+            world.renew()
+            world.load_object("object", obj.mesh, pieces=obj.pieces)
+        after = _resident_mb()
+    print(f"{args.renews} renewals with the object loaded again: resident memory {before:.0f} -> {after:.0f} MB "
+          f"({round((after - before) / args.renews * 1e3)} kB per renewal)")
     print(f"timing {args.worlds} new and {args.worlds} renewed worlds, with the robot and without ...", file=sys.stderr)
     print("| world | new connection (ms) | renewed (ms) | new / renewed | page faults per world, new / renewed |")
     print("|---|---:|---:|---:|---:|")
@@ -76,7 +102,7 @@ def main() -> None:
         print(f"| {'robot and table' if robot else 'table only (settle world)'} | {r['new'][0]:.1f} | "
               f"{r['renew'][0]:.1f} | {r['new'][0] / r['renew'][0]:.2f}x | {r['new'][1]:.0f} / {r['renew'][1]:.0f} |")
 
-    prepared = prepare_object(load_object(args.object))
+    prepared = prepare_object(obj)
     planner = make_planner("single", prepared)
     rng = np.random.default_rng(args.seed)
     n = min(len(prepared.placements), 4)

@@ -93,8 +93,9 @@ _OBJ_TEXT: OrderedDict[str, str] = OrderedDict()
 _OBJ_TEXT_KEPT = 64
 
 
-def _obj_text(kind: str, meshes, make) -> str:
-    """``make()``, an OBJ text of the meshes, made once per process for the same kind, vertices and faces."""
+def _obj_text(kind: str, meshes, make) -> tuple[str, str]:
+    """The digest of the meshes (kind, vertices, faces, vertex colours) and ``make()``, an OBJ text of them,
+    made once per process for the same digest."""
     arrays = []
     for m in meshes:
         arrays += [np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)]
@@ -107,7 +108,7 @@ def _obj_text(kind: str, meshes, make) -> str:
         while len(_OBJ_TEXT) > _OBJ_TEXT_KEPT:
             _OBJ_TEXT.popitem(last=False)
     _OBJ_TEXT.move_to_end(key)
-    return _OBJ_TEXT[key]
+    return key, _OBJ_TEXT[key]
 
 
 def _pieces_obj(pieces) -> str:
@@ -220,14 +221,14 @@ class World:
         self._closed = False
         self.robot = shared_robot()  # the description the simulated robot is loaded from (read-only)
         self._layout = (table, time_step, robot)
-        self._tmp = None
+        # Mesh files for the life of the connection: pybullet keeps every mesh file it has read, by name, for
+        # as long, renewed worlds included, so each file is named by its content and written once.
+        self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
         self._build()
 
     def _build(self) -> None:
         """Everything of a new world after the connection: settings, the robot and the table (``__init__``'s)."""
         table, time_step, robot = self._layout
-        self._tmp = tempfile.TemporaryDirectory(prefix="regrasp_gym_")
-        self._loads = 0  # bodies loaded from files so far: each load writes files of its own
         self._bodies: dict[str, _Body] = {}
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
         self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
@@ -260,7 +261,6 @@ class World:
         """
         self._check_open()
         pb.resetSimulation(physicsClientId=self._client)
-        self._tmp.cleanup()
         self._build()
 
     def _load_robot(self) -> None:
@@ -388,19 +388,13 @@ class World:
         pieces = [mesh.convex_hull] if pieces is None else list(pieces)
         if not pieces:
             raise ValueError("an object needs at least one collision piece")
-        # pybullet caches meshes by file name for the life of the client: a body loaded again under the
-        # same name (another object in its place) must not be given the first one's shapes.
-        self._loads += 1
-        stem = Path(self._tmp.name) / f"{name}_{self._loads}"
         # pybullet reads each object ('o') of an OBJ file as one convex hull of a compound.
-        pieces_file = stem.with_name(stem.name + "_pieces.obj")
-        pieces_file.write_text(_obj_text("pieces", pieces, lambda: _pieces_obj(pieces)))
-        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(pieces_file), physicsClientId=self._client)
+        pieces_file = self._mesh_file("pieces", pieces, lambda: _pieces_obj(pieces))
+        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=pieces_file, physicsClientId=self._client)
         vis = -1
         if visual:
-            visual_file = stem.with_name(stem.name + "_visual.obj")
-            visual_file.write_text(_obj_text("mesh", [mesh], lambda: mesh.export(file_type="obj")))
-            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(visual_file), rgbaColor=list(rgba),
+            visual_file = self._mesh_file("mesh", [mesh], lambda: mesh.export(file_type="obj"))
+            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=visual_file, rgbaColor=list(rgba),
                                        physicsClientId=self._client)
         # The inertial frame: the mesh's centre of mass and principal axes (uniform density).
         com, axes, moments = _inertia(mesh, mass)
@@ -415,6 +409,16 @@ class World:
         self._bodies[name] = _Body(uid, {name: -1}, radius, filters={-1: _DEFAULT_FILTER[mass <= 0]})
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
+
+    def _mesh_file(self, kind: str, meshes, make) -> str:
+        """The path of an OBJ file of the meshes in this world's folder, named by their content (pybullet
+        caches meshes by file name for the life of the connection: another mesh gets another name, and the
+        same mesh loaded again is the one read before)."""
+        key, text = _obj_text(kind, meshes, make)
+        path = Path(self._tmp.name) / f"{kind}_{key[:32]}.obj"
+        if not path.exists():
+            path.write_text(text)
+        return str(path)
 
     def load_gripper(self, name: str, tcp_pose=None, jaw: float | None = None) -> int:
         """Add a free gripper (the robot's right one, without the arm) with its TCP at a world pose.

@@ -413,6 +413,24 @@ def test_follow_moves_an_arm_and_carries_the_held_body_as_set_pose_would():
             next(w.follow("right", np.zeros((1, 6)), "object", np.eye(3)))
 
 
+def test_a_renewed_world_reads_the_same_mesh_from_the_same_file():
+    # pybullet keeps every mesh file it has read, by name, for the life of its connection, renewals
+    # included: a world names its files by their content, so the same mesh loaded again after a renewal
+    # is read from the file read before (memory stays put), and another mesh gets files of its own.
+    box, other = trimesh.creation.box((0.05, 0.04, 0.03)), trimesh.creation.box((0.06, 0.04, 0.03))
+    with World(robot=False) as w:
+        def drawn_from(name):  # the mesh file a body's drawing was read from (its pieces' file goes alike)
+            return pb.getVisualShapeData(w.body_id(name), physicsClientId=w.client)[0][4].decode()
+
+        w.load_object("object", box)
+        first = drawn_from("object")
+        w.renew()
+        w.load_object("object", box)
+        assert drawn_from("object") == first and first.endswith(".obj")
+        w.load_object("other", other)
+        assert drawn_from("other") != first
+
+
 def test_a_renewed_world_is_a_new_one():
     # World.renew keeps the connection and makes everything else over: the bodies, the settings a
     # world had changed (friction grasps' solver iterations), the files it wrote.
