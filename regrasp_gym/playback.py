@@ -296,10 +296,9 @@ class Player:
         hand = () if self.holder is None else self.world.gripper(self.holder).links
         ignore = [(link, self.object_name) for link in hand]
         if not self.physics:
-            held = self.holder is not None  # in the moving hand or the other one: set in it at every waypoint
-            moves = self.world.follow(arm, points, self.object_name if held else None,
-                                      invert_pose(self.grasps.poses[self.held_grasp]) if held else None,
-                                      held_by=self.holder)
+            # The held object, in the moving hand or the other one, is set in that hand at every waypoint.
+            carried = () if self.holder is None else (self.object_name, invert_pose(self.grasps.poses[self.held_grasp]))
+            moves = self.world.follow(arm, points, *carried, held_by=self.holder)
         for j, qa in enumerate(points, 1):
             self.clock = float(ta + (tb - ta) * j / len(points))
             self.q[cols] = qa

@@ -653,7 +653,6 @@ class World:
         if points.ndim != 2 or points.shape[1] != 6 or not np.isfinite(points).all():
             raise ValueError("points must be finite joint values (N, 6)")
         uid, joints = self.body_id("robot"), self._arm_joints[check_arm(arm)]
-        zeros, c = [[0.0]] * len(joints), self._client
         if name is not None:
             tcp_to_body = np.asarray(tcp_to_body, dtype=float)
             if tcp_to_body.shape != (4, 4) or not np.isfinite(tcp_to_body).all():
@@ -662,11 +661,9 @@ class World:
             tcp = self._bodies["robot"].links[self.robot.tcp_link(arm if held_by is None else held_by)]
             frame = self._inertial_frame(body)[0]
         for k, q in enumerate(points.tolist()):
-            pb.resetJointStatesMultiDof(uid, joints, targetValues=[[v] for v in q], targetVelocities=zeros,
-                                        physicsClientId=c)
+            self._reset_joints("robot", dict(zip(joints, q)))
             if name is not None:
-                s = pb.getLinkState(uid, tcp, computeForwardKinematics=True, physicsClientId=c)
-                self._place(body, make_pose(quaternion_to_matrix(s[5]), s[4]) @ tcp_to_body, frame)
+                self._place(body, self._link_frame(uid, tcp) @ tcp_to_body, frame)
             yield k
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
@@ -721,7 +718,11 @@ class World:
         i = b.links[link]
         if i < 0:
             return self.pose(body)
-        s = pb.getLinkState(b.uid, i, computeForwardKinematics=True, physicsClientId=self._client)
+        return self._link_frame(b.uid, i)
+
+    def _link_frame(self, uid: int, link: int) -> np.ndarray:
+        """World pose (4, 4) of a body's link frame (link >= 0), by pybullet's forward kinematics."""
+        s = pb.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=self._client)
         return make_pose(quaternion_to_matrix(s[5]), s[4])
 
     def tcp_pose(self, arm: str) -> np.ndarray:
@@ -751,26 +752,29 @@ class World:
         holding the object, say).
         """
         a = self.body_id(body_a)
-        others = [self.body_id(body_b)] if body_b is not None else [b.uid for b in self._bodies.values()]
-        links = self._bodies[body_a].links
-        unknown = sorted({link for link, _ in ignore} - set(links))
+        if body_b is not None:
+            self.body_id(body_b)  # a clear KeyError for an unknown body
+        body, links = self._bodies[body_a], self._bodies[body_a].links
+        others = [self._bodies[body_b]] if body_b is not None else list(self._bodies.values())
+        unknown = [link for link, _ in ignore if link not in links]
         if unknown:
             raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
         skip = {(self.body_id(n), links[link]) for link, n in ignore}
         c = self._client
         near: dict[int, set] | None = None  # other body -> its link pairs with body_a that have contact points
-        if a in others:
+        if body in others:
             pb.performCollisionDetection(physicsClientId=c)
             near = {}
             for pt in pb.getContactPoints(bodyA=a, physicsClientId=c):
                 if pt[2] != a:
                     near.setdefault(pt[2], set()).add((pt[3], pt[4]))
         seen: dict = {}
-        for b in others:
+        for other in others:
+            b = other.uid
             if b == a:
                 pts = pb.getContactPoints(bodyA=a, bodyB=a, physicsClientId=c)
             else:
-                fixed = None if near is None else self._fixed_points(a, b, max_distance)
+                fixed = None if near is None else self._fixed_points(body, other, max_distance)
                 if fixed is None:  # every pair, as pybullet asks
                     pts = [p for p in pb.getClosestPoints(a, b, max_distance, physicsClientId=c)
                            if (b, p[3]) not in skip]
@@ -789,8 +793,8 @@ class World:
                 seen[key] = min(d, seen.get(key, np.inf))
         return [Contact(ka[0], ka[1], kb[0], kb[1], d) for (ka, kb), d in sorted(seen.items())]
 
-    def _fixed_points(self, a: int, b: int, max_distance: float) -> list | None:
-        """Closest points within max_distance (<= 0) of the link pairs of bodies a and b that Bullet's broadphase
+    def _fixed_points(self, body_a: _Body, body_b: _Body, max_distance: float) -> list | None:
+        """Closest points within max_distance (<= 0) of the link pairs of two bodies that Bullet's broadphase
         never pairs (a fixed base and a static body: they cannot move, so the points are kept until one is
         teleported); None when the distance goes beyond touching or either body's filters are unknown.
 
@@ -801,8 +805,8 @@ class World:
         most of the robot's 36 links are far from the table and the object."""
         if max_distance > 0:
             return None
+        a, b, fa, fb = body_a.uid, body_b.uid, body_a.filters, body_b.filters
         if (a, b) not in self._unpaired:
-            fa, fb = (next(x.filters for x in self._bodies.values() if x.uid == u) for u in (a, b))
             self._unpaired[(a, b)] = None if fa is None or fb is None else tuple(
                 (la, lb) for la, ga in sorted(fa.items()) for lb, gb in sorted(fb.items())
                 if not _broadphase_pair(ga, gb))

@@ -141,10 +141,7 @@ def test_kinematic_playback_sees_self_collisions_after_a_settle():
     from regrasp_gym.playback import Player
 
     robot = shared_robot()
-    rng = np.random.default_rng(0)
-    q = np.tile(robot.home, (600, 1))
-    for arm in ("right", "left"):
-        q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, len(q))
+    q = _random_configurations(600, np.random.default_rng(0))
     bad = q[CollisionModel(robot).check(q, table=False, obstacles=False).collides][:20]
     assert len(bad) == 20
     with World() as w:
@@ -281,15 +278,20 @@ def test_a_mesh_changed_in_place_loads_as_it_is_now():
     assert shapes[0] == shapes[1]  # both meshes drawn at scale 1: the text holds the size
 
 
-def _same_robot_contacts(a: World, b: World, n: int, seed: int) -> int:
-    """Assert two worlds' robots touch the same (themselves, the table, ...) at n random configurations of both
-    arms; how many of them touch the robot itself."""
-    robot, rng = shared_robot(), np.random.default_rng(seed)
+def _random_configurations(n: int, rng: np.random.Generator) -> np.ndarray:
+    """n robot configurations (n, J): home, both arms drawn uniformly within their limits."""
+    robot = shared_robot()
     q = np.tile(robot.home, (n, 1))
     for arm in ("right", "left"):
         q[:, robot.columns(arm)] = robot.arm(arm).random_configurations(rng, n)
+    return q
+
+
+def _same_robot_contacts(a: World, b: World, n: int, seed: int) -> int:
+    """Assert two worlds' robots touch the same (themselves, the table, ...) at n random configurations of both
+    arms; how many of them touch the robot itself."""
     touching = 0
-    for qi in q:
+    for qi in _random_configurations(n, np.random.default_rng(seed)):
         for w in (a, b):
             w.set_joint_positions(qi)
         found = a.contacts("robot")
@@ -361,7 +363,7 @@ def test_contacts_with_other_bodies_are_those_of_every_link_pair():
     after a collision detection, and of the fixed pairs the broadphase never pairs (the robot's base and static
     bodies); asked of one other body it asks every link pair. Both give the same contacts with the table, a
     moving object and a static one, at random configurations, and ``ignore`` leaves out just its pairs."""
-    robot, rng = shared_robot(), np.random.default_rng(11)
+    rng = np.random.default_rng(11)
     part = trimesh.creation.annulus(0.02, 0.05, 0.08)
     with World() as w:
         w.load_object("object", part, make_pose(None, (0.42, -0.12, 0.96)), mass=0.1)
@@ -370,12 +372,9 @@ def test_contacts_with_other_bodies_are_those_of_every_link_pair():
         w.load_object("post", trimesh.creation.box((0.1, 0.1, 0.3)), make_pose(None, (0.05, 0.0, 0.5)), mass=0.0)
         hand = w.gripper("right").links
         hits = dict.fromkeys(("table", "object", "fixture", "post"), 0)
-        for k in range(400):
+        for k, q in enumerate(_random_configurations(400, rng)):
             if k == 200:
                 w.set_pose("post", make_pose(None, (0.05, 0.0, -1.0)))
-            q = robot.home.copy()
-            for arm in ("right", "left"):
-                q[robot.columns(arm)] = robot.arm(arm).random_configurations(rng, 1)[0]
             w.set_joint_positions(q)
             ignore = [(link, "object") for link in hand] if k % 2 else []
             found = w.contacts("robot", ignore=ignore)
