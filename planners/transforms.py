@@ -93,8 +93,9 @@ def quaternion_to_matrix(q) -> np.ndarray:
     """3x3 rotation from a quaternion in pybullet's (x, y, z, w) order."""
     q = np.asarray(q, dtype=float)
     # Python floats: the same IEEE operations as on numpy scalars, without numpy's cost per scalar
-    # (the playback converts a pose at every waypoint).
-    x, y, z, w = (q / np.linalg.norm(q)).tolist()
+    # (the playback converts a pose at every waypoint). ``sqrt(q.dot(q))`` is what np.linalg.norm
+    # computes for a vector, without its dispatch.
+    x, y, z, w = (q / math.sqrt(q.dot(q))).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -105,13 +106,14 @@ def quaternion_to_matrix(q) -> np.ndarray:
 def matrix_to_quaternion(R) -> np.ndarray:
     """Quaternion in pybullet's (x, y, z, w) order of a 3x3 rotation."""
     R = np.asarray(R, dtype=float)
-    t = float(np.trace(R))  # numpy's sum, whose order of additions is its own
+    t = float(R.trace())  # numpy's sum, whose order of additions is its own
     m = R.tolist()  # Python floats, as in quaternion_to_matrix
     if t > 0:
         s = 2.0 * math.sqrt(t + 1.0)
         q = [(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s]
     else:
-        i = int(np.argmax(np.diag(R)))
+        d = [m[0][0], m[1][1], m[2][2]]
+        i = d.index(max(d))  # the first of equal ones, as np.argmax
         j, k = (i + 1) % 3, (i + 2) % 3
         s = 2.0 * math.sqrt(1.0 + m[i][i] - m[j][j] - m[k][k])
         q = [0.0, 0.0, 0.0, (m[k][j] - m[j][k]) / s]
@@ -119,4 +121,4 @@ def matrix_to_quaternion(R) -> np.ndarray:
         q[j] = (m[j][i] + m[i][j]) / s
         q[k] = (m[k][i] + m[i][k]) / s
     q = np.array(q)
-    return q / np.linalg.norm(q)
+    return q / math.sqrt(q.dot(q))

@@ -21,3 +21,24 @@ def test_the_log_inverts_axis_angle_up_to_a_half_turn():
     flip = np.diag([1.0, -1.0, -1.0])  # a half turn about x
     assert rotation_angle(np.eye(3), flip) == np.pi
     assert rotation_angle(flip, flip) == 0.0
+
+
+def test_quaternions_convert_as_pybullet_does_on_every_branch():
+    import pybullet as pb
+
+    from planners.transforms import matrix_to_quaternion, quaternion_to_matrix
+
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(2000, 4))
+    # Half turns about each axis and the identity: the branches where the trace is not positive.
+    q = np.concatenate([q, [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 1, 0, 1e-9]]])
+    unit = q / np.linalg.norm(q, axis=1, keepdims=True)
+    branches = set()
+    for x, u in zip(q, unit):
+        R = quaternion_to_matrix(tuple(x))  # unnormalised, as a tuple (pybullet's own type)
+        np.testing.assert_allclose(R, np.reshape(pb.getMatrixFromQuaternion(u.tolist()), (3, 3)), atol=1e-15)
+        back = matrix_to_quaternion(R)
+        assert abs(abs(back @ u) - 1.0) < 1e-12  # the same rotation, the sign either
+        assert abs(np.linalg.norm(back) - 1.0) < 1e-15
+        branches.add(-1 if np.trace(R) > 0 else int(np.argmax(np.diag(R))))
+    assert branches == {-1, 0, 1, 2}
