@@ -89,18 +89,32 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def quaternion_to_matrix(q) -> np.ndarray:
-    """3x3 rotation from a quaternion in pybullet's (x, y, z, w) order."""
+def _rotation_rows(q) -> list[list[float]]:
+    """The rows of the 3x3 rotation of a quaternion in pybullet's (x, y, z, w) order, as Python floats."""
     q = np.asarray(q, dtype=float)
     # Python floats: the same IEEE operations as on numpy scalars, without numpy's cost per scalar
     # (the playback converts a pose at every waypoint). ``sqrt(q.dot(q))`` is what np.linalg.norm
-    # computes for a vector, without its dispatch.
-    x, y, z, w = (q / math.sqrt(q.dot(q))).tolist()
-    return np.array([
+    # computes for a vector, and a division rounds alike in numpy and in Python.
+    n = math.sqrt(q.dot(q))
+    x, y, z, w = (v / n for v in q.tolist())
+    return [
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    ]
+
+
+def quaternion_to_matrix(q) -> np.ndarray:
+    """3x3 rotation from a quaternion in pybullet's (x, y, z, w) order."""
+    return np.array(_rotation_rows(q))
+
+
+def pose_from_quaternion(position, q) -> np.ndarray:
+    """4x4 pose from a position (3,) in metres and a quaternion in pybullet's (x, y, z, w) order:
+    ``make_pose(quaternion_to_matrix(q), position)``, the same values in one array."""
+    r0, r1, r2 = _rotation_rows(q)
+    px, py, pz = position
+    return np.array([r0 + [px], r1 + [py], r2 + [pz], [0.0, 0.0, 0.0, 1.0]], dtype=float)
 
 
 def matrix_to_quaternion(R) -> np.ndarray:

@@ -25,7 +25,7 @@ from planners.gripper import Gripper
 from planners.description import ARMS, check_arm
 from planners.kinematics import shared_robot
 from planners.resources import GRIPPER_URDF, HIRONX_URDF, TABLE_URDF, asset_path
-from planners.transforms import make_pose, matrix_to_quaternion, quaternion_to_matrix
+from planners.transforms import make_pose, matrix_to_quaternion, pose_from_quaternion
 from planners.urdf import load_urdf
 
 
@@ -230,6 +230,8 @@ class World:
         """Everything of a new world after the connection: settings, the robot and the table (``__init__``'s)."""
         table, time_step, robot = self._layout
         self._bodies: dict[str, _Body] = {}
+        self._by_uid: dict[int, tuple[str, _Body]] = {}  # pybullet id -> the body's name and record
+        self._skips: dict[tuple, set] = {}  # (body, its ignore pairs) -> the (uid, link index) pairs contacts skips
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
         self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
         self._drive_limits: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
@@ -249,7 +251,7 @@ class World:
             self._load_robot()
         if table:
             tid = pb.loadURDF(str(asset_path(*TABLE_URDF)), useFixedBase=True, physicsClientId=self._client)
-            self._bodies["table"] = _Body(tid, self._link_map(tid), filters={-1: _DEFAULT_FILTER[True]})
+            self._add_body("table", _Body(tid, self._link_map(tid), filters={-1: _DEFAULT_FILTER[True]}))
 
     def renew(self) -> None:
         """Make this world over as it was made (robot, table, settings), on the same pybullet connection.
@@ -268,7 +270,7 @@ class World:
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         uid = pb.loadURDF(str(asset_path(*HIRONX_URDF)), base[:3, 3].tolist(), [0, 0, 0, 1],
                           useFixedBase=True, flags=flags, physicsClientId=self._client)
-        self._bodies["robot"] = _Body(uid, self._link_map(uid))
+        self._add_body("robot", _Body(uid, self._link_map(uid)))
         for i in range(pb.getNumJoints(uid, physicsClientId=self._client)):
             info = pb.getJointInfo(uid, i, physicsClientId=self._client)
             self._joint_index[info[1].decode()] = i
@@ -354,6 +356,11 @@ class World:
         if self._closed:
             raise RuntimeError("this World is closed")
 
+    def _add_body(self, name: str, body: _Body) -> None:
+        self._bodies[name] = body
+        self._by_uid[body.uid] = (name, body)
+        self._skips.clear()  # they name bodies by their ids
+
     def _link_map(self, uid: int) -> dict[str, int]:
         links = {pb.getBodyInfo(uid, physicsClientId=self._client)[0].decode(): -1}
         for i in range(pb.getNumJoints(uid, physicsClientId=self._client)):
@@ -406,7 +413,7 @@ class World:
         if mass > 0:
             pb.changeDynamics(uid, -1, localInertiaDiagonal=moments.tolist(), physicsClientId=self._client)
         radius = max(float(np.linalg.norm(np.asarray(p.vertices, dtype=float) - com, axis=1).max()) for p in pieces)
-        self._bodies[name] = _Body(uid, {name: -1}, radius, filters={-1: _DEFAULT_FILTER[mass <= 0]})
+        self._add_body(name, _Body(uid, {name: -1}, radius, filters={-1: _DEFAULT_FILTER[mass <= 0]}))
         self.set_pose(name, np.eye(4) if pose is None else pose)
         return uid
 
@@ -431,7 +438,7 @@ class World:
             raise ValueError(f"a body named {name!r} exists")
         path = asset_path(*GRIPPER_URDF)
         uid = pb.loadURDF(str(path), useFixedBase=False, physicsClientId=self._client)
-        self._bodies[name] = _Body(uid, self._link_map(uid))
+        self._add_body(name, _Body(uid, self._link_map(uid)))
         gripper = self.robot.description.gripper("right", load_urdf(path))  # the right hand alone
         self._link_gripper(name, "right", gripper)
         self._gripper_tcp[name] = gripper.hand_to_tcp  # the URDF's root link is the hand
@@ -553,6 +560,8 @@ class World:
         uid = self.body_id(name)
         pb.removeBody(uid, physicsClientId=self._client)
         del self._bodies[name]
+        self._by_uid.pop(uid, None)
+        self._skips.clear()
         self._inertial.pop(uid, None)  # pybullet hands a removed body's id to the next one
         self._forget_fixed(uid)
         self._unpaired = {k: v for k, v in self._unpaired.items() if uid not in k}
@@ -605,7 +614,7 @@ class World:
         """World pose (4, 4) of a body's frame."""
         uid = self.body_id(name)
         pos, orn = pb.getBasePositionAndOrientation(uid, physicsClientId=self._client)
-        return make_pose(quaternion_to_matrix(orn), pos) @ self._inertial_frame(uid)[1]
+        return pose_from_quaternion(pos, orn) @ self._inertial_frame(uid)[1]
 
     def _inertial_frame(self, uid: int) -> tuple[np.ndarray, np.ndarray]:
         """A body's inertial frame (centre of mass, principal axes) in its own frame, and its inverse; read
@@ -613,7 +622,7 @@ class World:
         not its frame)."""
         if uid not in self._inertial:
             info = pb.getDynamicsInfo(uid, -1, physicsClientId=self._client)
-            frame = make_pose(quaternion_to_matrix(info[4]), info[3])
+            frame = pose_from_quaternion(info[3], info[4])
             inverse = np.linalg.inv(frame)
             frame.flags.writeable = inverse.flags.writeable = False
             self._inertial[uid] = frame, inverse
@@ -689,7 +698,7 @@ class World:
         robot, uid = self.body_id("robot"), self.body_id(name)
         li = self._bodies["robot"].links[link]
         d = pb.getDynamicsInfo(robot, li, physicsClientId=self._client)
-        link_com = make_pose(quaternion_to_matrix(d[4]), d[3])  # the link's inertial frame in its own frame
+        link_com = pose_from_quaternion(d[3], d[4])  # the link's inertial frame in its own frame
         # pybullet joins the two inertial frames: link_com @ parent = body_com @ child, child = identity.
         parent = np.linalg.inv(link_com) @ np.asarray(link_to_body, dtype=float) @ self._inertial_frame(uid)[0]
         cid = pb.createConstraint(robot, li, uid, -1, pb.JOINT_FIXED, [0, 0, 0], parent[:3, 3].tolist(), [0, 0, 0],
@@ -723,7 +732,7 @@ class World:
     def _link_frame(self, uid: int, link: int) -> np.ndarray:
         """World pose (4, 4) of a body's link frame (link >= 0), by pybullet's forward kinematics."""
         s = pb.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=self._client)
-        return make_pose(quaternion_to_matrix(s[5]), s[4])
+        return pose_from_quaternion(s[4], s[5])
 
     def tcp_pose(self, arm: str) -> np.ndarray:
         """World pose (4, 4) of an arm's TCP (x: approach, y: closing direction)."""
@@ -735,10 +744,21 @@ class World:
 
     # -- contacts ----------------------------------------------------------------------
     def _name_of(self, uid: int, link: int) -> tuple[str, str]:
-        for name, b in self._bodies.items():
-            if b.uid == uid and link in b.names:
-                return name, b.names[link]
+        name, body = self._by_uid.get(uid, (None, None))
+        if body is not None and link in body.names:
+            return name, body.names[link]
         return str(uid), str(link)
+
+    def _skip(self, body_a: str, ignore: tuple) -> set:
+        """The (other body's id, link index of body_a) pairs of ``ignore`` ((link, other body) names), checked once."""
+        key = (body_a, ignore)
+        if key not in self._skips:
+            links = self._bodies[body_a].links
+            unknown = [link for link, _ in ignore if link not in links]
+            if unknown:
+                raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
+            self._skips[key] = {(self.body_id(n), links[link]) for link, n in ignore}
+        return self._skips[key]
 
     def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0,
                  ignore: Collection[tuple[str, str]] = ()) -> list[Contact]:
@@ -754,12 +774,9 @@ class World:
         a = self.body_id(body_a)
         if body_b is not None:
             self.body_id(body_b)  # a clear KeyError for an unknown body
-        body, links = self._bodies[body_a], self._bodies[body_a].links
+        body = self._bodies[body_a]
         others = [self._bodies[body_b]] if body_b is not None else list(self._bodies.values())
-        unknown = [link for link, _ in ignore if link not in links]
-        if unknown:
-            raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
-        skip = {(self.body_id(n), links[link]) for link, n in ignore}
+        skip = self._skip(body_a, tuple((link, name) for link, name in ignore))
         c = self._client
         near: dict[int, set] | None = None  # other body -> its link pairs with body_a that have contact points
         if body in others:
