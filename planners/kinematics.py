@@ -860,7 +860,13 @@ class RobotModel:
         """Cosines and sines (N, Jb) of ``_bend_values(jaw)``, contiguous, as the compiled FK takes them. Kept
         per jaw array of up to 64 rows: small checks, whose fixed costs count, come back with the same few
         widths (open, or holding a grasp)."""
-        key = (jaw.shape, jaw.tobytes()) if len(jaw) <= 64 else None
+        n = len(jaw)
+        if n > 1 and jaw.strides[0] == 0 and self._rows_alike:
+            # One jaw pair broadcast to every row (a motion's checks): its row's values, repeated, keep
+            # the cache from filling with a copy per batch size.
+            c, s = self._bend_trig(jaw[:1])
+            return np.repeat(c, n, axis=0), np.repeat(s, n, axis=0)
+        key = (jaw.shape, jaw.tobytes()) if n <= 64 else None
         out = self._trig_cache.get(key)
         if out is None:
             bent = self._bend_values(jaw)
@@ -875,6 +881,15 @@ class RobotModel:
     @cached_property
     def _trig_cache(self) -> dict:
         return {}
+
+    @cached_property
+    def _rows_alike(self) -> bool:
+        """Whether numpy's cosine and sine give every row of a batch of equal rows the bits they give one row
+        (a SIMD loop could round its lanes and its tail apart), so that ``_bend_trig`` may repeat one row."""
+        rng = np.random.default_rng(0)
+        row = rng.uniform(-np.pi, np.pi, (1, 2 * len(self._bends) + 1))
+        many = np.repeat(row, 67, axis=0)
+        return all(np.array_equal(f(many), np.repeat(f(row), 67, axis=0)) for f in (np.cos, np.sin))
 
     @cached_property
     def _same_hands(self) -> bool:

@@ -81,13 +81,21 @@ def reach_grasps(robot: RobotModel, model: CollisionModel, arms: np.ndarray, tcp
             ok[good] &= near.success[:m] & near.success[m:]
             ok &= np.max(np.abs(q_lift - ik.q), axis=1) <= max_jump
         ok &= np.max(np.abs(q_pre - ik.q), axis=1) <= max_jump
-    configurations = [(ik.q, margins[0]), (q_pre, margins[1])] + ([(q_lift, margins[2])] if lift is not None else [])
-    for qs, margin in configurations:
+    # The configurations that keep one clearance are checked in one batch (a row's verdict is its own).
+    checks = [([ik.q], margins[0])]
+    if lift is None:
+        checks.append(([q_pre], margins[1]))
+    elif margins[1] == margins[2]:
+        checks.append(([q_pre, q_lift], margins[1]))
+    else:
+        checks += [([q_pre], margins[1]), ([q_lift], margins[2])]
+    for batch, margin in checks:
         for a in ARMS:  # one arm moves from home in each row
             sel = np.flatnonzero(ok & (arms == a))
             if len(sel):
-                jaw = np.tile(robot.open_jaws, (len(sel), 1))
-                jaw[:, ARMS.index(a)] = width[sel]
-                ok[sel[model.collides(robot.full(a, qs[sel]), jaw, obstacles=False, margin=margin,
-                                      moving=a)]] = False
+                jaw = np.tile(robot.open_jaws, (len(sel) * len(batch), 1))
+                jaw[:, ARMS.index(a)] = np.tile(width[sel], len(batch))
+                hit = model.collides(robot.full(a, np.concatenate([qs[sel] for qs in batch])), jaw, obstacles=False,
+                                     margin=margin, moving=a)
+                ok[sel[hit.reshape(len(batch), -1).any(axis=0)]] = False
     return Reach(ik.q, q_pre, q_lift, ok)
