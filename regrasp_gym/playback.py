@@ -169,6 +169,11 @@ class Player:
 
     def _hold(self, arm: str | None, grasp: int) -> None:
         """The object is held by ``arm`` at a grasp from now on (None: by no hand)."""
+        if not self.physics:
+            # A kinematic hold sets the object in the hand, whose contacts with it no one asks about (the
+            # judge ignores them): Bullet need not collide them at every waypoint. The other hand's are asked.
+            for a in ARMS:
+                self.world.set_collision("robot", self.world.gripper(a).links, self.object_name, a != arm)
         self.holder, self.held_grasp = arm, grasp
         if not self.physics:
             return

@@ -12,7 +12,7 @@ import os
 import sys
 import tempfile
 from collections import OrderedDict
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -232,6 +232,8 @@ class World:
         self._bodies: dict[str, _Body] = {}
         self._by_uid: dict[int, tuple[str, _Body]] = {}  # pybullet id -> the body's name and record
         self._skips: dict[tuple, set] = {}  # (body, its ignore pairs) -> the (uid, link index) pairs contacts skips
+        # body id -> the (other body's id, its link index) pairs that set_collision keeps from colliding
+        self._apart: dict[int, set[tuple[int, int]]] = {}
         # (body, arm) -> (gripper description, its joints' pybullet indices by name)
         self._hands: dict[tuple[str, str], tuple[Gripper, dict[str, int]]] = {}
         self._drive_limits: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
@@ -562,6 +564,7 @@ class World:
         del self._bodies[name]
         self._by_uid.pop(uid, None)
         self._skips.clear()
+        self._apart = {a: {p for p in pairs if p[0] != uid} for a, pairs in self._apart.items() if a != uid}
         self._inertial.pop(uid, None)  # pybullet hands a removed body's id to the next one
         self._forget_fixed(uid)
         self._unpaired = {k: v for k, v in self._unpaired.items() if uid not in k}
@@ -743,6 +746,33 @@ class World:
         return list(self._bodies["robot"].links)
 
     # -- contacts ----------------------------------------------------------------------
+    def set_collision(self, body_a: str, links: Iterable[str], body_b: str, enabled: bool) -> None:
+        """Keep Bullet from colliding some links of ``body_a`` with every link of ``body_b`` (``enabled`` False), or
+        let it again as its collision filters say (True).
+
+        While kept apart, Bullet's broadphase does not pair them, so a collision detection spends nothing on
+        them (a hand holding an object kinematically, whose contacts with it are not asked), and ``contacts``
+        leaves them out as it leaves out its ``ignore`` pairs. ``renew`` and ``remove`` forget them.
+        """
+        a, b = self.body_id(body_a), self.body_id(body_b)
+        ba, bb = self._bodies[body_a], self._bodies[body_b]
+        links = list(links)
+        unknown = [link for link in links if link not in ba.links]
+        if unknown:
+            raise KeyError(f"{body_a!r} has no links {unknown}")
+        apart = self._apart.setdefault(a, set())
+        for link in links:
+            la = ba.links[link]
+            if enabled == ((b, la) not in apart):
+                continue  # as asked already
+            for lb in bb.names:
+                # Back to what the filters decide (pybullet's pair setting overrides them either way).
+                fa, fb = (None if f is None else f.get(k) for f, k in ((ba.filters, la), (bb.filters, lb)))
+                pair = bool(enabled) and (fa is None or fb is None or _broadphase_pair(fa, fb))
+                pb.setCollisionFilterPair(a, b, la, lb, int(pair), physicsClientId=self._client)
+            (apart.discard if enabled else apart.add)((b, la))
+        self._skips.clear()
+
     def _name_of(self, uid: int, link: int) -> tuple[str, str]:
         name, body = self._by_uid.get(uid, (None, None))
         if body is not None and link in body.names:
@@ -750,14 +780,16 @@ class World:
         return str(uid), str(link)
 
     def _skip(self, body_a: str, ignore: tuple) -> set:
-        """The (other body's id, link index of body_a) pairs of ``ignore`` ((link, other body) names), checked once."""
+        """The (other body's id, link index of body_a) pairs ``contacts`` does not ask about: those of ``ignore``
+        ((link, other body) names, checked once) and those ``set_collision`` keeps apart."""
         key = (body_a, ignore)
         if key not in self._skips:
             links = self._bodies[body_a].links
             unknown = [link for link, _ in ignore if link not in links]
             if unknown:
                 raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
-            self._skips[key] = {(self.body_id(n), links[link]) for link, n in ignore}
+            self._skips[key] = {(self.body_id(n), links[link]) for link, n in ignore} | self._apart.get(
+                self._bodies[body_a].uid, set())
         return self._skips[key]
 
     def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0,

@@ -412,6 +412,86 @@ def test_follow_moves_an_arm_and_carries_the_held_body_as_set_pose_would():
             next(w.follow("right", np.zeros((1, 6)), "object", np.eye(3)))
 
 
+def test_links_kept_apart_are_neither_collided_nor_reported(prepared):
+    # An object held in the right hand, its pads pressed 2 mm into it, carried through random arm motions in two
+    # worlds: with the hand kept apart, pybullet makes no contact points between them, and every contact but
+    # those is the other world's; let again, even unmoved, or after a renewal, the hand's contacts are back.
+    from planners.transforms import invert_pose
+
+    p = prepared["box_part"]
+    g = int(np.argmax(p.grasps.jaw))
+    held = invert_pose(p.grasps.poses[g])
+    hand = shared_robot().gripper("right").links
+    rng = np.random.default_rng(5)
+    with World() as w, World() as ref:
+        for x in (w, ref):
+            x.set_jaw("right", float(p.grasps.jaw[g]) - 0.004)
+            x.load_object("object", p.object.mesh, x.tcp_pose("right") @ held, pieces=p.object.pieces)
+        w.set_collision("robot", hand, "object", False)
+        w.set_collision("robot", hand, "object", False)  # twice: as once
+        points = shared_robot().arm("right").random_configurations(rng, 40)
+        pressed = seen = 0
+        for k in w.follow("right", points, "object", held):
+            ref.set_arm_positions("right", points[k])
+            ref.set_pose("object", ref.tcp_pose("right") @ held)
+            pb.performCollisionDetection(physicsClientId=w.client)
+            uid = w.body_id("robot")
+            touching = {pb.getJointInfo(uid, pt[3], physicsClientId=w.client)[12].decode()
+                        for pt in pb.getContactPoints(bodyA=uid, bodyB=w.body_id("object"), physicsClientId=w.client)
+                        if pt[3] >= 0}  # the base (-1) is no hand link
+            assert not touching & set(hand)
+            theirs = ref.contacts("robot")
+            in_hand = [c for c in theirs if c.body_b == "object" and c.link_a in hand]
+            pressed += bool(in_hand)
+            seen += len(theirs) > len(in_hand)
+            assert w.contacts("robot") == [c for c in theirs if c not in in_hand]
+            assert w.contacts("robot", "object") == [c for c in ref.contacts("robot", "object") if c not in in_hand]
+        assert pressed == len(points) and seen > 0  # the pads always pressed; other contacts met too
+        w.set_collision("robot", hand, "object", True)
+        assert w.contacts("robot") == ref.contacts("robot")
+        w.set_collision("robot", hand, "object", False)
+        w.renew()
+        w.set_jaw("right", float(p.grasps.jaw[g]) - 0.004)
+        w.load_object("object", p.object.mesh, w.tcp_pose("right") @ held, pieces=p.object.pieces)
+        assert {c.link_a for c in w.contacts("robot", "object")} & set(hand)  # a new world collides them
+        with pytest.raises(KeyError, match="no links"):
+            w.set_collision("robot", ["no_such_link"], "object", False)
+        with pytest.raises(KeyError):
+            w.set_collision("robot", hand, "no_such_body", False)
+
+
+def test_a_kinematic_judge_keeping_the_holding_hand_apart_reports_as_one_that_does_not(prepared, handovers,
+                                                                                      monkeypatch):
+    # The holding hand and the object are kept apart only where no one asks about them: the same reports, to
+    # the bit, as when Bullet collides them at every waypoint.
+    from planners.registry import make_planner
+    from planners.tasks import Task
+    from regrasp_gym.playback import Judge
+
+    rng = np.random.default_rng(11)
+    plans = []
+    for name, kind in (("t_tube", "single"), ("box_part", "dual"), ("l_block", "single")):
+        p = prepared[name]
+        planner = make_planner(kind, p, handovers=handovers[name]) if kind == "dual" else make_planner(kind, p)
+        while True:
+            a, b = rng.integers(min(4, len(p.placements)), size=2)
+            task = Task(int(a), int(b), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi))
+            plan = planner.plan(task, np.random.default_rng(0))
+            if plan.success and len(plan.steps) >= 2:
+                plans.append((p, task, plan))
+                break
+
+    def reports():
+        with Judge() as judge:
+            return [judge(p, task, plan) for p, task, plan in plans]
+
+    kept = reports()
+    monkeypatch.setattr(World, "set_collision", lambda *args: None)
+    for a, b in zip(kept, reports()):
+        np.testing.assert_array_equal(a.final_pose, b.final_pose)
+        assert a.contacts == b.contacts and a.dropped == b.dropped
+
+
 def test_a_renewed_world_reads_the_same_mesh_from_the_same_file():
     # pybullet keeps every mesh file it has read, by name, for the life of its connection, renewals
     # included: a world names its files by their content, so the same mesh loaded again after a renewal
