@@ -299,7 +299,7 @@ class Player:
         points = interpolate(a, b, self.resolution)[1:]
         # Who holds the object does not change within a move; its hand touches it as it should.
         hand = () if self.holder is None else self.world.gripper(self.holder).links
-        ignore = [(link, self.object_name) for link in hand]
+        ignore = tuple((link, self.object_name) for link in hand)
         if not self.physics:
             # The held object, in the moving hand or the other one, is set in that hand at every waypoint.
             carried = () if self.holder is None else (self.object_name, invert_pose(self.grasps.poses[self.held_grasp]))

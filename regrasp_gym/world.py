@@ -672,10 +672,13 @@ class World:
             body = self.body_id(name)
             tcp = self._bodies["robot"].links[self.robot.tcp_link(arm if held_by is None else held_by)]
             frame = self._inertial_frame(body)[0]
+        still, c = [[0.0]] * len(joints), self._client
         for k, q in enumerate(points.tolist()):
-            self._reset_joints("robot", dict(zip(joints, q)))
+            pb.resetJointStatesMultiDof(uid, joints, targetValues=[[v] for v in q], targetVelocities=still,
+                                        physicsClientId=c)
             if name is not None:
-                self._place(body, self._link_frame(uid, tcp) @ tcp_to_body, frame)
+                # The reset has just worked out every link's pose: asking pybullet to again gives the same bits.
+                self._place(body, self._link_frame(uid, tcp, forward=False) @ tcp_to_body, frame)
             yield k
 
     def drive(self, q, jaw=None, steps: int = 1, force: float = 200.0) -> None:
@@ -732,9 +735,10 @@ class World:
             return self.pose(body)
         return self._link_frame(b.uid, i)
 
-    def _link_frame(self, uid: int, link: int) -> np.ndarray:
-        """World pose (4, 4) of a body's link frame (link >= 0), by pybullet's forward kinematics."""
-        s = pb.getLinkState(uid, link, computeForwardKinematics=True, physicsClientId=self._client)
+    def _link_frame(self, uid: int, link: int, forward: bool = True) -> np.ndarray:
+        """World pose (4, 4) of a body's link frame (link >= 0), by pybullet's forward kinematics (not worked out
+        again unless ``forward``)."""
+        s = pb.getLinkState(uid, link, computeForwardKinematics=forward, physicsClientId=self._client)
         return pose_from_quaternion(s[4], s[5])
 
     def tcp_pose(self, arm: str) -> np.ndarray:
@@ -808,7 +812,7 @@ class World:
             self.body_id(body_b)  # a clear KeyError for an unknown body
         body = self._bodies[body_a]
         others = [self._bodies[body_b]] if body_b is not None else list(self._bodies.values())
-        skip = self._skip(body_a, tuple((link, name) for link, name in ignore))
+        skip = self._skip(body_a, ignore if type(ignore) is tuple else tuple((link, n) for link, n in ignore))
         c = self._client
         near: dict[int, set] | None = None  # other body -> its link pairs with body_a that have contact points
         if body in others:
