@@ -170,10 +170,9 @@ class Player:
     def _hold(self, arm: str | None, grasp: int) -> None:
         """The object is held by ``arm`` at a grasp from now on (None: by no hand)."""
         if not self.physics:
-            # A kinematic hold sets the object in the hand, whose contacts with it no one asks about (the
-            # judge ignores them): Bullet need not collide them at every waypoint. The other hand's are asked.
-            for a in ARMS:
-                self.world.set_collision("robot", self.world.gripper(a).links, self.object_name, a != arm)
+            for a in ARMS:  # a hand that does not hold the object collides with it (see _move)
+                if a != arm:
+                    self.world.set_collision("robot", self.world.gripper(a).links, self.object_name, True)
         self.holder, self.held_grasp = arm, grasp
         if not self.physics:
             return
@@ -301,7 +300,11 @@ class Player:
         hand = () if self.holder is None else self.world.gripper(self.holder).links
         ignore = tuple((link, self.object_name) for link in hand)
         if not self.physics:
-            # The held object, in the moving hand or the other one, is set in that hand at every waypoint.
+            # The held object, in the moving hand or the other one, is set in that hand at every waypoint. No one
+            # asks about that hand's contacts with it (they are ignored), so Bullet need not collide them; kept
+            # apart here, not at the grasp, so that an abstract jump pays nothing for it.
+            if self.holder is not None:
+                self.world.set_collision("robot", hand, self.object_name, False)
             carried = () if self.holder is None else (self.object_name, invert_pose(self.grasps.poses[self.held_grasp]))
             moves = self.world.follow(arm, points, *carried, held_by=self.holder)
         for j, qa in enumerate(points, 1):

@@ -769,13 +769,13 @@ class World:
             la = ba.links[link]
             if enabled == ((b, la) not in apart):
                 continue  # as asked already
+            self._skips.clear()
             for lb in bb.names:
                 # Back to what the filters decide (pybullet's pair setting overrides them either way).
                 fa, fb = (None if f is None else f.get(k) for f, k in ((ba.filters, la), (bb.filters, lb)))
                 pair = bool(enabled) and (fa is None or fb is None or _broadphase_pair(fa, fb))
                 pb.setCollisionFilterPair(a, b, la, lb, int(pair), physicsClientId=self._client)
             (apart.discard if enabled else apart.add)((b, la))
-        self._skips.clear()
 
     def _name_of(self, uid: int, link: int) -> tuple[str, str]:
         name, body = self._by_uid.get(uid, (None, None))
