@@ -303,9 +303,10 @@ class Player:
             # The held object, in the moving hand or the other one, is set in that hand at every waypoint. No one
             # asks about that hand's contacts with it (they are ignored), so Bullet need not collide them; kept
             # apart here, not at the grasp, so that an abstract jump pays nothing for it.
+            carried = ()
             if self.holder is not None:
                 self.world.set_collision("robot", hand, self.object_name, False)
-            carried = () if self.holder is None else (self.object_name, invert_pose(self.grasps.poses[self.held_grasp]))
+                carried = (self.object_name, invert_pose(self.grasps.poses[self.held_grasp]))
             moves = self.world.follow(arm, points, *carried, held_by=self.holder)
         for j, qa in enumerate(points, 1):
             self.clock = float(ta + (tb - ta) * j / len(points))
@@ -405,7 +406,7 @@ def load_played_object(worlds, obj, pose: np.ndarray, mass: float) -> None:
         world.load_object("object", obj.mesh, pose, pieces=obj.pieces, mass=mass, visual=k == 0)
 
 
-def _unintended(world: World, object_name: str, ignore: list) -> list[Contact]:
+def _unintended(world: World, object_name: str, ignore: tuple) -> list[Contact]:
     """Contacts of the robot with itself, the table, or the object, but for the ``ignore`` pairs (the holding
     hand's links with the object; see ``World.contacts``).
 

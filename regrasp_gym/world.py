@@ -760,13 +760,8 @@ class World:
         """
         a, b = self.body_id(body_a), self.body_id(body_b)
         ba, bb = self._bodies[body_a], self._bodies[body_b]
-        links = list(links)
-        unknown = [link for link in links if link not in ba.links]
-        if unknown:
-            raise KeyError(f"{body_a!r} has no links {unknown}")
         apart = self._apart.setdefault(a, set())
-        for link in links:
-            la = ba.links[link]
+        for la in self._link_indices(body_a, links, "set_collision"):
             if enabled == ((b, la) not in apart):
                 continue  # as asked already
             self._skips.clear()
@@ -788,13 +783,20 @@ class World:
         ((link, other body) names, checked once) and those ``set_collision`` keeps apart."""
         key = (body_a, ignore)
         if key not in self._skips:
-            links = self._bodies[body_a].links
-            unknown = [link for link, _ in ignore if link not in links]
-            if unknown:
-                raise KeyError(f"ignore names links that {body_a!r} does not have: {unknown}")
-            self._skips[key] = {(self.body_id(n), links[link]) for link, n in ignore} | self._apart.get(
+            indices = self._link_indices(body_a, [link for link, _ in ignore], "ignore")
+            self._skips[key] = {(self.body_id(n), la) for (_, n), la in zip(ignore, indices)} | self._apart.get(
                 self._bodies[body_a].uid, set())
         return self._skips[key]
+
+    def _link_indices(self, body: str, links, what: str) -> list[int]:
+        """pybullet's indices of a body's links (names); one KeyError naming every link the body does not have
+        (``what`` named them)."""
+        known = self._bodies[body].links
+        links = list(links)
+        unknown = [link for link in links if link not in known]
+        if unknown:
+            raise KeyError(f"{what} names links that {body!r} does not have: it has no links {unknown}")
+        return [known[link] for link in links]
 
     def contacts(self, body_a: str, body_b: str | None = None, max_distance: float = 0.0,
                  ignore: Collection[tuple[str, str]] = ()) -> list[Contact]:

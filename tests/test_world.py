@@ -181,6 +181,14 @@ def test_a_reset_settles_the_object_apart_from_the_robot_as_beside_it(prepared, 
                 assert np.array_equal(apart.pose("object"), settled), name
 
 
+def _random_task(p, rng: np.random.Generator):
+    """A task between two of the object's four most stable placements, at random yaws."""
+    from planners.tasks import Task
+
+    a, b = rng.integers(min(4, len(p.placements)), size=2)
+    return Task(int(a), int(b), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi))
+
+
 def _play_both_ways(p, plan, task):
     """Kinematic playback of a plan beside the robot only, and with a world apart for the settles: per way,
     (final object pose, contacts as (step, waypoint, links), the robot's joints left in the world, the
@@ -211,17 +219,15 @@ def test_kinematic_place_settles_apart_from_a_clear_robot_keep_the_verdicts(prep
     # 5.7e-4 rad at most over these 12 plans, measured), far inside the judge's 0.01 m and 3 degrees; the
     # contacts found are the same, and the robot ends where the playback put it, to the bit.
     from planners.registry import make_planner
-    from planners.tasks import Task
     from planners.transforms import rotation_angle
 
     rng = np.random.default_rng(3)
     played = 0
     for name, p in prepared.items():
         for kind in ("single", "dual"):
-            planner = make_planner(kind, p, handovers=handovers[name]) if kind == "dual" else make_planner(kind, p)
+            planner = make_planner(kind, p, handovers=handovers[name])
             for _ in range(2):
-                a, b = rng.integers(min(4, len(p.placements)), size=2)
-                task = Task(int(a), int(b), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi))
+                task = _random_task(p, rng)
                 plan = planner.plan(task, np.random.default_rng(played))
                 if not plan.success:
                     continue
@@ -465,17 +471,15 @@ def test_a_kinematic_judge_keeping_the_holding_hand_apart_reports_as_one_that_do
     # The holding hand and the object are kept apart only where no one asks about them: the same reports, to
     # the bit, as when Bullet collides them at every waypoint.
     from planners.registry import make_planner
-    from planners.tasks import Task
     from regrasp_gym.playback import Judge
 
     rng = np.random.default_rng(11)
     plans = []
     for name, kind in (("t_tube", "single"), ("box_part", "dual"), ("l_block", "single")):
         p = prepared[name]
-        planner = make_planner(kind, p, handovers=handovers[name]) if kind == "dual" else make_planner(kind, p)
+        planner = make_planner(kind, p, handovers=handovers[name])
         while True:
-            a, b = rng.integers(min(4, len(p.placements)), size=2)
-            task = Task(int(a), int(b), rng.uniform(-np.pi, np.pi), rng.uniform(-np.pi, np.pi))
+            task = _random_task(p, rng)
             plan = planner.plan(task, np.random.default_rng(0))
             if plan.success and len(plan.steps) >= 2:
                 plans.append((p, task, plan))
